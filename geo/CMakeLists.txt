@@ -2,6 +2,7 @@
 add_library(sar_geo
   src/camera.cpp
   src/geodesy.cpp
+  src/geojson.cpp
   src/ground.cpp
   src/polygon.cpp
   src/projection.cpp
@@ -12,5 +13,5 @@ target_include_directories(sar_geo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # Boost 1.74 geometry includes headers Boost itself marks deprecated; silence that note, not warnings.
 target_compile_definitions(sar_geo PUBLIC BOOST_ALLOW_DEPRECATED_HEADERS)
 target_link_libraries(sar_geo
-  PUBLIC Eigen3::Eigen GeographicLib::GeographicLib Boost::headers
+  PUBLIC Eigen3::Eigen GeographicLib::GeographicLib Boost::headers nlohmann_json::nlohmann_json
   PRIVATE sar_build_flags opencv_core opencv_calib3d)

@@ -1,6 +1,7 @@
 // The onboard database: opening, migrations, excluded regions and locations.
 #include <sar/db/database.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
 
 #include "schema.hpp"
 #include "statement.hpp"
@@ -365,83 +366,20 @@ struct ParsedRegion {
   geo::MultiPolygon shape;  // local metres
 };
 
-geo::RingNE parse_ring(const nlohmann::json& ring, const geo::LocalFrame& frame, const std::string& where) {
-  if (!ring.is_array()) throw InputError(where + ": a ring must be an array of [lon, lat] positions");
-  std::vector<Eigen::Vector2d> lonlat;
-  for (std::size_t i = 0; i < ring.size(); ++i) {
-    const auto& p = ring[i];
-    if (!p.is_array() || p.size() < 2 || !p[0].is_number() || !p[1].is_number())
-      throw InputError(where + ": position " + std::to_string(i) + " is not [lon, lat]");
-    const double lon = p[0].get<double>(), lat = p[1].get<double>();
-    if (!std::isfinite(lon) || !std::isfinite(lat))
-      throw InputError(where + ": position " + std::to_string(i) + " is not finite");
-    if (std::abs(lat) > 90 || std::abs(lon) > 180)
-      throw InputError(where + ": position " + std::to_string(i) + " is out of range (lon " + std::to_string(lon) +
-                       ", lat " + std::to_string(lat) + ")");
-    lonlat.emplace_back(lon, lat);
-  }
-  if (lonlat.size() < 4 || lonlat.front() != lonlat.back())
-    throw InputError(where + ": ring is not closed (the last position must repeat the first)");
-  std::vector<Eigen::Vector2d> distinct;
-  for (std::size_t i = 0; i + 1 < lonlat.size(); ++i)
-    if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end()) distinct.push_back(lonlat[i]);
-  if (distinct.size() < 3) throw InputError(where + ": ring has fewer than 3 distinct points");
-  geo::RingNE ne;
-  for (const auto& ll : lonlat) {
-    const Eigen::Vector3d p = frame.to_ned({ll.y(), ll.x(), frame.origin().alt_m});
-    ne.emplace_back(p.x(), p.y());
-  }
-  return ne;
-}
-
-geo::Polygon parse_polygon(const nlohmann::json& rings, const geo::LocalFrame& frame, const std::string& where) {
-  if (!rings.is_array() || rings.empty()) throw InputError(where + ": a Polygon needs at least its outer ring");
-  const geo::RingNE outer = parse_ring(rings[0], frame, where + " ring 0");
-  std::vector<geo::RingNE> holes;
-  for (std::size_t r = 1; r < rings.size(); ++r)
-    holes.push_back(parse_ring(rings[r], frame, where + " ring " + std::to_string(r)));
-  return geo::make_polygon(outer, holes, where);
-}
-
 std::vector<ParsedRegion> parse_regions(const std::string& text, const std::string& source,
                                         const geo::LocalFrame& frame) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(source + ": not JSON (" + e.what() + ")");
-  }
-  if (!doc.is_object() || doc.value("type", "") != "FeatureCollection" || !doc.contains("features") ||
-      !doc["features"].is_array())
-    throw InputError(source + ": expected a GeoJSON FeatureCollection with a 'features' array");
   std::vector<ParsedRegion> out;
-  const auto& features = doc["features"];
+  const std::vector<geo::PolygonFeature> features = geo::parse_polygon_features(text, source, frame);
   for (std::size_t i = 0; i < features.size(); ++i) {
-    const std::string where = source + ": feature " + std::to_string(i);
-    const auto& f = features[i];
-    if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object())
-      throw InputError(where + ": no geometry");
-    const auto& g = f["geometry"];
-    const std::string type = g.value("type", "");
+    const auto& props = features[i].properties;
     ParsedRegion r;
-    const auto props = f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
     r.kind = props.contains("kind") && props["kind"].is_string() ? props["kind"].get<std::string>() : "custom";
     if (std::find(kKinds.begin(), kKinds.end(), r.kind) == kKinds.end())
-      throw InputError(where + ": properties.kind '" + r.kind + "' is not one of water, building, road, no_fly, custom");
+      throw InputError(source + ": feature " + std::to_string(i) + ": properties.kind '" + r.kind +
+                       "' is not one of water, building, road, no_fly, custom");
     r.name = props.contains("name") && props["name"].is_string() ? props["name"].get<std::string>() : "";
-    if (type == "Polygon") {
-      r.shape.push_back(parse_polygon(g["coordinates"], frame, where));
-    } else if (type == "MultiPolygon") {
-      if (!g["coordinates"].is_array() || g["coordinates"].empty())
-        throw InputError(where + ": a MultiPolygon needs polygons");
-      for (std::size_t k = 0; k < g["coordinates"].size(); ++k)
-        r.shape.push_back(parse_polygon(g["coordinates"][k], frame, where + " polygon " + std::to_string(k)));
-      std::string reason;
-      if (!boost::geometry::is_valid(r.shape, reason)) throw InputError(where + ": invalid MultiPolygon: " + reason);
-    } else {
-      throw InputError(where + ": geometry type '" + type + "' is not Polygon or MultiPolygon");
-    }
-    r.geojson = g.dump();
+    r.geojson = features[i].geometry.dump();
+    r.shape = features[i].shape;
     out.push_back(std::move(r));
   }
   return out;
@@ -473,24 +411,15 @@ int Database::import_excluded_regions(const std::string& text, const std::string
 }
 
 int Database::import_excluded_regions_file(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot read");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return import_excluded_regions(ss.str(), file.string());
+  return import_excluded_regions(geo::read_text_file(file), file.string());
 }
 
 void Database::load_regions() {
   regions_.clear();
   Statement s(db_, "SELECT id, geojson FROM excluded_regions");
   while (s.step()) {
-    const auto g = nlohmann::json::parse(s.s(1));
-    geo::MultiPolygon shape;
-    if (g["type"] == "Polygon") {
-      shape.push_back(parse_polygon(g["coordinates"], *frame_, "excluded region " + std::to_string(s.i(0))));
-    } else {
-      for (const auto& p : g["coordinates"]) shape.push_back(parse_polygon(p, *frame_, "excluded region"));
-    }
+    auto features = geo::parse_polygon_features(s.s(1), "excluded region " + std::to_string(s.i(0)), *frame_);
+    geo::MultiPolygon shape = std::move(features.at(0).shape);
     regions_[s.i(0)] = std::move(shape);
   }
 }

@@ -1,0 +1,41 @@
+// Reading polygons from GeoJSON (RFC 7946: [lon, lat] positions, WGS84) into the local frame.
+// Shared by the database's excluded regions and the planner's search areas and no-fly zones, so
+// that every polygon an operator draws is checked by the same rules with the same messages.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sar/geo/geodesy.hpp"
+#include "sar/geo/polygon.hpp"
+
+namespace sar::geo {
+
+/// One Polygon or MultiPolygon feature.
+struct PolygonFeature {
+  MultiPolygon shape;         ///< local frame, metres (x = east_m, y = north_m), valid
+  nlohmann::json properties;  ///< the feature's properties (an object, possibly empty)
+  nlohmann::json geometry;    ///< the geometry as read, for storing it unchanged
+};
+
+/// Parses a FeatureCollection, a single Feature or a bare Polygon/MultiPolygon geometry. Every
+/// feature is checked before any is returned: an unclosed ring, fewer than 3 distinct points,
+/// self-intersection, NaN or out-of-range coordinates throw sar::InputError naming `source`, the
+/// feature index and the reason.
+[[nodiscard]] std::vector<PolygonFeature> parse_polygon_features(const std::string& text, const std::string& source,
+                                                                 const LocalFrame& frame);
+
+/// Reads and parses a file (sar::InputError naming the file when it cannot be read).
+[[nodiscard]] std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& file,
+                                                                const LocalFrame& frame);
+
+/// The first position of the first polygon of a GeoJSON text, as a geodetic point at `alt_m`:
+/// a natural local origin for a file whose frame is not given otherwise.
+[[nodiscard]] Geodetic first_position(const std::string& text, const std::string& source, double alt_m);
+
+/// Reads a whole text file (sar::InputError naming the file when it cannot be read).
+[[nodiscard]] std::string read_text_file(const std::filesystem::path& file);
+
+}  // namespace sar::geo

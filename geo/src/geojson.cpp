@@ -1,0 +1,137 @@
+// GeoJSON polygon features -> validated local polygons.
+#include "sar/geo/geojson.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "sar/geo/error.hpp"
+
+namespace sar::geo {
+namespace {
+
+RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std::string& where) {
+  if (!ring.is_array()) throw InputError(where + ": a ring must be an array of [lon, lat] positions");
+  std::vector<Eigen::Vector2d> lonlat;
+  for (std::size_t i = 0; i < ring.size(); ++i) {
+    const auto& p = ring[i];
+    if (!p.is_array() || p.size() < 2 || !p[0].is_number() || !p[1].is_number())
+      throw InputError(where + ": position " + std::to_string(i) + " is not [lon, lat]");
+    const double lon = p[0].get<double>(), lat = p[1].get<double>();
+    if (!std::isfinite(lon) || !std::isfinite(lat))
+      throw InputError(where + ": position " + std::to_string(i) + " is not finite");
+    if (std::abs(lat) > 90 || std::abs(lon) > 180)
+      throw InputError(where + ": position " + std::to_string(i) + " is out of range (lon " + std::to_string(lon) +
+                       ", lat " + std::to_string(lat) + ")");
+    lonlat.emplace_back(lon, lat);
+  }
+  if (lonlat.size() < 4 || lonlat.front() != lonlat.back())
+    throw InputError(where + ": ring is not closed (the last position must repeat the first)");
+  std::vector<Eigen::Vector2d> distinct;
+  for (std::size_t i = 0; i + 1 < lonlat.size(); ++i)
+    if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end()) distinct.push_back(lonlat[i]);
+  if (distinct.size() < 3) throw InputError(where + ": ring has fewer than 3 distinct points");
+  RingNE ne;
+  for (const auto& ll : lonlat) {
+    const Eigen::Vector3d p = frame.to_ned({ll.y(), ll.x(), frame.origin().alt_m});
+    ne.emplace_back(p.x(), p.y());
+  }
+  return ne;
+}
+
+Polygon parse_polygon(const nlohmann::json& rings, const LocalFrame& frame, const std::string& where) {
+  if (!rings.is_array() || rings.empty()) throw InputError(where + ": a Polygon needs at least its outer ring");
+  const RingNE outer = parse_ring(rings[0], frame, where + " ring 0");
+  std::vector<RingNE> holes;
+  for (std::size_t r = 1; r < rings.size(); ++r)
+    holes.push_back(parse_ring(rings[r], frame, where + " ring " + std::to_string(r)));
+  Polygon polygon = make_polygon(outer, holes, where);
+  if (area_m2(polygon) <= 0.0) throw InputError(where + ": polygon has zero area");
+  return polygon;
+}
+
+PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, const std::string& where) {
+  if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object())
+    throw InputError(where + ": no geometry");
+  const auto& g = f["geometry"];
+  const std::string type = g.value("type", "");
+  PolygonFeature out;
+  out.properties = f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+  out.geometry = g;
+  if (!g.contains("coordinates")) throw InputError(where + ": geometry has no coordinates");
+  if (type == "Polygon") {
+    out.shape.push_back(parse_polygon(g["coordinates"], frame, where));
+  } else if (type == "MultiPolygon") {
+    if (!g["coordinates"].is_array() || g["coordinates"].empty())
+      throw InputError(where + ": a MultiPolygon needs polygons");
+    for (std::size_t k = 0; k < g["coordinates"].size(); ++k)
+      out.shape.push_back(parse_polygon(g["coordinates"][k], frame, where + " polygon " + std::to_string(k)));
+    std::string reason;
+    if (!boost::geometry::is_valid(out.shape, reason)) throw InputError(where + ": invalid MultiPolygon: " + reason);
+  } else {
+    throw InputError(where + ": geometry type '" + type + "' is not Polygon or MultiPolygon");
+  }
+  return out;
+}
+
+nlohmann::json parse_json(const std::string& text, const std::string& source) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(source + ": not JSON (" + e.what() + ")");
+  }
+}
+
+}  // namespace
+
+std::vector<PolygonFeature> parse_polygon_features(const std::string& text, const std::string& source,
+                                                   const LocalFrame& frame) {
+  const nlohmann::json doc = parse_json(text, source);
+  const std::string type = doc.is_object() ? doc.value("type", "") : "";
+  std::vector<PolygonFeature> out;
+  if (type == "FeatureCollection") {
+    if (!doc.contains("features") || !doc["features"].is_array())
+      throw InputError(source + ": a FeatureCollection needs a 'features' array");
+    const auto& features = doc["features"];
+    for (std::size_t i = 0; i < features.size(); ++i)
+      out.push_back(parse_feature(features[i], frame, source + ": feature " + std::to_string(i)));
+  } else if (type == "Feature") {
+    out.push_back(parse_feature(doc, frame, source + ": feature 0"));
+  } else if (type == "Polygon" || type == "MultiPolygon") {
+    out.push_back(parse_feature({{"geometry", doc}}, frame, source + ": feature 0"));
+  } else {
+    throw InputError(source + ": expected a GeoJSON FeatureCollection, Feature, Polygon or MultiPolygon");
+  }
+  return out;
+}
+
+std::string read_text_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& file, const LocalFrame& frame) {
+  return parse_polygon_features(read_text_file(file), file.string(), frame);
+}
+
+Geodetic first_position(const std::string& text, const std::string& source, double alt_m) {
+  const nlohmann::json doc = parse_json(text, source);
+  const nlohmann::json* g = &doc;
+  if (doc.is_object() && doc.value("type", "") == "FeatureCollection" && doc.contains("features") &&
+      doc["features"].is_array() && !doc["features"].empty())
+    g = &doc["features"][0];
+  if (g->is_object() && g->value("type", "") == "Feature" && g->contains("geometry")) g = &(*g)["geometry"];
+  const nlohmann::json* p = g->is_object() && g->contains("coordinates") ? &(*g)["coordinates"] : nullptr;
+  while (p && p->is_array() && !p->empty() && (*p)[0].is_array()) p = &(*p)[0];
+  if (!p || !p->is_array() || p->size() < 2 || !(*p)[0].is_number() || !(*p)[1].is_number())
+    throw InputError(source + ": no [lon, lat] position found");
+  Geodetic origin{(*p)[1].get<double>(), (*p)[0].get<double>(), alt_m};
+  validate_geodetic(origin, source + ": first position");
+  return origin;
+}
+
+}  // namespace sar::geo
