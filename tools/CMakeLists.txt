@@ -4,10 +4,13 @@ add_library(sar_tools
   src/bench_db.cpp
   src/bench_scene.cpp
   src/eval_command.cpp
+  src/plan_scenarios.cpp
   src/thermal_eval.cpp
 )
 add_library(sar::tools ALIAS sar_tools)
 target_include_directories(sar_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sar_tools
-  PUBLIC sar::detection sar::db sar::sim CLI11::CLI11 nlohmann_json::nlohmann_json
+  PUBLIC sar::detection sar::db sar::planning sar::sim CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE sar_build_flags opencv_imgcodecs opencv_objdetect benchmark::benchmark)
+# GCC 12 reports a false maybe-uninitialized inside Boost.Geometry's envelope of multi-geometries.
+target_compile_options(sar_tools PRIVATE -Wno-maybe-uninitialized)
