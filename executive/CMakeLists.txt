@@ -2,12 +2,15 @@
 add_library(sar_executive
   src/db_command.cpp
   src/geo_command.cpp
+  src/plan_command.cpp
 )
 add_library(sar::executive ALIAS sar_executive)
 target_include_directories(sar_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sar_executive
-  PUBLIC sar::geo sar::db sar::tools CLI11::CLI11
+  PUBLIC sar::geo sar::db sar::planning sar::tools CLI11::CLI11
   PRIVATE sar_build_flags nlohmann_json::nlohmann_json)
 
 add_executable(sar src/main.cpp)
 target_link_libraries(sar PRIVATE sar::executive sar_build_flags)
+# GCC 12 reports a false maybe-uninitialized inside Boost.Geometry's multi-geometry algorithms.
+target_compile_options(sar_executive PRIVATE -Wno-maybe-uninitialized)

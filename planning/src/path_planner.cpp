@@ -51,6 +51,8 @@ namespace {
 
 using Segment = bg::model::linestring<geo::PointEN>;
 
+constexpr double kCornerOffset_m = 0.25;  // corner milestones sit this far outside the corner
+
 // Obstacles with their boxes, so that most checks stop at a box test.
 struct Obstacles {
   geo::MultiPolygon polygons;
@@ -134,6 +136,11 @@ class Roadmap : public og::PRMstar {
     nn_->setDistanceFunction([this](const Vertex a, const Vertex b) { return distanceFunction(a, b); });
   }
 
+  // Adds fixed milestones (states are copied).
+  void add_milestones(const std::vector<ob::State*>& states) {
+    for (const ob::State* s : states) addMilestone(si_->cloneState(s));
+  }
+
   void grow_to(unsigned milestones) {
     growRoadmap(ob::PlannerTerminationCondition([this, milestones] { return milestoneCount() >= milestones; }));
   }
@@ -162,7 +169,7 @@ struct PathPlanner::Impl {
 
   Impl(const geo::MultiPolygon& no_fly, const std::vector<geo::PointEN>& extent, PathPlannerConfig cfg)
       : config(cfg) {
-    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+    ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);  // its warnings are about planner names, not plans
     if (config.clearance_m > 0.0) {
       // Mitred joins keep the vertex count (and so every check) small; the result contains the
       // round-joined buffer, so the clearance holds everywhere.
@@ -213,6 +220,39 @@ struct PathPlanner::Impl {
     return s;
   }
 
+  // Shortest paths bend only at convex obstacle corners; a milestone just outside each one puts
+  // every gap between obstacles into the roadmap, however narrow, which uniform samples miss.
+  void add_corner_milestones() {
+    std::vector<ob::State*> states;
+    auto add_ring = [&](const auto& ring) {
+      const std::size_t n = ring.size() - 1;  // closed ring
+      if (n < 3) return;
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto& p = ring[(i + n - 1) % n];
+        const auto& q = ring[i];
+        const auto& r = ring[(i + 1) % n];
+        const Eigen::Vector2d a(q.x() - p.x(), q.y() - p.y()), b(r.x() - q.x(), r.y() - q.y());
+        if (a.norm() < 1e-9 || b.norm() < 1e-9) continue;
+        // Outward normals of a clockwise ring point left of the travel direction.
+        const Eigen::Vector2d na = Eigen::Vector2d(-a.y(), a.x()).normalized();
+        const Eigen::Vector2d nb = Eigen::Vector2d(-b.y(), b.x()).normalized();
+        Eigen::Vector2d dir = na + nb;
+        if (dir.norm() < 1e-9) continue;
+        dir.normalize();
+        const geo::PointEN c{q.x() + kCornerOffset_m * dir.x(), q.y() + kCornerOffset_m * dir.y()};
+        ob::State* s = si->allocState();
+        auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+        v->values[0] = c.x();
+        v->values[1] = c.y();
+        if (si->isValid(s)) states.push_back(s);
+        else si->freeState(s);
+      }
+    };
+    for (const auto& polygon : obstacles.polygons) add_ring(polygon.outer());
+    roadmap->add_milestones(states);
+    for (ob::State* s : states) si->freeState(s);
+  }
+
   std::optional<og::PathGeometric> roadmap_path(const ob::ScopedState<>& a, const ob::ScopedState<>& b) {
     if (!roadmap) {
       roadmap = std::make_shared<Roadmap>(si, config.seed);
@@ -220,6 +260,7 @@ struct PathPlanner::Impl {
       pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));
       roadmap->setProblemDefinition(pdef);
       roadmap->setup();
+      add_corner_milestones();
       roadmap->grow_to(config.roadmap_milestones);
     }
     for (unsigned round = 0;; ++round) {

@@ -1,5 +1,7 @@
 // `sar bench detect`: frame pairs per second of the detection pipeline against full-frame Haar and
 // HOG on the same colour frames, single-threaded, Google Benchmark medians after warm-up.
+#include "median_collector.hpp"
+
 #include <sar/tools/bench_scene.hpp>
 #include <sar/tools/commands.hpp>
 
@@ -17,21 +19,10 @@
 
 namespace sar::tools {
 
-void add_bench_db_command(CLI::App& bench, Action& action);  // bench_db.cpp
+void add_bench_db_command(CLI::App& bench, Action& action);    // bench_db.cpp
+void add_bench_plan_command(CLI::App& bench, Action& action);  // bench_plan.cpp
 
 namespace {
-
-// Keeps the median real time per benchmark (seconds per iteration).
-class MedianCollector : public benchmark::BenchmarkReporter {
- public:
-  bool ReportContext(const Context&) override { return true; }
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs)
-      if (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median")
-        seconds[r.run_name.function_name] = r.real_accumulated_time / static_cast<double>(r.iterations);
-  }
-  std::map<std::string, double> seconds;
-};
 
 struct BenchDetectOptions {
   bool json = false;
@@ -181,6 +172,7 @@ void add_bench_commands(CLI::App& app, Action& action) {
   detect->add_option("--min-time", o->min_time_s, "least seconds per repetition");
   detect->callback([&action, o] { action = [o] { return run(*o); }; });
   add_bench_db_command(*bench, action);
+  add_bench_plan_command(*bench, action);
 }
 
 }  // namespace sar::tools

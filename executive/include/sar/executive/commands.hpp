@@ -17,4 +17,7 @@ void add_geo_commands(CLI::App& app, Action& action);
 /// `sar db ...`: export, merge, import-regions.
 void add_db_commands(CLI::App& app, Action& action);
 
+/// `sar plan ...`: scan, delivery.
+void add_plan_commands(CLI::App& app, Action& action);
+
 }  // namespace sar::executive

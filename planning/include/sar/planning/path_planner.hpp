@@ -25,7 +25,7 @@ enum class PathAlgorithm {
 struct PathPlannerConfig {
   PathAlgorithm algorithm = PathAlgorithm::PrmStar;
   double clearance_m = 0.0;             ///< no-fly polygons grown by this much before planning
-  unsigned roadmap_milestones = 1500;   ///< PRM*: samples in the roadmap before the first query
+  unsigned roadmap_milestones = 1000;   ///< PRM*: uniform samples added to the corner milestones
   unsigned roadmap_growth_rounds = 2;   ///< PRM*: extra rounds of that many when a query finds no path
   double single_query_time_s = 0.05;    ///< RRT* / BIT*: planning time per query
   unsigned simplify_rounds = 8;         ///< rounds of OMPL's vertex reduction + shortcutting

@@ -1,0 +1,228 @@
+// `sar plan scan | delivery`: the planners on operator files, writing QGroundControl plans and
+// route GeoJSON/KML, printing the metrics.
+#include <sar/db/database.hpp>
+#include <sar/executive/commands.hpp>
+#include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
+#include <sar/planning/plan_files.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace bg = boost::geometry;
+
+namespace sar::executive {
+namespace {
+
+struct PathOptions {
+  std::string planner = "prm_star";
+  double clearance_m = 0.0;
+  unsigned seed = 1;
+
+  planning::PathPlannerConfig config() const {
+    planning::PathPlannerConfig c;
+    c.algorithm = planning::path_algorithm_from_string(planner);
+    if (!(clearance_m >= 0.0)) throw InputError("--clearance-m must be at least 0");
+    c.clearance_m = clearance_m;
+    c.seed = seed;
+    return c;
+  }
+  void add(CLI::App* cmd) {
+    cmd->add_option("--planner", planner, "OMPL planner for blocked legs: prm_star, rrt_star, bit_star");
+    cmd->add_option("--clearance-m", clearance_m, "extra distance kept from no-fly zones, metres");
+    cmd->add_option("--seed", seed, "planner seed (PRM* plans repeat exactly for one seed)");
+  }
+};
+
+geo::MultiPolygon read_polygons(const std::string& file, const geo::LocalFrame& frame) {
+  geo::MultiPolygon all;
+  for (const auto& f : geo::read_polygon_features(file, frame)) {
+    geo::MultiPolygon merged;
+    bg::union_(all, f.shape, merged);
+    all = std::move(merged);
+  }
+  return all;
+}
+
+struct ScanOptions {
+  std::string area, nofly, vehicles, camera, out;
+  double overlap = 0.1, min_observation_s = 5.0, margin = 0.2, tilt_deg = -90.0, pan_deg = 0.0;
+  bool json = false, shortest_sweeps = false;
+  PathOptions paths;
+};
+
+int run_scan(const ScanOptions& o) {
+  const std::vector<planning::VehicleSpec> vehicles = planning::read_vehicles(o.vehicles);
+  const geo::LocalFrame frame(vehicles.front().home);  // ground height: the first home's
+  planning::ScanProblem problem(frame, geo::Camera::load_yaml(o.camera));
+  problem.area = read_polygons(o.area, frame);
+  if (!o.nofly.empty()) problem.no_fly = read_polygons(o.nofly, frame);
+  problem.vehicles = vehicles;
+  problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
+  planning::ScanConfig config;
+  if (!(o.overlap >= 0 && o.overlap <= 0.9)) throw InputError("--overlap must be in [0, 0.9]");
+  if (!(o.min_observation_s > 0 && o.min_observation_s <= 600)) throw InputError("--min-observation-s must be in (0, 600]");
+  if (!(o.margin >= 0 && o.margin <= 5)) throw InputError("--margin must be in [0, 5]");
+  config.side_overlap = o.overlap;
+  config.min_observation_s = o.min_observation_s;
+  config.observation_margin = o.margin;
+  config.shortest_sweeps = o.shortest_sweeps;
+  config.paths = o.paths.config();
+  planning::ScanPlan plan = planning::plan_scan(problem, config);
+  planning::evaluate_coverage(plan, problem, config);
+  planning::write_scan_files(o.out, plan, problem);
+  const nlohmann::json metrics = planning::to_json(plan);
+  if (o.json) {
+    std::cout << metrics.dump(2) << "\n";
+    return 0;
+  }
+  const auto& m = plan.metrics;
+  std::printf("scan plan: %zu vehicles, sweep direction %.1f deg, planned in %.1f ms\n", plan.vehicles.size(),
+              plan.sweep_direction_deg, m.plan_ms);
+  std::printf("  coverage %.2f %%, least observation %.1f s (needed %.1f s)\n", 100 * m.coverage,
+              m.min_observation_s, config.min_observation_s);
+  std::printf("  sweep %.0f m for a lower bound of %.0f m (ratio %.3f), route %.0f m, longest flight %.0f s\n",
+              m.sweep_length_m, m.lower_bound_m, m.sweep_ratio, m.route_length_m, m.max_flight_time_s);
+  for (const auto& v : plan.vehicles)
+    std::printf("  %-8s %2d lines in %d cells, %.1f m/s, route %.0f m, flight %.0f s -> %s\n", v.vehicle_id.c_str(),
+                v.lines, v.cells, v.sweep.scan_speed_mps, v.route.length_m(), v.flight_time_s,
+                (std::filesystem::path(o.out) / ("scan-" + v.vehicle_id + ".plan")).c_str());
+  return 0;
+}
+
+struct DeliveryOptions {
+  std::string map, nofly, vehicles, out;
+  std::vector<double> base;
+  bool json = false;
+  PathOptions paths;
+};
+
+std::vector<planning::DeliveryBody> bodies_from_map(const std::string& file, const geo::LocalFrame& frame) {
+  const db::Database map = db::Database::open_existing(file, {.read_only = true});
+  std::vector<planning::DeliveryBody> out;
+  for (const auto& l : map.locations("confirmed")) {
+    const Eigen::Vector3d ned = frame.to_ned({l.lat_deg, l.lon_deg, frame.origin().alt_m});
+    const db::ErrorEllipse e = l.error_ellipse_95();
+    out.push_back({"location" + std::to_string(l.id), {ned.y(), ned.x()}, l.p_body(), e.semi_major_m, e.semi_minor_m});
+  }
+  return out;
+}
+
+// Point features (our bodies.geojson, or any): properties p_body, id, status (only "confirmed"
+// bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m.
+std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file, const geo::LocalFrame& frame) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(geo::read_text_file(file));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file + ": not JSON (" + e.what() + ")");
+  }
+  if (!doc.is_object() || !doc.contains("features") || !doc["features"].is_array())
+    throw InputError(file + ": expected a GeoJSON FeatureCollection");
+  std::vector<planning::DeliveryBody> out;
+  const auto& features = doc["features"];
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    const std::string at = file + ": feature " + std::to_string(i);
+    const auto& f = features[i];
+    if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object()) throw InputError(at + ": no geometry");
+    if (f["geometry"].value("type", "") != "Point") continue;  // e.g. error ellipses
+    const auto props = f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+    if (props.contains("status") && props["status"] != "confirmed") continue;
+    const auto& c = f["geometry"]["coordinates"];
+    if (!c.is_array() || c.size() < 2 || !c[0].is_number() || !c[1].is_number())
+      throw InputError(at + ": coordinates are not [lon, lat]");
+    const geo::Geodetic g{c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m};
+    geo::validate_geodetic(g, at + " coordinates");
+    planning::DeliveryBody b;
+    b.id = props.contains("id") ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
+                                : "body" + std::to_string(out.size() + 1);
+    if (props.contains("p_body")) {
+      if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 || props["p_body"].get<double>() > 1)
+        throw InputError(at + ": properties.p_body must be a number in [0, 1]");
+      b.p_body = props["p_body"].get<double>();
+    }
+    b.ellipse_major_m = props.value("ellipse95_semi_major_m", 0.0);
+    b.ellipse_minor_m = props.value("ellipse95_semi_minor_m", 0.0);
+    const Eigen::Vector3d ned = frame.to_ned(g);
+    b.position = {ned.y(), ned.x()};
+    out.push_back(b);
+  }
+  return out;
+}
+
+int run_delivery(const DeliveryOptions& o) {
+  if (o.base.size() != 2 && o.base.size() != 3) throw InputError("--base: expected LAT,LON or LAT,LON,ALT");
+  const geo::Geodetic base{o.base[0], o.base[1], o.base.size() == 3 ? o.base[2] : 0.0};
+  geo::validate_geodetic(base, "--base");
+  planning::DeliveryProblem problem;
+  problem.frame = geo::LocalFrame(base);
+  problem.base = {0.0, 0.0};
+  problem.vehicles = planning::read_vehicles(o.vehicles);
+  const std::filesystem::path map(o.map);
+  problem.bodies = map.extension() == ".geojson" || map.extension() == ".json" ? bodies_from_geojson(o.map, problem.frame)
+                                                                               : bodies_from_map(o.map, problem.frame);
+  if (!o.nofly.empty()) problem.no_fly = read_polygons(o.nofly, problem.frame);
+  planning::DeliveryConfig config;
+  config.paths = o.paths.config();
+  const planning::DeliveryPlan plan = planning::plan_delivery(problem, config);
+  planning::write_delivery_files(o.out, plan, problem);
+  if (o.json) {
+    std::cout << planning::to_json(plan, problem).dump(2) << "\n";
+    return 0;
+  }
+  const auto& m = plan.metrics;
+  std::printf("delivery plan: %d of %zu bodies served, all within %.0f s, %.0f m flown, planned in %.1f ms "
+              "(%d legs, %d around no-fly zones)\n",
+              m.served, problem.bodies.size(), m.makespan_s, m.total_length_m, m.plan_ms, m.legs, m.ompl_legs);
+  for (const auto& v : plan.vehicles) {
+    std::printf("  %-8s %zu trips, done at %.0f s\n", v.vehicle_id.c_str(), v.trips.size(), v.finish_s);
+    for (std::size_t t = 0; t < v.trips.size(); ++t) {
+      std::printf("    trip %zu:", t + 1);
+      for (std::size_t k = 0; k < v.trips[t].bodies.size(); ++k)
+        std::printf(" %s (p %.2f, %.0f s)", problem.bodies[v.trips[t].bodies[k]].id.c_str(),
+                    problem.bodies[v.trips[t].bodies[k]].p_body, v.trips[t].served_s[k]);
+      std::printf("\n");
+    }
+  }
+  for (const auto& u : plan.unreachable)
+    std::printf("  UNREACHABLE %s: %s\n", problem.bodies[u.body].id.c_str(), u.reason.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_plan_commands(CLI::App& app, Action& action) {
+  CLI::App* plan = app.add_subcommand("plan", "Scan patterns before take-off, supply deliveries after");
+  plan->require_subcommand(1);
+
+  auto s = std::make_shared<ScanOptions>();
+  CLI::App* scan = plan->add_subcommand("scan", "Coverage routes for the search area, one per vehicle");
+  scan->add_option("--area", s->area, "search area: GeoJSON Polygon/MultiPolygon (holes allowed)")->required();
+  scan->add_option("--nofly", s->nofly, "no-fly zones: GeoJSON Polygon/MultiPolygon");
+  scan->add_option("--vehicles", s->vehicles, "vehicles.json (docs/planning.md)")->required();
+  scan->add_option("--camera", s->camera, "camera calibration, OpenCV YAML")->required();
+  scan->add_option("--out", s->out, "output folder")->required();
+  scan->add_option("--overlap", s->overlap, "side overlap fraction");
+  scan->add_option("--min-observation-s", s->min_observation_s, "saliency map's minimum observation time");
+  scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
+  scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)");
+  scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)");
+  scan->add_flag("--shortest-sweeps", s->shortest_sweeps, "per cell the shortest sweep length, not the fastest");
+  scan->add_flag("--json", s->json, "print the metrics as JSON");
+  s->paths.add(scan);
+  scan->callback([&action, s] { action = [s] { return run_scan(*s); }; });
+
+  auto d = std::make_shared<DeliveryOptions>();
+  CLI::App* del = plan->add_subcommand("delivery", "Supply trips to the confirmed bodies");
+  del->add_option("--map", d->map, "merged map (.sqlite) or bodies (.geojson)")->required();
+  del->add_option("--base", d->base, "LAT,LON[,ALT] of the base")->delimiter(',')->required();
+  del->add_option("--nofly", d->nofly, "no-fly zones: GeoJSON Polygon/MultiPolygon");
+  del->add_option("--vehicles", d->vehicles, "vehicles.json (docs/planning.md)")->required();
+  del->add_option("--out", d->out, "output folder")->required();
+  del->add_flag("--json", d->json, "print the plan as JSON");
+  d->paths.add(del);
+  del->callback([&action, d] { action = [d] { return run_delivery(*d); }; });
+}
+
+}  // namespace sar::executive
