@@ -47,7 +47,7 @@ Polygon parse_polygon(const nlohmann::json& rings, const LocalFrame& frame, cons
   for (std::size_t r = 1; r < rings.size(); ++r)
     holes.push_back(parse_ring(rings[r], frame, where + " ring " + std::to_string(r)));
   Polygon polygon = make_polygon(outer, holes, where);
-  if (area_m2(polygon) <= 0.0) throw InputError(where + ": polygon has zero area");
+  if (area_m2(polygon) < 1.0) throw InputError(where + ": polygon has (almost) zero area (under 1 m2)");
   return polygon;
 }
 

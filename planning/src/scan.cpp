@@ -109,6 +109,7 @@ SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu, con
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
+constexpr double kEdgeGap_m = 0.05;  // line ends stay this far off no-fly edges
 
 struct Line {  // in a rotated frame: a track at height v from u0 to u1 (before extension)
   double v_center, u0, u1;
@@ -418,15 +419,34 @@ void append_path(Route& route, PathPlanner& planner, const geo::PointEN& to, dou
   route.append(path.points, speed, kind);
 }
 
+// Moves a line end that touches a no-fly zone (a line meeting a zone's edge head-on ends on it,
+// and a change of frame can put it a rounding error inside) a few centimetres back along the line.
+geo::PointEN nudge_off(geo::PointEN p, const geo::PointEN& toward, const PathPlanner& planner) {
+  const double length = bg::distance(p, toward);
+  if (length < 1e-9) return p;
+  const double dx = (toward.x() - p.x()) / length, dy = (toward.y() - p.y()) / length;
+  for (int i = 0; i < 20 && (!planner.is_free(p) || bg::distance(p, planner.obstacles()) < kEdgeGap_m); ++i)
+    p = {p.x() + kEdgeGap_m * dx, p.y() + kEdgeGap_m * dy};
+  return p;
+}
+
 // The part of a sweep line outside the no-fly zones that contains its middle (a line may only
-// have been extended into one).
-std::vector<geo::PointEN> clip_line(const geo::PointEN& a, const geo::PointEN& b, const PathPlanner& planner) {
+// have been extended into one), its ends kept off the zones' edges.
+std::vector<geo::PointEN> clip_line(geo::PointEN a, geo::PointEN b, const PathPlanner& planner) {
+  if (!planner.obstacles().empty()) {
+    a = nudge_off(a, b, planner);
+    b = nudge_off(b, a, planner);
+  }
   if (planner.segment_free(a, b)) return {a, b};
   bg::model::multi_linestring<bg::model::linestring<geo::PointEN>> pieces;
   bg::difference(bg::model::linestring<geo::PointEN>{a, b}, planner.obstacles(), pieces);
   const geo::PointEN mid{(a.x() + b.x()) / 2, (a.y() + b.y()) / 2};
   for (const auto& piece : pieces)
-    if (piece.size() >= 2 && bg::distance(mid, piece) < 1e-6) return {piece.front(), piece.back()};
+    if (piece.size() >= 2 && bg::distance(mid, piece) < 1e-6) {
+      const geo::PointEN s = nudge_off(piece.front(), piece.back(), planner);
+      const geo::PointEN e = nudge_off(piece.back(), piece.front(), planner);
+      if (planner.segment_free(s, e)) return {s, e};
+    }
   return {};
 }
 

@@ -1,5 +1,6 @@
 // The `sar` binary as users run it: exit codes, messages naming what is wrong, files written.
 #include <sar/db/database.hpp>
+#include <sar/tools/plan_scenarios.hpp>
 
 #include "test_data.hpp"
 
@@ -7,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <fstream>
 #include <sys/wait.h>
 
 namespace {
@@ -99,3 +101,87 @@ TEST(DbImportRegions, BadFileImportsNothingAndNamesTheFeature) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// sar plan
+
+namespace {
+
+struct PlanInputs {
+  std::filesystem::path dir, area, nofly, vehicles, bodies;
+};
+
+PlanInputs write_plan_inputs(const std::string& name) {
+  PlanInputs in;
+  in.dir = sar::test::scratch_dir(name);
+  const auto scan = sar::tools::complex_scan_problem();
+  in.area = in.dir / "area.geojson";
+  in.nofly = in.dir / "nofly.geojson";
+  in.vehicles = in.dir / "vehicles.json";
+  std::ofstream(in.area) << sar::tools::polygons_geojson(scan.area, scan.frame).dump();
+  std::ofstream(in.nofly) << sar::tools::polygons_geojson(scan.no_fly, scan.frame).dump();
+  std::ofstream(in.vehicles) << sar::tools::vehicles_json(scan.vehicles).dump();
+  const auto delivery = sar::tools::delivery_problem();
+  nlohmann::json features = nlohmann::json::array();
+  for (const auto& b : delivery.bodies) {
+    const auto g = scan.frame.to_geodetic({b.position.y(), b.position.x(), 0.0});
+    features.push_back({{"type", "Feature"},
+                        {"properties", {{"id", b.id}, {"p_body", b.p_body}, {"status", "confirmed"}}},
+                        {"geometry", {{"type", "Point"}, {"coordinates", {g.lon_deg, g.lat_deg}}}}});
+  }
+  in.bodies = in.dir / "bodies.geojson";
+  std::ofstream(in.bodies) << nlohmann::json{{"type", "FeatureCollection"}, {"features", features}}.dump();
+  std::ofstream(in.dir / "delivery-nofly.geojson") << sar::tools::polygons_geojson(delivery.no_fly, scan.frame).dump();
+  return in;
+}
+
+const std::string kPalCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/pal-50deg.yaml";
+
+}  // namespace
+
+TEST(PlanScan, WritesPlansAndPrintsMetrics) {
+  const PlanInputs in = write_plan_inputs("cli_plan_scan");
+  const auto out = in.dir / "out";
+  const CommandResult r = sar_run("plan scan --area " + in.area.string() + " --nofly " + in.nofly.string() +
+                                  " --vehicles " + in.vehicles.string() + " --camera " + kPalCamera + " --out " +
+                                  out.string() + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["coverage"].get<double>(), 1.0);
+  EXPECT_GE(j["min_observation_s"].get<double>(), 5.0);
+  EXPECT_EQ(j["vehicles"].size(), 3u);
+  for (const char* id : {"uav1", "uav2", "uav3"}) {
+    const auto plan = nlohmann::json::parse(sar::test::read_text(out / (std::string("scan-") + id + ".plan")));
+    EXPECT_EQ(plan["fileType"], "Plan");
+  }
+  EXPECT_TRUE(std::filesystem::exists(out / "scan-routes.kml"));
+}
+
+TEST(PlanScan, BadVehicleFileNamesTheKeyAndExitsWithTwo) {
+  const PlanInputs in = write_plan_inputs("cli_plan_scan_bad");
+  std::ofstream(in.vehicles) << R"({"vehicles":[{"id":"uav1","home":{"lat":55.69,"lon":13.44,"alt_m":60},"altitude_m":-5}]})";
+  const CommandResult r = sar_run("plan scan --area " + in.area.string() + " --vehicles " + in.vehicles.string() +
+                                  " --camera " + kPalCamera + " --out " + (in.dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("vehicles[0].altitude_m"), std::string::npos) << r.output;
+}
+
+TEST(PlanDelivery, FromBodiesGeoJson) {
+  const PlanInputs in = write_plan_inputs("cli_plan_delivery");
+  const auto delivery = sar::tools::delivery_problem();
+  const auto frame = sar::tools::complex_scan_problem().frame;
+  const auto base = frame.to_geodetic({delivery.base.y(), delivery.base.x(), 0.0});
+  std::ofstream(in.vehicles) << sar::tools::vehicles_json(delivery.vehicles).dump();
+  const auto out = in.dir / "out";
+  char base_arg[64];
+  std::snprintf(base_arg, sizeof base_arg, "%.9f,%.9f", base.lat_deg, base.lon_deg);
+  const CommandResult r = sar_run("plan delivery --map " + in.bodies.string() + " --base " + base_arg + " --nofly " +
+                                  (in.dir / "delivery-nofly.geojson").string() + " --vehicles " + in.vehicles.string() +
+                                  " --out " + out.string() + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["served"], 11);
+  EXPECT_TRUE(j["unreachable"].empty());
+  EXPECT_TRUE(std::filesystem::exists(out / "delivery-uav1.plan"));
+  EXPECT_TRUE(std::filesystem::exists(out / "delivery-routes.geojson"));
+}

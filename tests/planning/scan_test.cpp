@@ -1,10 +1,12 @@
 // Scan planner: coverage by rasterisation on convex, concave, holed and multi-vehicle areas; the
-// minimum observation time everywhere; degenerate input.
+// minimum observation time everywhere; no leg in a no-fly zone; seeded repeats; degenerate input.
 #include <gtest/gtest.h>
 
 #include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
 #include <sar/tools/plan_scenarios.hpp>
-#include <iostream>
+
+#include "../../planning/src/decomposition.hpp"
 
 namespace bg = boost::geometry;
 using namespace sar;
@@ -17,43 +19,190 @@ planning::ScanPlan planned(const planning::ScanProblem& problem, const planning:
   return plan;
 }
 
+geo::Polygon polygon(const std::vector<std::pair<double, double>>& en,
+                     const std::vector<std::vector<std::pair<double, double>>>& holes = {}) {
+  geo::RingNE outer;
+  for (const auto& [e, n] : en) outer.emplace_back(n, e);
+  std::vector<geo::RingNE> inner;
+  for (const auto& h : holes) {
+    inner.emplace_back();
+    for (const auto& [e, n] : h) inner.back().emplace_back(n, e);
+  }
+  return geo::make_polygon(outer, inner);
+}
+
+planning::ScanProblem single_vehicle(const geo::Polygon& area) {
+  planning::ScanProblem p = tools::paper_scan_problem();
+  p.area = {area};
+  p.vehicles.resize(1);
+  return p;
+}
+
+int segments_in_no_fly(const planning::ScanPlan& plan, const geo::MultiPolygon& no_fly) {
+  int bad = 0;
+  for (const auto& v : plan.vehicles)
+    for (std::size_t i = 0; i + 1 < v.route.points.size(); ++i) {
+      const bg::model::linestring<geo::PointEN> s{v.route.points[i], v.route.points[i + 1]};
+      for (const auto& p : no_fly) bad += bg::relate(s, p, bg::de9im::mask("T********"));
+    }
+  return bad;
+}
+
+void expect_full_coverage(const planning::ScanPlan& plan, double min_observation_s = 5.0) {
+  EXPECT_EQ(plan.metrics.coverage, 1.0);
+  EXPECT_GE(plan.metrics.min_observation_s, min_observation_s);
+}
+
 }  // namespace
 
-TEST(ScanPlanner, PaperAreaTwoVehicles) {
+TEST(ScanPlanner, PaperAreaTwoVehiclesCoveredAndBalanced) {
   const auto problem = tools::paper_scan_problem();
   const auto plan = planned(problem);
-  const auto& m = plan.metrics;
-  std::printf("paper: coverage %.4f min obs %.2f s ratio %.3f sweep %.0f lb %.0f route %.0f flight %.0f s ms %.1f\n",
-              m.coverage, m.min_observation_s, m.sweep_ratio, m.sweep_length_m, m.lower_bound_m, m.route_length_m,
-              m.max_flight_time_s, m.plan_ms);
-  for (const auto& v : plan.vehicles)
-    std::printf("  %s lines %d cells %d speed %.2f spacing %.1f flight %.0f\n", v.vehicle_id.c_str(), v.lines, v.cells,
-                v.sweep.scan_speed_mps, v.sweep.line_spacing_m, v.flight_time_s);
-  EXPECT_EQ(m.coverage, 1.0);
-  EXPECT_GE(m.min_observation_s, 5.0);
-  EXPECT_LE(m.sweep_ratio, 1.15);
+  expect_full_coverage(plan);
+  // Time-first sweep directions: 4 lines of 185 m per vehicle (ratio 1.152) fly 10 % faster
+  // than 5 lines of 145 m (ratio 1.128, the next test).
+  EXPECT_LE(plan.metrics.sweep_ratio, 1.16);
+  ASSERT_EQ(plan.vehicles.size(), 2u);
+  const double t0 = plan.vehicles[0].flight_time_s, t1 = plan.vehicles[1].flight_time_s;
+  EXPECT_LE(std::max(t0, t1) / std::min(t0, t1), 1.05);
+  for (std::size_t v = 0; v < 2; ++v) {
+    const auto& route = plan.vehicles[v].route;
+    const Eigen::Vector3d home = problem.frame.to_ned(problem.vehicles[v].home);
+    EXPECT_NEAR(route.points.front().x(), home.y(), 1e-6);
+    EXPECT_NEAR(route.points.back().y(), home.x(), 1e-6);
+    EXPECT_LT(plan.vehicles[v].scan_start, plan.vehicles[v].scan_end);
+  }
+  // The footprint of the PAL camera at 50 m: 46.6 m across, 35.0 m along.
+  const auto& s = plan.vehicles[0].sweep;
+  EXPECT_NEAR(s.usable_width_m, 2 * 50 * std::tan(25 * M_PI / 180), 1.5);
+  EXPECT_NEAR(s.along_max_m - s.along_min_m, 2 * 50 * std::tan(25 * M_PI / 180) * 0.75, 1.0);
+  // Lines end on the edge, so the speed lets the edge stay in view for the observation time.
+  EXPECT_NEAR(s.scan_speed_mps, s.along_max_m / (5.0 * 1.2), 1e-9);
+}
+
+TEST(ScanPlanner, ShortestSweepsMeetTheSweepRatio) {
+  planning::ScanConfig config;
+  config.shortest_sweeps = true;
+  const auto plan = planned(tools::paper_scan_problem(), config);
+  expect_full_coverage(plan);
+  EXPECT_LE(plan.metrics.sweep_ratio, 1.15);
+}
+
+TEST(ScanPlanner, ConvexRotatedArea) {
+  const auto plan = planned(single_vehicle(polygon({{0, 0}, {200, 120}, {140, 260}, {-60, 140}})));
+  expect_full_coverage(plan);
+  EXPECT_LE(plan.metrics.sweep_ratio, 1.35);
+}
+
+TEST(ScanPlanner, ConcaveArea) {
+  const auto plan = planned(single_vehicle(polygon({{0, 0}, {300, 0}, {300, 80}, {90, 80}, {90, 250}, {0, 250}})));
+  expect_full_coverage(plan);
+  EXPECT_GE(plan.vehicles[0].cells, 1);
+}
+
+TEST(ScanPlanner, AreaWithHoles) {
+  const auto plan = planned(single_vehicle(polygon({{0, 0}, {400, 0}, {400, 300}, {0, 300}},
+                                                   {{{60, 60}, {140, 60}, {140, 120}, {60, 120}},
+                                                    {{250, 150}, {330, 150}, {290, 240}}})));
+  expect_full_coverage(plan);
+  EXPECT_GE(plan.vehicles[0].cells, 3);  // the holes split the area
 }
 
 TEST(ScanPlanner, ConcaveHolesNoFlyThreeVehicles) {
   const auto problem = tools::complex_scan_problem();
   const auto plan = planned(problem);
-  const auto& m = plan.metrics;
-  std::printf("complex: coverage %.4f min obs %.2f s ratio %.3f sweep %.0f lb %.0f route %.0f flight %.0f s ms %.1f\n",
-              m.coverage, m.min_observation_s, m.sweep_ratio, m.sweep_length_m, m.lower_bound_m, m.route_length_m,
-              m.max_flight_time_s, m.plan_ms);
-  for (const auto& v : plan.vehicles)
-    std::printf("  %s lines %d cells %d speed %.2f flight %.0f\n", v.vehicle_id.c_str(), v.lines, v.cells,
-                v.sweep.scan_speed_mps, v.flight_time_s);
-  EXPECT_EQ(m.coverage, 1.0);
-  EXPECT_GE(m.min_observation_s, 5.0);
-}
-TEST(ScanPlannerDebug, Dump) {
-  const auto problem = tools::complex_scan_problem();
-  const auto plan = planning::plan_scan(problem);
-  std::printf("dir %.1f\n", plan.sweep_direction_deg);
+  expect_full_coverage(plan);
+  EXPECT_EQ(segments_in_no_fly(plan, problem.no_fly), 0);
+  double lo = 1e300, hi = 0;
   for (const auto& v : plan.vehicles) {
-    std::cout << v.vehicle_id << " " << bg::wkt(v.assigned) << "\n";
-    bg::model::linestring<geo::PointEN> ls(v.route.points.begin(), v.route.points.end());
-    if (v.vehicle_id == "uav2") std::cout << bg::wkt(ls) << "\n";
+    lo = std::min(lo, v.flight_time_s);
+    hi = std::max(hi, v.flight_time_s);
+  }
+  EXPECT_LE(hi / lo, 1.15) << "scan time split among vehicles";
+  // A no-fly zone lies between uav2's home and the area: its transit goes around.
+  EXPECT_GT(plan.vehicles[1].route.length_m(planning::SegmentKind::Transit), 0.0);
+}
+
+TEST(ScanPlanner, LongerObservationTimeAndForwardLookingCamera) {
+  planning::ScanProblem problem = tools::paper_scan_problem();
+  problem.ptu = {0.0, geo::deg_to_rad(-60.0)};  // looking ahead: lines must start before the edge
+  planning::ScanConfig config;
+  config.min_observation_s = 8.0;
+  const auto plan = planned(problem, config);
+  expect_full_coverage(plan, 8.0);
+  EXPECT_GT(plan.vehicles[0].sweep.extend_start_m, 0.0);
+}
+
+TEST(ScanPlanner, SeededPlansRepeatExactly) {
+  const auto problem = tools::complex_scan_problem();
+  const auto a = planning::plan_scan(problem), b = planning::plan_scan(problem);
+  ASSERT_EQ(a.vehicles.size(), b.vehicles.size());
+  for (std::size_t v = 0; v < a.vehicles.size(); ++v) {
+    ASSERT_EQ(a.vehicles[v].route.points.size(), b.vehicles[v].route.points.size());
+    for (std::size_t i = 0; i < a.vehicles[v].route.points.size(); ++i) {
+      EXPECT_EQ(a.vehicles[v].route.points[i].x(), b.vehicles[v].route.points[i].x());
+      EXPECT_EQ(a.vehicles[v].route.points[i].y(), b.vehicles[v].route.points[i].y());
+    }
+  }
+}
+
+TEST(ScanPlanner, AreaEntirelyInsideNoFlyIsAnError) {
+  planning::ScanProblem problem = tools::paper_scan_problem();
+  problem.no_fly = {polygon({{-10, -10}, {300, -10}, {300, 200}, {-10, 200}})};
+  try {
+    (void)planning::plan_scan(problem);
+    FAIL() << "expected an error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("nothing left to search"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ScanPlanner, HomeInsideNoFlyIsAnError) {
+  planning::ScanProblem problem = tools::paper_scan_problem();
+  problem.no_fly = {polygon({{20, -50}, {60, -50}, {60, -10}, {20, -10}})};  // around uav1's home
+  try {
+    (void)planning::plan_scan(problem);
+    FAIL() << "expected an error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("uav1: home lies inside a no-fly zone"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ScanPlanner, CameraAboveTheHorizonIsAnError) {
+  planning::ScanProblem problem = tools::paper_scan_problem();
+  problem.ptu = {0.0, 0.0};  // looking at the horizon
+  EXPECT_THROW((void)planning::plan_scan(problem), InputError);
+}
+
+TEST(ScanPlanner, DegenerateAreaFilesAreRejectedWithTheFeature) {
+  const geo::LocalFrame frame({55.7, 13.4, 0.0});
+  const std::string zero_area =
+      R"({"type":"Polygon","coordinates":[[[13.4,55.7],[13.401,55.7],[13.402,55.7],[13.4,55.7]]]})";
+  const std::string bow_tie =
+      R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},"geometry":{"type":"Polygon",)"
+      R"("coordinates":[[[13.4,55.7],[13.401,55.701],[13.401,55.7],[13.4,55.701],[13.4,55.7]]]}}]})";
+  for (const std::string& text : {zero_area, bow_tie}) {
+    try {
+      (void)geo::parse_polygon_features(text, "area.geojson", frame);
+      FAIL() << "expected an error for " << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("area.geojson: feature 0"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Decomposition, CellsAreMonotoneAndTileTheRegion) {
+  const auto problem = tools::complex_scan_problem();
+  geo::MultiPolygon free_area;
+  bg::difference(problem.area, problem.no_fly, free_area);
+  for (double angle : {0.0, 0.3, M_PI / 2}) {
+    const auto rotated = planning::detail::rotate(free_area, angle);
+    const auto cells = planning::detail::boustrophedon_cells(rotated);
+    double sum = 0.0;
+    for (const auto& c : cells) {
+      EXPECT_TRUE(planning::detail::is_horizontally_monotone(c)) << bg::wkt(c);
+      sum += bg::area(c);
+    }
+    EXPECT_NEAR(sum, bg::area(free_area), 1e-3 * bg::area(free_area));
   }
 }
