@@ -27,7 +27,10 @@
 --                     m2_nn/m2_ne/m2_ee (Welford sums of squared deviations, m^2: the position
 --                     covariance is m2 / (n_obs - 1)). Invariants: n_obs >= 1, 0 <= t_body_s <=
 --                     t_frame_s, first_seen_s <= last_seen_s.
---   locations_rtree   R*Tree of location points (min = max) in local metres (id = location id).
+--   locations_rtree   R*Tree of location boxes in local metres (id = location id). Invariant:
+--                     the location's mean (north_m, east_m) lies inside its box; the box is
+--                     written 0.5 m around the mean and rewritten only when the mean leaves it
+--                     (older files hold points, min = max, which keep the invariant).
 --   observations      geolocated candidates as seen: location_id, frame_id, t_s, north_m,
 --                     east_m, body (1 when the colour classifier said body). Bounded retention:
 --                     at most map_settings.observations_per_location + 31 rows per location

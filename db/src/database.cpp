@@ -112,9 +112,10 @@ struct Database::Statements {
   explicit Statements(sqlite3* db)
       : in_box(db,
                "SELECT l.id, l.north_m, l.east_m, l.lat_deg, l.lon_deg, l.n_obs, l.t_frame_s, l.t_body_s, "
-               "l.first_seen_s, l.last_seen_s, l.status, l.m2_nn, l.m2_ne, l.m2_ee FROM locations_rtree r "
-               "JOIN locations l ON l.id = r.id WHERE r.min_north_m <= ? AND r.max_north_m >= ? AND "
-               "r.min_east_m <= ? AND r.max_east_m >= ?"),
+               "l.first_seen_s, l.last_seen_s, l.status, l.m2_nn, l.m2_ne, l.m2_ee, r.min_north_m, r.max_north_m, "
+               "r.min_east_m, r.max_east_m FROM locations_rtree r JOIN locations l ON l.id = r.id WHERE "
+               "r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND r.min_east_m <= ?3 AND r.max_east_m >= ?4 AND "
+               "l.north_m <= ?1 AND l.north_m >= ?2 AND l.east_m <= ?3 AND l.east_m >= ?4"),
         add_time(db,
                  "UPDATE locations SET t_frame_s = t_frame_s + ?1, status = CASE WHEN t_frame_s + ?1 <= ?2 THEN "
                  "'candidate' WHEN t_body_s / (t_frame_s + ?1) > ?3 THEN 'confirmed' ELSE 'rejected' END WHERE id = ?4"),
@@ -127,8 +128,8 @@ struct Database::Statements {
                         "t_frame_s = ?, t_body_s = ?, first_seen_s = ?, last_seen_s = ?, status = ?, m2_nn = ?, "
                         "m2_ne = ?, m2_ee = ? WHERE id = ?"),
         update_location_rtree(db,
-                              "UPDATE locations_rtree SET min_north_m = ?2, max_north_m = ?2, min_east_m = ?3, "
-                              "max_east_m = ?3 WHERE id = ?1"),
+                              "UPDATE locations_rtree SET min_north_m = ?2, max_north_m = ?3, min_east_m = ?4, "
+                              "max_east_m = ?5 WHERE id = ?1"),
         insert_observation(db,
                            "INSERT INTO observations (location_id, frame_id, t_s, north_m, east_m, body) VALUES "
                            "(?, ?, ?, ?, ?, ?)"),
@@ -163,6 +164,7 @@ Location read_location(const Statement& s) {
   l.m2_nn = s.d(11);
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);
+  if (s.columns() > 14) l.index_box = Location::IndexBox{s.d(14), s.d(15), s.d(16), s.d(17)};
   return l;
 }
 
@@ -318,6 +320,20 @@ void Database::create_at_version(const std::filesystem::path& file, const geo::G
     throw;
   }
   sqlite3_close(h);
+}
+
+Database::CacheCounters Database::cache_counters() const {
+  CacheCounters c;
+  int cur = 0, hi = 0;
+  sqlite3_db_status(db_, SQLITE_DBSTATUS_CACHE_HIT, &cur, &hi, 0);
+  c.hits = cur;
+  sqlite3_db_status(db_, SQLITE_DBSTATUS_CACHE_MISS, &cur, &hi, 0);
+  c.misses = cur;
+  sqlite3_db_status(db_, SQLITE_DBSTATUS_CACHE_WRITE, &cur, &hi, 0);
+  c.writes = cur;
+  sqlite3_db_status(db_, SQLITE_DBSTATUS_CACHE_SPILL, &cur, &hi, 0);
+  c.spills = cur;
+  return c;
 }
 
 void Database::checkpoint() {
@@ -505,11 +521,22 @@ void bind_location_columns(Statement& s, const Location& l, const geo::Geodetic&
 
 }  // namespace
 
+namespace {
+
+Location::IndexBox index_box_around(const Location& l) {
+  return {l.north_m - Location::kIndexSlack_m, l.north_m + Location::kIndexSlack_m, l.east_m - Location::kIndexSlack_m,
+          l.east_m + Location::kIndexSlack_m};
+}
+
+}  // namespace
+
 std::int64_t Database::insert_location(Location l) {
   bind_location_columns(stmts_->insert_location.reset(), l, frame_->to_geodetic({l.north_m, l.east_m, 0.0}));
   stmts_->insert_location.run();
   const std::int64_t id = sqlite3_last_insert_rowid(db_);
-  stmts_->insert_location_rtree.reset().bind(id).bind(l.north_m).bind(l.north_m).bind(l.east_m).bind(l.east_m);
+  const Location::IndexBox b = index_box_around(l);
+  stmts_->insert_location_rtree.reset().bind(id).bind(b.min_north_m).bind(b.max_north_m).bind(b.min_east_m).bind(
+      b.max_east_m);
   stmts_->insert_location_rtree.run();
   return id;
 }
@@ -517,7 +544,12 @@ std::int64_t Database::insert_location(Location l) {
 void Database::update_location(const Location& l) {
   bind_location_columns(stmts_->update_location.reset(), l, frame_->to_geodetic({l.north_m, l.east_m, 0.0}));
   stmts_->update_location.bind(l.id).run();
-  stmts_->update_location_rtree.reset().bind(l.id).bind(l.north_m).bind(l.east_m);
+  // The index box is rewritten only when the mean leaves it: most merges move a mean by
+  // centimetres, and an R*Tree update (delete, reinsert, maybe a split) is the frame's dearest write.
+  if (l.index_box && l.index_box->contains(l.north_m, l.east_m)) return;
+  const Location::IndexBox b = index_box_around(l);
+  stmts_->update_location_rtree.reset().bind(l.id).bind(b.min_north_m).bind(b.max_north_m).bind(b.min_east_m).bind(
+      b.max_east_m);
   stmts_->update_location_rtree.run();
 }
 

@@ -48,6 +48,7 @@ class Statement {
     }
     sqlite3_reset(stmt_);
   }
+  int columns() const { return sqlite3_column_count(stmt_); }
   double d(int col) const { return sqlite3_column_double(stmt_, col); }
   std::int64_t i(int col) const { return sqlite3_column_int64(stmt_, col); }
   std::string s(int col) const {

@@ -147,6 +147,26 @@ TEST(Database, SpatialQueries) {
   EXPECT_FALSE(db.nearest_location(35, -17.5, 3.0));
 }
 
+TEST(Database, IndexBoxFollowsTheMeanWithoutLosingIt) {
+  const auto dir = sar::test::scratch_dir("db-index-box");
+  Database db = Database::open(dir / "map.sqlite", kOrigin);
+  db.insert_location(at(100.0, 100.0, 1, 0.04, 0));
+  // Small moves stay inside the index box (no R*Tree write); large ones move the box. Either
+  // way the queries find the location at its mean and only there.
+  for (const double step_m : {0.2, 0.2, 1.5, 3.0}) {
+    Location l = *db.nearest_location(db.locations().front().north_m, db.locations().front().east_m, 0.01);
+    ASSERT_TRUE(l.index_box);
+    l.north_m += step_m;
+    db.update_location(l);
+    const auto found = db.nearest_location(l.north_m, l.east_m, 0.01);
+    ASSERT_TRUE(found) << "after a step of " << step_m;
+    EXPECT_TRUE(found->index_box->contains(l.north_m, l.east_m));
+    EXPECT_EQ(db.locations_in_box(l.north_m - 0.01, l.north_m + 0.01, l.east_m - 0.01, l.east_m + 0.01).size(), 1u);
+    // A box query that ends just short of the mean does not return it, even inside the index box.
+    EXPECT_TRUE(db.locations_in_box(l.north_m - 1.0, l.north_m - 0.01, l.east_m - 1, l.east_m + 1).empty());
+  }
+}
+
 TEST(Merge, TwoMapsWithOverlappingLocations) {
   const auto dir = sar::test::scratch_dir("db-merge");
   {

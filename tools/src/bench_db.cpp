@@ -32,6 +32,7 @@ struct BenchDbOptions {
 
 struct Result {
   double median_us = 0, p99_us = 0;
+  double misses_per_frame = 0, writes_per_frame = 0;  // SQLite page cache: pages read, pages written
 };
 
 // How the footprint moves from frame to frame.
@@ -63,6 +64,7 @@ Result measure(std::int64_t n, const BenchDbOptions& o, Motion motion) {
   map.checkpoint();  // the bulk load is set-up: its WAL must not be copied during the measurement
   detection::SaliencyMap saliency(map, map.add_flight("bench", "bench", 0));
   std::vector<double> us;
+  long misses = 0, writes = 0;
   double t_s = 0;
   std::uniform_real_distribution<double> jitter(-1.0, 1.0);
   double sweep_n = pos(rng), sweep_e = pos(rng);
@@ -89,11 +91,17 @@ Result measure(std::int64_t n, const BenchDbOptions& o, Motion motion) {
     }
     while (obs.size() < 5)
       obs.push_back({cn + jitter(rng) * kFootprintN_m / 2, ce + jitter(rng) * kFootprintE_m / 2, obs.size() % 2 == 0});
+    const auto c0 = map.cache_counters();
     const auto t0 = std::chrono::steady_clock::now();
     saliency.update(t_s += 0.04, fp, obs);
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto c1 = map.cache_counters();
+    misses += c1.misses - c0.misses;
+    writes += c1.writes - c0.writes;
+    return dt;
   };
   for (int i = 0; i < 100; ++i) frame();  // warm-up: caches and prepared statements
+  misses = writes = 0;
 
   benchmark::RegisterBenchmark(("db_frame/" + std::to_string(n) + (motion == Motion::sweep ? "/sweep" : "/random")).c_str(), [&](benchmark::State& state) {
     for (auto _ : state) {
@@ -112,6 +120,8 @@ Result measure(std::int64_t n, const BenchDbOptions& o, Motion motion) {
   Result r;
   r.median_us = us[us.size() / 2];
   r.p99_us = us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * us.size()))];
+  r.misses_per_frame = static_cast<double>(misses) / static_cast<double>(us.size());
+  r.writes_per_frame = static_cast<double>(writes) / static_cast<double>(us.size());
   map = db::Database::open_existing(file);  // release before removing
   for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(file.string() + suffix);
   return r;
@@ -128,6 +138,8 @@ int run(const BenchDbOptions& o) {
   j["us_per_frame_p99"] = nlohmann::json::array();
   j["random"]["us_per_frame_median"] = nlohmann::json::array();
   j["random"]["us_per_frame_p99"] = nlohmann::json::array();
+  j["cache_misses_per_frame"] = nlohmann::json::array();
+  j["pages_written_per_frame"] = nlohmann::json::array();
   for (int e = 3; e <= o.max_exponent; ++e) {
     const auto n = static_cast<std::int64_t>(std::pow(10, e));
     const Result r = measure(n, o, Motion::sweep);
@@ -137,6 +149,8 @@ int run(const BenchDbOptions& o) {
     j["us_per_frame_p99"].push_back(r.p99_us);
     j["random"]["us_per_frame_median"].push_back(worst.median_us);
     j["random"]["us_per_frame_p99"].push_back(worst.p99_us);
+    j["cache_misses_per_frame"].push_back(r.misses_per_frame);
+    j["pages_written_per_frame"].push_back(r.writes_per_frame);
     if (!o.json)
       std::cout << std::setw(9) << n << " locations: sweep median " << std::fixed << std::setprecision(1)
                 << r.median_us << " us, p99 " << r.p99_us << " us; random footprints median " << worst.median_us

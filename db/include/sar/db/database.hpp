@@ -66,6 +66,17 @@ struct Location {
   std::string status = "candidate";
   double m2_nn = 0, m2_ne = 0, m2_ee = 0;  ///< Welford sums (m^2)
 
+  /// The location's box in the R*Tree (local metres). The mean always lies inside it; it is
+  /// written kIndexSlack_m around the mean and rewritten only when the mean leaves it.
+  struct IndexBox {
+    double min_north_m, max_north_m, min_east_m, max_east_m;
+    [[nodiscard]] bool contains(double north_m, double east_m) const {
+      return north_m >= min_north_m && north_m <= max_north_m && east_m >= min_east_m && east_m <= max_east_m;
+    }
+  };
+  static constexpr double kIndexSlack_m = 0.5;
+  std::optional<IndexBox> index_box;  ///< as read from the index (empty: not read)
+
   [[nodiscard]] double p_body() const { return t_frame_s > 0 ? t_body_s / t_frame_s : 0.0; }
   /// Sample covariance of the observations (north, east), m^2; zero below two observations.
   [[nodiscard]] Eigen::Matrix2d covariance() const;
@@ -94,6 +105,12 @@ class Database {
 
   [[nodiscard]] int schema_version() const;
   [[nodiscard]] const geo::LocalFrame& frame() const { return *frame_; }
+
+  /// Page-cache counters of this connection since it opened (for benchmarks).
+  struct CacheCounters {
+    long hits = 0, misses = 0, writes = 0, spills = 0;
+  };
+  [[nodiscard]] CacheCounters cache_counters() const;
   [[nodiscard]] const std::filesystem::path& file() const { return file_; }
 
   /// A write transaction (BEGIN IMMEDIATE); rolled back unless committed.
