@@ -62,7 +62,8 @@ int run_scan(const ScanOptions& o) {
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
   planning::ScanConfig config;
   if (!(o.overlap >= 0 && o.overlap <= 0.9)) throw InputError("--overlap must be in [0, 0.9]");
-  if (!(o.min_observation_s > 0 && o.min_observation_s <= 600)) throw InputError("--min-observation-s must be in (0, 600]");
+  if (!(o.min_observation_s > 0 && o.min_observation_s <= 600))
+    throw InputError("--min-observation-s must be in (0, 600]");
   if (!(o.margin >= 0 && o.margin <= 5)) throw InputError("--margin must be in [0, 5]");
   config.side_overlap = o.overlap;
   config.min_observation_s = o.min_observation_s;
@@ -82,12 +83,13 @@ int run_scan(const ScanOptions& o) {
               plan.sweep_direction_deg, m.plan_ms);
   std::printf("  coverage %.2f %%, least observation %.1f s (needed %.1f s)\n", 100 * m.coverage,
               m.min_observation_s, config.min_observation_s);
-  std::printf("  sweep %.0f m for a lower bound of %.0f m (ratio %.3f), route %.0f m, longest flight %.0f s\n",
-              m.sweep_length_m, m.lower_bound_m, m.sweep_ratio, m.route_length_m, m.max_flight_time_s);
+  std::printf(
+      "  sweep %.0f m for a lower bound of %.0f m (ratio %.3f), route %.0f m, longest flight %.0f s\n",
+      m.sweep_length_m, m.lower_bound_m, m.sweep_ratio, m.route_length_m, m.max_flight_time_s);
   for (const auto& v : plan.vehicles)
-    std::printf("  %-8s %2d lines in %d cells, %.1f m/s, route %.0f m, flight %.0f s -> %s\n", v.vehicle_id.c_str(),
-                v.lines, v.cells, v.sweep.scan_speed_mps, v.route.length_m(), v.flight_time_s,
-                (std::filesystem::path(o.out) / ("scan-" + v.vehicle_id + ".plan")).c_str());
+    std::printf("  %-8s %2d lines in %d cells, %.1f m/s, route %.0f m, flight %.0f s -> %s\n",
+                v.vehicle_id.c_str(), v.lines, v.cells, v.sweep.scan_speed_mps, v.route.length_m(),
+                v.flight_time_s, (std::filesystem::path(o.out) / ("scan-" + v.vehicle_id + ".plan")).c_str());
   return 0;
 }
 
@@ -104,14 +106,16 @@ std::vector<planning::DeliveryBody> bodies_from_map(const std::string& file, con
   for (const auto& l : map.locations("confirmed")) {
     const Eigen::Vector3d ned = frame.to_ned({l.lat_deg, l.lon_deg, frame.origin().alt_m});
     const db::ErrorEllipse e = l.error_ellipse_95();
-    out.push_back({"location" + std::to_string(l.id), {ned.y(), ned.x()}, l.p_body(), e.semi_major_m, e.semi_minor_m});
+    out.push_back(
+        {"location" + std::to_string(l.id), {ned.y(), ned.x()}, l.p_body(), e.semi_major_m, e.semi_minor_m});
   }
   return out;
 }
 
 // Point features (our bodies.geojson, or any): properties p_body, id, status (only "confirmed"
 // bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m.
-std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file, const geo::LocalFrame& frame) {
+std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
+                                                        const geo::LocalFrame& frame) {
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(geo::read_text_file(file));
@@ -125,9 +129,11 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
   for (std::size_t i = 0; i < features.size(); ++i) {
     const std::string at = file + ": feature " + std::to_string(i);
     const auto& f = features[i];
-    if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object()) throw InputError(at + ": no geometry");
+    if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object())
+      throw InputError(at + ": no geometry");
     if (f["geometry"].value("type", "") != "Point") continue;  // e.g. error ellipses
-    const auto props = f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+    const auto props =
+        f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
     if (props.contains("status") && props["status"] != "confirmed") continue;
     const auto& c = f["geometry"]["coordinates"];
     if (!c.is_array() || c.size() < 2 || !c[0].is_number() || !c[1].is_number())
@@ -135,10 +141,12 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
     const geo::Geodetic g{c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m};
     geo::validate_geodetic(g, at + " coordinates");
     planning::DeliveryBody b;
-    b.id = props.contains("id") ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
-                                : "body" + std::to_string(out.size() + 1);
+    b.id = props.contains("id")
+               ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
+               : "body" + std::to_string(out.size() + 1);
     if (props.contains("p_body")) {
-      if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 || props["p_body"].get<double>() > 1)
+      if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 ||
+          props["p_body"].get<double>() > 1)
         throw InputError(at + ": properties.p_body must be a number in [0, 1]");
       b.p_body = props["p_body"].get<double>();
     }
@@ -160,8 +168,9 @@ int run_delivery(const DeliveryOptions& o) {
   problem.base = {0.0, 0.0};
   problem.vehicles = planning::read_vehicles(o.vehicles);
   const std::filesystem::path map(o.map);
-  problem.bodies = map.extension() == ".geojson" || map.extension() == ".json" ? bodies_from_geojson(o.map, problem.frame)
-                                                                               : bodies_from_map(o.map, problem.frame);
+  problem.bodies = map.extension() == ".geojson" || map.extension() == ".json"
+                       ? bodies_from_geojson(o.map, problem.frame)
+                       : bodies_from_map(o.map, problem.frame);
   if (!o.nofly.empty()) problem.no_fly = read_polygons(o.nofly, problem.frame);
   planning::DeliveryConfig config;
   config.paths = o.paths.config();
@@ -172,9 +181,10 @@ int run_delivery(const DeliveryOptions& o) {
     return 0;
   }
   const auto& m = plan.metrics;
-  std::printf("delivery plan: %d of %zu bodies served, all within %.0f s, %.0f m flown, planned in %.1f ms "
-              "(%d legs, %d around no-fly zones)\n",
-              m.served, problem.bodies.size(), m.makespan_s, m.total_length_m, m.plan_ms, m.legs, m.ompl_legs);
+  std::printf(
+      "delivery plan: %d of %zu bodies served, all within %.0f s, %.0f m flown, planned in %.1f ms "
+      "(%d legs, %d around no-fly zones)\n",
+      m.served, problem.bodies.size(), m.makespan_s, m.total_length_m, m.plan_ms, m.legs, m.ompl_legs);
   for (const auto& v : plan.vehicles) {
     std::printf("  %-8s %zu trips, done at %.0f s\n", v.vehicle_id.c_str(), v.trips.size(), v.finish_s);
     for (std::size_t t = 0; t < v.trips.size(); ++t) {
@@ -198,7 +208,8 @@ void add_plan_commands(CLI::App& app, Action& action) {
 
   auto s = std::make_shared<ScanOptions>();
   CLI::App* scan = plan->add_subcommand("scan", "Coverage routes for the search area, one per vehicle");
-  scan->add_option("--area", s->area, "search area: GeoJSON Polygon/MultiPolygon (holes allowed)")->required();
+  scan->add_option("--area", s->area, "search area: GeoJSON Polygon/MultiPolygon (holes allowed)")
+      ->required();
   scan->add_option("--nofly", s->nofly, "no-fly zones: GeoJSON Polygon/MultiPolygon");
   scan->add_option("--vehicles", s->vehicles, "vehicles.json (docs/planning.md)")->required();
   scan->add_option("--camera", s->camera, "camera calibration, OpenCV YAML")->required();
@@ -208,7 +219,8 @@ void add_plan_commands(CLI::App& app, Action& action) {
   scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
   scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)");
   scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)");
-  scan->add_flag("--shortest-sweeps", s->shortest_sweeps, "per cell the shortest sweep length, not the fastest");
+  scan->add_flag("--shortest-sweeps", s->shortest_sweeps,
+                 "per cell the shortest sweep length, not the fastest");
   scan->add_flag("--json", s->json, "print the metrics as JSON");
   s->paths.add(scan);
   scan->callback([&action, s] { action = [s] { return run_scan(*s); }; });

@@ -22,15 +22,16 @@ RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std
     if (!std::isfinite(lon) || !std::isfinite(lat))
       throw InputError(where + ": position " + std::to_string(i) + " is not finite");
     if (std::abs(lat) > 90 || std::abs(lon) > 180)
-      throw InputError(where + ": position " + std::to_string(i) + " is out of range (lon " + std::to_string(lon) +
-                       ", lat " + std::to_string(lat) + ")");
+      throw InputError(where + ": position " + std::to_string(i) + " is out of range (lon " +
+                       std::to_string(lon) + ", lat " + std::to_string(lat) + ")");
     lonlat.emplace_back(lon, lat);
   }
   if (lonlat.size() < 4 || lonlat.front() != lonlat.back())
     throw InputError(where + ": ring is not closed (the last position must repeat the first)");
   std::vector<Eigen::Vector2d> distinct;
   for (std::size_t i = 0; i + 1 < lonlat.size(); ++i)
-    if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end()) distinct.push_back(lonlat[i]);
+    if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end())
+      distinct.push_back(lonlat[i]);
   if (distinct.size() < 3) throw InputError(where + ": ring has fewer than 3 distinct points");
   RingNE ne;
   for (const auto& ll : lonlat) {
@@ -41,7 +42,8 @@ RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std
 }
 
 Polygon parse_polygon(const nlohmann::json& rings, const LocalFrame& frame, const std::string& where) {
-  if (!rings.is_array() || rings.empty()) throw InputError(where + ": a Polygon needs at least its outer ring");
+  if (!rings.is_array() || rings.empty())
+    throw InputError(where + ": a Polygon needs at least its outer ring");
   const RingNE outer = parse_ring(rings[0], frame, where + " ring 0");
   std::vector<RingNE> holes;
   for (std::size_t r = 1; r < rings.size(); ++r)
@@ -57,7 +59,8 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
   const auto& g = f["geometry"];
   const std::string type = g.value("type", "");
   PolygonFeature out;
-  out.properties = f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+  out.properties =
+      f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
   out.geometry = g;
   if (!g.contains("coordinates")) throw InputError(where + ": geometry has no coordinates");
   if (type == "Polygon") {
@@ -68,7 +71,8 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
     for (std::size_t k = 0; k < g["coordinates"].size(); ++k)
       out.shape.push_back(parse_polygon(g["coordinates"][k], frame, where + " polygon " + std::to_string(k)));
     std::string reason;
-    if (!boost::geometry::is_valid(out.shape, reason)) throw InputError(where + ": invalid MultiPolygon: " + reason);
+    if (!boost::geometry::is_valid(out.shape, reason))
+      throw InputError(where + ": invalid MultiPolygon: " + reason);
   } else {
     throw InputError(where + ": geometry type '" + type + "' is not Polygon or MultiPolygon");
   }
@@ -114,7 +118,8 @@ std::string read_text_file(const std::filesystem::path& file) {
   return ss.str();
 }
 
-std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& file, const LocalFrame& frame) {
+std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& file,
+                                                  const LocalFrame& frame) {
   return parse_polygon_features(read_text_file(file), file.string(), frame);
 }
 

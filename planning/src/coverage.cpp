@@ -46,8 +46,9 @@ void evaluate_coverage(ScanPlan& plan, const ScanProblem& problem, const ScanCon
                           static_cast<int>(std::lround((n - y0) / res * (1 << kShift))));
       }
       cv::Rect box = cv::boundingRect(poly);
-      box = cv::Rect(box.x >> kShift, box.y >> kShift, (box.width >> kShift) + 2, (box.height >> kShift) + 2) &
-            cv::Rect(0, 0, cols, rows);
+      box =
+          cv::Rect(box.x >> kShift, box.y >> kShift, (box.width >> kShift) + 2, (box.height >> kShift) + 2) &
+          cv::Rect(0, 0, cols, rows);
       if (box.empty()) continue;
       mask(box).setTo(0);
       cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(1), cv::LINE_8, kShift);

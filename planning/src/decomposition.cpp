@@ -81,7 +81,8 @@ std::vector<geo::Polygon> boustrophedon_cells(const geo::MultiPolygon& region) {
   }
   std::sort(ys.begin(), ys.end());
   const double tol = 1e-6;
-  ys.erase(std::unique(ys.begin(), ys.end(), [tol](double a, double b) { return b - a < tol * 10; }), ys.end());
+  ys.erase(std::unique(ys.begin(), ys.end(), [tol](double a, double b) { return b - a < tol * 10; }),
+           ys.end());
   geo::Box env;
   bg::envelope(region, env);
   const double x0 = env.min_corner().x() - 1.0, x1 = env.max_corner().x() + 1.0;
@@ -104,8 +105,8 @@ std::vector<geo::Polygon> boustrophedon_cells(const geo::MultiPolygon& region) {
   for (std::size_t k = 0; k + 2 < ys.size(); ++k)
     for (std::size_t i : by_band[k])
       for (std::size_t j : by_band[k + 1]) {
-        const double overlap = std::min(pieces[i].top_hi, pieces[j].bottom_hi) -
-                               std::max(pieces[i].top_lo, pieces[j].bottom_lo);
+        const double overlap =
+            std::min(pieces[i].top_hi, pieces[j].bottom_hi) - std::max(pieces[i].top_lo, pieces[j].bottom_lo);
         if (overlap > 1e-6) {
           up[i].push_back(j);
           down[j].push_back(i);

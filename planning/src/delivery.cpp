@@ -107,11 +107,13 @@ double insert_best(Schedule& schedule, std::size_t body, const Evaluator& eval) 
 
 void drop_empty_trips(Schedule& schedule) {
   for (auto& trips : schedule)
-    trips.erase(std::remove_if(trips.begin(), trips.end(), [](const auto& t) { return t.empty(); }), trips.end());
+    trips.erase(std::remove_if(trips.begin(), trips.end(), [](const auto& t) { return t.empty(); }),
+                trips.end());
 }
 
 // Relocate (remove and re-insert best) and swap, until a pass improves nothing.
-void improve(Schedule& schedule, const std::vector<std::size_t>& nodes, const Evaluator& eval, int max_passes) {
+void improve(Schedule& schedule, const std::vector<std::size_t>& nodes, const Evaluator& eval,
+             int max_passes) {
   double current = eval.cost(schedule);
   for (int pass = 0; pass < max_passes; ++pass) {
     bool improved = false;
@@ -150,7 +152,8 @@ DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig&
   const auto t0 = std::chrono::steady_clock::now();
   if (problem.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
   for (const auto& v : problem.vehicles) {
-    if (v.packages_per_trip < 1) throw InputError("vehicle " + v.id + ": packages_per_trip must be at least 1");
+    if (v.packages_per_trip < 1)
+      throw InputError("vehicle " + v.id + ": packages_per_trip must be at least 1");
     if (!(v.max_speed_mps > 0)) throw InputError("vehicle " + v.id + ": max_speed_mps must be positive");
   }
   std::vector<geo::PointEN> nodes = {problem.base};
@@ -185,11 +188,13 @@ DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig&
   plan.metrics.ompl_legs = planner.ompl_queries();
 
   Evaluator eval{problem, config, {}};
-  eval.time.assign(problem.vehicles.size(), std::vector<std::vector<double>>(n, std::vector<double>(n, kInf)));
+  eval.time.assign(problem.vehicles.size(),
+                   std::vector<std::vector<double>>(n, std::vector<double>(n, kInf)));
   for (std::size_t v = 0; v < problem.vehicles.size(); ++v)
     for (std::size_t a = 0; a < n; ++a)
       for (std::size_t b = 0; b < n; ++b)
-        if (a == b) eval.time[v][a][b] = 0.0;
+        if (a == b)
+          eval.time[v][a][b] = 0.0;
         else if (reachable[a] && reachable[b] && legs.get(a, b))
           eval.time[v][a][b] = leg_time(legs.points(a, b), problem.vehicles[v]);
 
@@ -254,7 +259,8 @@ DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig&
     }
     plan.vehicles.push_back(std::move(out));
   }
-  plan.metrics.plan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  plan.metrics.plan_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return plan;
 }
 

@@ -27,9 +27,12 @@ namespace sar::planning {
 
 std::string to_string(PathAlgorithm algorithm) {
   switch (algorithm) {
-    case PathAlgorithm::PrmStar: return "prm_star";
-    case PathAlgorithm::RrtStar: return "rrt_star";
-    case PathAlgorithm::BitStar: return "bit_star";
+    case PathAlgorithm::PrmStar:
+      return "prm_star";
+    case PathAlgorithm::RrtStar:
+      return "rrt_star";
+    case PathAlgorithm::BitStar:
+      return "bit_star";
   }
   throw InternalError("unknown PathAlgorithm");
 }
@@ -92,7 +95,8 @@ class SegmentValidator : public ob::MotionValidator {
     return ok;
   }
 
-  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last_valid) const override {
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
     if (checkMotion(s1, s2)) return true;
     const geo::PointEN a = to_point(s1), b = to_point(s2);
     double lo = 0.0, hi = 1.0;  // bisection on the free prefix
@@ -142,7 +146,8 @@ class Roadmap : public og::PRMstar {
   }
 
   void grow_to(unsigned milestones) {
-    growRoadmap(ob::PlannerTerminationCondition([this, milestones] { return milestoneCount() >= milestones; }));
+    growRoadmap(
+        ob::PlannerTerminationCondition([this, milestones] { return milestoneCount() >= milestones; }));
   }
 
   // @return the roadmap path, or nothing when start and goal are in different components.
@@ -244,8 +249,10 @@ struct PathPlanner::Impl {
         auto* v = s->as<ob::RealVectorStateSpace::StateType>();
         v->values[0] = c.x();
         v->values[1] = c.y();
-        if (si->isValid(s)) states.push_back(s);
-        else si->freeState(s);
+        if (si->isValid(s))
+          states.push_back(s);
+        else
+          si->freeState(s);
       }
     };
     for (const auto& polygon : obstacles.polygons) add_ring(polygon.outer());
@@ -272,8 +279,10 @@ struct PathPlanner::Impl {
 
   std::optional<og::PathGeometric> single_query_path(const ob::ScopedState<>& a, const ob::ScopedState<>& b) {
     ob::PlannerPtr planner;
-    if (config.algorithm == PathAlgorithm::RrtStar) planner = std::make_shared<og::RRTstar>(si);
-    else planner = std::make_shared<og::BITstar>(si);
+    if (config.algorithm == PathAlgorithm::RrtStar)
+      planner = std::make_shared<og::RRTstar>(si);
+    else
+      planner = std::make_shared<og::BITstar>(si);
     auto pdef = std::make_shared<ob::ProblemDefinition>(si);
     pdef->setStartAndGoalStates(a, b);
     pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(si));

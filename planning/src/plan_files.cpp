@@ -26,10 +26,10 @@ struct Range {
 
 const std::map<std::string, Range>& numeric_keys() {
   static const std::map<std::string, Range> keys = {
-      {"altitude_m", {0, 500, true}},        {"max_speed_mps", {0, 50, true}},
-      {"max_accel_mps2", {0, 10, true}},     {"max_yaw_rate_dps", {0, 360, true}},
-      {"climb_rate_mps", {0, 20, true}},     {"packages_per_trip", {1, 100, false}},
-      {"endurance_s", {0, 36000, true}},     {"drop_time_s", {0, 600, false}},
+      {"altitude_m", {0, 500, true}},       {"max_speed_mps", {0, 50, true}},
+      {"max_accel_mps2", {0, 10, true}},    {"max_yaw_rate_dps", {0, 360, true}},
+      {"climb_rate_mps", {0, 20, true}},    {"packages_per_trip", {1, 100, false}},
+      {"endurance_s", {0, 36000, true}},    {"drop_time_s", {0, 600, false}},
       {"reload_time_s", {0, 36000, false}},
   };
   return keys;
@@ -64,9 +64,11 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
     if (s.id.find_first_of("/\\ ") != std::string::npos)
       throw InputError(at + ".id: '" + s.id + "' must not contain spaces or slashes (it names files)");
     if (!ids.insert(s.id).second) throw InputError(at + ".id: '" + s.id + "' is used twice");
-    if (!v.contains("home") || !v["home"].is_object()) throw InputError(at + ".home: expected {lat, lon, alt_m}");
+    if (!v.contains("home") || !v["home"].is_object())
+      throw InputError(at + ".home: expected {lat, lon, alt_m}");
     for (const auto& [key, _] : v["home"].items())
-      if (key != "lat" && key != "lon" && key != "alt_m") throw InputError(at + ".home." + key + ": unknown key");
+      if (key != "lat" && key != "lon" && key != "alt_m")
+        throw InputError(at + ".home." + key + ": unknown key");
     for (const char* key : {"lat", "lon", "alt_m"})
       if (!v["home"].contains(key)) throw InputError(at + ".home." + key + ": missing");
     s.home = {number(v["home"]["lat"], at + ".home.lat"), number(v["home"]["lon"], at + ".home.lon"),
@@ -85,19 +87,27 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
       const double d = number(value, at + "." + key);
       const Range& r = it->second;
       if ((r.lo_open ? d <= r.lo : d < r.lo) || d > r.hi)
-        throw InputError(at + "." + key + ": " + std::to_string(d) + " is outside " + (r.lo_open ? "(" : "[") +
-                         std::to_string(r.lo) + ", " + std::to_string(r.hi) + "]");
-      if (key == "altitude_m") s.altitude_m = d;
-      else if (key == "max_speed_mps") s.max_speed_mps = d;
-      else if (key == "max_accel_mps2") s.max_accel_mps2 = d;
-      else if (key == "max_yaw_rate_dps") s.max_yaw_rate_dps = d;
-      else if (key == "climb_rate_mps") s.climb_rate_mps = d;
+        throw InputError(at + "." + key + ": " + std::to_string(d) + " is outside " +
+                         (r.lo_open ? "(" : "[") + std::to_string(r.lo) + ", " + std::to_string(r.hi) + "]");
+      if (key == "altitude_m")
+        s.altitude_m = d;
+      else if (key == "max_speed_mps")
+        s.max_speed_mps = d;
+      else if (key == "max_accel_mps2")
+        s.max_accel_mps2 = d;
+      else if (key == "max_yaw_rate_dps")
+        s.max_yaw_rate_dps = d;
+      else if (key == "climb_rate_mps")
+        s.climb_rate_mps = d;
       else if (key == "packages_per_trip") {
         if (d != std::floor(d)) throw InputError(at + ".packages_per_trip: expected a whole number");
         s.packages_per_trip = static_cast<int>(d);
-      } else if (key == "endurance_s") s.endurance_s = d;
-      else if (key == "drop_time_s") s.drop_time_s = d;
-      else if (key == "reload_time_s") s.reload_time_s = d;
+      } else if (key == "endurance_s")
+        s.endurance_s = d;
+      else if (key == "drop_time_s")
+        s.drop_time_s = d;
+      else if (key == "reload_time_s")
+        s.reload_time_s = d;
     }
     out.push_back(std::move(s));
   }
@@ -123,7 +133,8 @@ namespace {
 constexpr int kFrameMission = 2;      // MAV_FRAME_MISSION: no position
 constexpr int kFrameRelativeAlt = 3;  // MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude above home
 
-geo::Geodetic to_geodetic(const geo::LocalFrame& frame, const geo::PointEN& p, double alt_above_origin_m = 0.0) {
+geo::Geodetic to_geodetic(const geo::LocalFrame& frame, const geo::PointEN& p,
+                          double alt_above_origin_m = 0.0) {
   return frame.to_geodetic({p.y(), p.x(), -alt_above_origin_m});
 }
 
@@ -139,8 +150,9 @@ class Mission {
   void add(int command, int frame, const std::array<double, 7>& params, double alt) {
     nlohmann::json p = nlohmann::json::array();
     for (double v : params) p.push_back(std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v));
-    nlohmann::json item = {{"type", "SimpleItem"}, {"autoContinue", true}, {"command", command},
-                           {"doJumpId", static_cast<int>(items_.size()) + 1}, {"frame", frame}, {"params", p}};
+    nlohmann::json item = {{"type", "SimpleItem"}, {"autoContinue", true},
+                           {"command", command},   {"doJumpId", static_cast<int>(items_.size()) + 1},
+                           {"frame", frame},       {"params", p}};
     if (frame == kFrameRelativeAlt) {
       item["Altitude"] = alt;
       item["AltitudeMode"] = 1;  // relative to home
@@ -165,8 +177,9 @@ nlohmann::json geofence(const geo::MultiPolygon& no_fly, const geo::LocalFrame& 
   return {{"version", 2}, {"circles", nlohmann::json::array()}, {"polygons", polygons}};
 }
 
-nlohmann::json plan_document(const Mission& mission, const geo::Geodetic& home, double cruise_mps, double hover_mps,
-                             const geo::MultiPolygon& no_fly, const geo::LocalFrame& frame) {
+nlohmann::json plan_document(const Mission& mission, const geo::Geodetic& home, double cruise_mps,
+                             double hover_mps, const geo::MultiPolygon& no_fly,
+                             const geo::LocalFrame& frame) {
   return {{"fileType", "Plan"},
           {"version", 1},
           {"groundStation", "QGroundControl"},
@@ -207,8 +220,8 @@ nlohmann::json scan_plan_file(const ScanPlan& plan, std::size_t vehicle, const S
   double speed = -1;
   if (!scan.route.empty()) {
     waypoints(m, scan.route, 1, scan.scan_start, frame, alt, speed);
-    m.action(mav_cmd::kGimbalPitchYaw, {problem.ptu.tilt_rad * 180 / M_PI, problem.ptu.pan_rad * 180 / M_PI, NAN,
-                                        NAN, 0, 0, 0});
+    m.action(mav_cmd::kGimbalPitchYaw,
+             {problem.ptu.tilt_rad * 180 / M_PI, problem.ptu.pan_rad * 180 / M_PI, NAN, NAN, 0, 0, 0});
     m.action(mav_cmd::kVideoStart, {0, 0, 0, 0, 0, 0, 0});
     waypoints(m, scan.route, scan.scan_start + 1, scan.scan_end, frame, alt, speed);
     m.action(mav_cmd::kVideoStop, {0, 0, 0, 0, 0, 0, 0});
@@ -218,7 +231,8 @@ nlohmann::json scan_plan_file(const ScanPlan& plan, std::size_t vehicle, const S
   return plan_document(m, home, spec.max_speed_mps, scan.sweep.scan_speed_mps, problem.no_fly, frame);
 }
 
-nlohmann::json delivery_plan_file(const DeliveryPlan& plan, std::size_t vehicle, const DeliveryProblem& problem) {
+nlohmann::json delivery_plan_file(const DeliveryPlan& plan, std::size_t vehicle,
+                                  const DeliveryProblem& problem) {
   const VehicleDelivery& d = plan.vehicles.at(vehicle);
   const VehicleSpec& spec = problem.vehicles.at(vehicle);
   const geo::LocalFrame& frame = problem.frame;
@@ -233,8 +247,10 @@ nlohmann::json delivery_plan_file(const DeliveryPlan& plan, std::size_t vehicle,
     for (std::size_t drop : trip.drop_points) {
       waypoints(m, trip.route, from, drop - 1, frame, alt, speed);
       m.nav(mav_cmd::kWaypoint, to_geodetic(frame, trip.route.points[drop]), alt, spec.drop_time_s);
-      if (spec.payload == "winch") m.action(mav_cmd::kWinch, {1, 1, alt, 1.0, 0, 0, 0});  // lower the package
-      else m.action(mav_cmd::kGripper, {1, 0, 0, 0, 0, 0, 0});                          // release
+      if (spec.payload == "winch")
+        m.action(mav_cmd::kWinch, {1, 1, alt, 1.0, 0, 0, 0});  // lower the package
+      else
+        m.action(mav_cmd::kGripper, {1, 0, 0, 0, 0, 0, 0});  // release
       from = drop + 1;
     }
     waypoints(m, trip.route, from, trip.route.points.size() - 1, frame, alt, speed);
@@ -255,12 +271,14 @@ nlohmann::json line_feature(const std::vector<geo::PointEN>& points, const geo::
     const geo::Geodetic g = to_geodetic(frame, p);
     coords.push_back({g.lon_deg, g.lat_deg});
   }
-  return {{"type", "Feature"}, {"properties", std::move(properties)},
+  return {{"type", "Feature"},
+          {"properties", std::move(properties)},
           {"geometry", {{"type", "LineString"}, {"coordinates", coords}}}};
 }
 
 // Consecutive segments of one kind as one LineString each.
-void add_route(nlohmann::json& features, const Route& route, const geo::LocalFrame& frame, nlohmann::json base) {
+void add_route(nlohmann::json& features, const Route& route, const geo::LocalFrame& frame,
+               nlohmann::json base) {
   std::size_t i = 0;
   while (i < route.segments.size()) {
     std::size_t j = i;
@@ -278,10 +296,14 @@ void add_route(nlohmann::json& features, const Route& route, const geo::LocalFra
 std::string xml_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '&') out += "&amp;";
-    else if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else out += c;
+    if (c == '&')
+      out += "&amp;";
+    else if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else
+      out += c;
   }
   return out;
 }
@@ -290,7 +312,8 @@ std::string xml_escape(const std::string& s) {
 
 nlohmann::json scan_routes_geojson(const ScanPlan& plan, const ScanProblem& problem) {
   nlohmann::json features = nlohmann::json::array();
-  for (const auto& v : plan.vehicles) add_route(features, v.route, problem.frame, {{"vehicle", v.vehicle_id}});
+  for (const auto& v : plan.vehicles)
+    add_route(features, v.route, problem.frame, {{"vehicle", v.vehicle_id}});
   return {{"type", "FeatureCollection"}, {"features", features}};
 }
 
@@ -303,15 +326,18 @@ nlohmann::json delivery_routes_geojson(const DeliveryPlan& plan, const DeliveryP
     const geo::Geodetic g = to_geodetic(problem.frame, b.position);
     props["body"] = b.id;
     props["p_body"] = b.p_body;
-    return nlohmann::json{{"type", "Feature"}, {"properties", props},
+    return nlohmann::json{{"type", "Feature"},
+                          {"properties", props},
                           {"geometry", {{"type", "Point"}, {"coordinates", {g.lon_deg, g.lat_deg}}}}};
   };
   for (const auto& v : plan.vehicles)
     for (std::size_t t = 0; t < v.trips.size(); ++t)
       for (std::size_t k = 0; k < v.trips[t].bodies.size(); ++k)
-        features.push_back(point(problem.bodies[v.trips[t].bodies[k]],
-                                 {{"status", "served"}, {"vehicle", v.vehicle_id}, {"trip", t + 1},
-                                  {"served_s", v.trips[t].served_s[k]}}));
+        features.push_back(
+            point(problem.bodies[v.trips[t].bodies[k]], {{"status", "served"},
+                                                         {"vehicle", v.vehicle_id},
+                                                         {"trip", t + 1},
+                                                         {"served_s", v.trips[t].served_s[k]}}));
   for (const auto& u : plan.unreachable)
     features.push_back(point(problem.bodies[u.body], {{"status", "unreachable"}, {"reason", u.reason}}));
   return {{"type", "FeatureCollection"}, {"features", features}};
@@ -320,12 +346,14 @@ nlohmann::json delivery_routes_geojson(const DeliveryPlan& plan, const DeliveryP
 std::string routes_kml(const nlohmann::json& routes, const std::string& name) {
   std::ostringstream kml;
   kml.precision(10);
-  kml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n"
+  kml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml "
+         "xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n"
       << "<name>" << xml_escape(name) << "</name>\n";
   for (const auto& f : routes["features"]) {
     const auto& p = f["properties"];
     std::string label;
-    for (const auto& [k, v] : p.items()) label += (label.empty() ? "" : ", ") + k + " " + (v.is_string() ? v.get<std::string>() : v.dump());
+    for (const auto& [k, v] : p.items())
+      label += (label.empty() ? "" : ", ") + k + " " + (v.is_string() ? v.get<std::string>() : v.dump());
     kml << "<Placemark><name>" << xml_escape(label) << "</name>";
     const auto& g = f["geometry"];
     if (g["type"] == "LineString") {
@@ -333,8 +361,8 @@ std::string routes_kml(const nlohmann::json& routes, const std::string& name) {
       for (const auto& c : g["coordinates"]) kml << c[0].get<double>() << ',' << c[1].get<double>() << ",0 ";
       kml << "</coordinates></LineString>";
     } else {
-      kml << "<Point><coordinates>" << g["coordinates"][0].get<double>() << ',' << g["coordinates"][1].get<double>()
-          << ",0</coordinates></Point>";
+      kml << "<Point><coordinates>" << g["coordinates"][0].get<double>() << ','
+          << g["coordinates"][1].get<double>() << ",0</coordinates></Point>";
     }
     kml << "</Placemark>\n";
   }
@@ -360,11 +388,16 @@ nlohmann::json to_json(const ScanPlan& plan) {
                         {"assigned_area_m2", bg::area(v.assigned)},
                         {"cells", v.cells},
                         {"lines", v.lines}});
-  return {{"route_length_m", m.route_length_m}, {"sweep_length_m", m.sweep_length_m},
-          {"lower_bound_m", m.lower_bound_m},   {"sweep_ratio", m.sweep_ratio},
-          {"flight_time_s", m.max_flight_time_s}, {"coverage", m.coverage},
-          {"min_observation_s", m.min_observation_s}, {"free_area_m2", m.free_area_m2},
-          {"sweep_direction_deg", plan.sweep_direction_deg}, {"ms", m.plan_ms},
+  return {{"route_length_m", m.route_length_m},
+          {"sweep_length_m", m.sweep_length_m},
+          {"lower_bound_m", m.lower_bound_m},
+          {"sweep_ratio", m.sweep_ratio},
+          {"flight_time_s", m.max_flight_time_s},
+          {"coverage", m.coverage},
+          {"min_observation_s", m.min_observation_s},
+          {"free_area_m2", m.free_area_m2},
+          {"sweep_direction_deg", plan.sweep_direction_deg},
+          {"ms", m.plan_ms},
           {"vehicles", vehicles}};
 }
 
@@ -377,14 +410,21 @@ nlohmann::json to_json(const DeliveryPlan& plan, const DeliveryProblem& problem)
       nlohmann::json bodies = nlohmann::json::array();
       for (std::size_t k = 0; k < t.bodies.size(); ++k)
         bodies.push_back({{"body", problem.bodies[t.bodies[k]].id}, {"served_s", t.served_s[k]}});
-      trips.push_back({{"start_s", t.start_s}, {"end_s", t.end_s}, {"length_m", t.route.length_m()}, {"bodies", bodies}});
+      trips.push_back(
+          {{"start_s", t.start_s}, {"end_s", t.end_s}, {"length_m", t.route.length_m()}, {"bodies", bodies}});
     }
     vehicles.push_back({{"id", v.vehicle_id}, {"finish_s", v.finish_s}, {"trips", trips}});
   }
   nlohmann::json unreachable = nlohmann::json::array();
-  for (const auto& u : plan.unreachable) unreachable.push_back({{"body", problem.bodies[u.body].id}, {"reason", u.reason}});
-  return {{"makespan_s", m.makespan_s}, {"total_length_m", m.total_length_m}, {"served", m.served},
-          {"unreachable", unreachable}, {"legs", m.legs}, {"ompl_legs", m.ompl_legs}, {"ms", m.plan_ms},
+  for (const auto& u : plan.unreachable)
+    unreachable.push_back({{"body", problem.bodies[u.body].id}, {"reason", u.reason}});
+  return {{"makespan_s", m.makespan_s},
+          {"total_length_m", m.total_length_m},
+          {"served", m.served},
+          {"unreachable", unreachable},
+          {"legs", m.legs},
+          {"ompl_legs", m.ompl_legs},
+          {"ms", m.plan_ms},
           {"vehicles", vehicles}};
 }
 
@@ -407,10 +447,12 @@ void write_scan_files(const std::filesystem::path& dir, const ScanPlan& plan, co
   write(dir / "scan-routes.kml", routes_kml(routes, "scan routes"));
 }
 
-void write_delivery_files(const std::filesystem::path& dir, const DeliveryPlan& plan, const DeliveryProblem& problem) {
+void write_delivery_files(const std::filesystem::path& dir, const DeliveryPlan& plan,
+                          const DeliveryProblem& problem) {
   std::filesystem::create_directories(dir);
   for (std::size_t v = 0; v < plan.vehicles.size(); ++v)
-    write(dir / ("delivery-" + plan.vehicles[v].vehicle_id + ".plan"), delivery_plan_file(plan, v, problem).dump(2));
+    write(dir / ("delivery-" + plan.vehicles[v].vehicle_id + ".plan"),
+          delivery_plan_file(plan, v, problem).dump(2));
   const nlohmann::json routes = delivery_routes_geojson(plan, problem);
   write(dir / "delivery-routes.geojson", routes.dump(2));
   write(dir / "delivery-routes.kml", routes_kml(routes, "delivery routes"));

@@ -13,10 +13,14 @@ namespace sar::planning {
 
 std::string to_string(SegmentKind kind) {
   switch (kind) {
-    case SegmentKind::Transit: return "transit";
-    case SegmentKind::Sweep: return "sweep";
-    case SegmentKind::Connect: return "connect";
-    case SegmentKind::Delivery: return "delivery";
+    case SegmentKind::Transit:
+      return "transit";
+    case SegmentKind::Sweep:
+      return "sweep";
+    case SegmentKind::Connect:
+      return "connect";
+    case SegmentKind::Delivery:
+      return "delivery";
   }
   throw InternalError("unknown SegmentKind");
 }

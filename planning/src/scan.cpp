@@ -42,8 +42,9 @@ std::optional<std::pair<double, double>> chord(const std::vector<geo::PointEN>& 
 
 }  // namespace
 
-SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu, const geo::CameraMounting& mounting,
-                       const VehicleSpec& vehicle, const ScanConfig& config) {
+SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu,
+                       const geo::CameraMounting& mounting, const VehicleSpec& vehicle,
+                       const ScanConfig& config) {
   if (!(vehicle.altitude_m > 0)) throw InputError("vehicle " + vehicle.id + ": altitude_m must be positive");
   geo::VehiclePose pose;
   pose.position_ned_m = {0.0, 0.0, -vehicle.altitude_m};
@@ -139,7 +140,8 @@ void strip_lines(const geo::Polygon& cell_rotated, double lo, double hi, double 
   geo::Box env;
   bg::envelope(cell_rotated, env);
   geo::MultiPolygon strip;
-  bg::intersection(cell_rotated, geo::Box({env.min_corner().x() - 1, lo}, {env.max_corner().x() + 1, hi}), strip);
+  bg::intersection(cell_rotated, geo::Box({env.min_corner().x() - 1, lo}, {env.max_corner().x() + 1, hi}),
+                   strip);
   if (strip.empty() || bg::area(strip) < 1e-6) return;
   geo::Box se;
   bg::envelope(strip, se);
@@ -183,7 +185,8 @@ std::vector<Line> lines_for(const geo::Polygon& cell_rotated, double angle, cons
 double cell_time(const std::vector<Line>& lines, const Estimator& e) {
   double length = 0.0;
   for (const auto& l : lines) length += l.u1 - l.u0 + e.sweep.extend_start_m + e.sweep.extend_end_m;
-  for (std::size_t k = 1; k < lines.size(); ++k) length += std::abs(lines[k].v_center - lines[k - 1].v_center);
+  for (std::size_t k = 1; k < lines.size(); ++k)
+    length += std::abs(lines[k].v_center - lines[k - 1].v_center);
   return length / e.sweep.scan_speed_mps + lines.size() * e.turn_s();
 }
 
@@ -350,8 +353,8 @@ PartPlan plan_part(const geo::MultiPolygon& part_world, double angle, const Swee
     if (cell.lines.empty()) continue;
     p.lines += static_cast<int>(cell.lines.size());
     p.estimate_s += cell.time_s;
-    p.tours.push_back({tour(cell, sweep, false, true), tour(cell, sweep, false, false), tour(cell, sweep, true, true),
-                       tour(cell, sweep, true, false)});
+    p.tours.push_back({tour(cell, sweep, false, true), tour(cell, sweep, false, false),
+                       tour(cell, sweep, true, true), tour(cell, sweep, true, false)});
     p.cells.push_back(std::move(cell));
   }
   p.order = order_cells(p.tours, home);
@@ -392,12 +395,14 @@ std::vector<double> candidate_angles(const geo::MultiPolygon& region) {
 // Area of the region left of u = cut in the rotated frame.
 double area_left_of(const geo::MultiPolygon& rotated, const geo::Box& env, double cut) {
   geo::MultiPolygon left;
-  bg::intersection(rotated, geo::Box({env.min_corner().x() - 1, env.min_corner().y() - 1},
-                                     {cut, env.max_corner().y() + 1}), left);
+  bg::intersection(
+      rotated,
+      geo::Box({env.min_corner().x() - 1, env.min_corner().y() - 1}, {cut, env.max_corner().y() + 1}), left);
   return bg::area(left);
 }
 
-geo::MultiPolygon slab(const geo::MultiPolygon& rotated, const geo::Box& env, double u0, double u1, double angle) {
+geo::MultiPolygon slab(const geo::MultiPolygon& rotated, const geo::Box& env, double u0, double u1,
+                       double angle) {
   geo::MultiPolygon part;
   bg::intersection(rotated, geo::Box({u0, env.min_corner().y() - 1}, {u1, env.max_corner().y() + 1}), part);
   geo::MultiPolygon cleaned;
@@ -476,12 +481,14 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
       throw InputError("vehicle " + problem.vehicles[i].id + ": home lies inside a no-fly zone");
 
   std::vector<SweepModel> sweeps;
-  for (const auto& v : problem.vehicles) sweeps.push_back(sweep_model(problem.camera, problem.ptu, problem.mounting, v, config));
+  for (const auto& v : problem.vehicles)
+    sweeps.push_back(sweep_model(problem.camera, problem.ptu, problem.mounting, v, config));
 
   // The split direction: the one a single vehicle would scan fastest.
   double angle = 0.0, best = std::numeric_limits<double>::infinity();
   for (double a : candidate_angles(plan.free_area)) {
-    const PartPlan p = plan_part(plan.free_area, a, sweeps[0], problem.vehicles[0], homes[0], planner, config.shortest_sweeps);
+    const PartPlan p = plan_part(plan.free_area, a, sweeps[0], problem.vehicles[0], homes[0], planner,
+                                 config.shortest_sweeps);
     if (p.estimate_s < best - 1e-6) {
       best = p.estimate_s;
       angle = a;
@@ -497,8 +504,9 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
   bg::envelope(rotated, env);
   std::vector<std::size_t> by_position(n);  // vehicles left to right along u
   std::iota(by_position.begin(), by_position.end(), 0);
-  std::sort(by_position.begin(), by_position.end(),
-            [&](std::size_t a, std::size_t b) { return rotate(homes[a], angle).x() < rotate(homes[b], angle).x(); });
+  std::sort(by_position.begin(), by_position.end(), [&](std::size_t a, std::size_t b) {
+    return rotate(homes[a], angle).x() < rotate(homes[b], angle).x();
+  });
   std::vector<double> share(n, 1.0 / n);
   std::vector<geo::MultiPolygon> parts(n), best_parts;
   std::vector<PartPlan> part_plans(n), best_plans;
@@ -518,7 +526,8 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
       }
       const std::size_t v = by_position[k];
       parts[v] = slab(rotated, env, u_prev, u_next, angle);
-      part_plans[v] = plan_part(parts[v], angle, sweeps[v], problem.vehicles[v], homes[v], planner, config.shortest_sweeps);
+      part_plans[v] = plan_part(parts[v], angle, sweeps[v], problem.vehicles[v], homes[v], planner,
+                                config.shortest_sweeps);
       u_prev = u_next;
     }
     double worst = 0.0, mean = 0.0;
@@ -558,8 +567,9 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
         const std::vector<geo::PointEN> line = clip_line(t.points[i], t.points[i + 1], planner);
         if (line.empty()) continue;
         const SegmentKind to_line = started && i > 0 ? SegmentKind::Connect : SegmentKind::Transit;
-        append_path(route, planner, line.front(), to_line == SegmentKind::Transit ? spec.max_speed_mps : scan_speed,
-                    to_line, "vehicle " + spec.id + ": transit");
+        append_path(route, planner, line.front(),
+                    to_line == SegmentKind::Transit ? spec.max_speed_mps : scan_speed, to_line,
+                    "vehicle " + spec.id + ": transit");
         if (!started) {
           scan.scan_start = route.points.size() - 1;
           started = true;
@@ -568,12 +578,14 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
         scan.scan_end = route.points.size() - 1;
       }
     }
-    if (started) append_path(route, planner, homes[v], spec.max_speed_mps, SegmentKind::Transit,
-                             "vehicle " + spec.id + ": return");
+    if (started)
+      append_path(route, planner, homes[v], spec.max_speed_mps, SegmentKind::Transit,
+                  "vehicle " + spec.id + ": return");
     MotionLimits limits{spec.max_accel_mps2, spec.max_yaw_rate_dps};
     const Timing timing(route, limits);
     scan.flight_time_s = timing.duration_s() + 2 * spec.altitude_m / spec.climb_rate_mps;
-    scan.scan_time_s = started ? timing.arrival_s()[scan.scan_end] - timing.arrival_s()[scan.scan_start] : 0.0;
+    scan.scan_time_s =
+        started ? timing.arrival_s()[scan.scan_end] - timing.arrival_s()[scan.scan_start] : 0.0;
     plan.metrics.route_length_m += route.length_m();
     plan.metrics.sweep_length_m += route.length_m(SegmentKind::Sweep);
     plan.metrics.lower_bound_m += bg::area(scan.assigned) / sweeps[v].line_spacing_m;
@@ -582,7 +594,8 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
   }
   plan.metrics.free_area_m2 = free_area;
   plan.metrics.sweep_ratio = plan.metrics.sweep_length_m / plan.metrics.lower_bound_m;
-  plan.metrics.plan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  plan.metrics.plan_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return plan;
 }
 

@@ -115,9 +115,12 @@ TEST(DeliveryPlanner, TwoVehiclesShareTheWork) {
 TEST(DeliveryPlanner, UnreachableBodiesAreReportedWithTheReason) {
   auto p = small_problem();
   // A ring of no-fly around (500, 500) and a zone over (-300, 0).
-  p.no_fly = {geo::make_polygon({{450, 450}, {550, 450}, {550, 550}, {450, 550}}, {{{480, 480}, {520, 480}, {520, 520}, {480, 520}}}),
+  p.no_fly = {geo::make_polygon({{450, 450}, {550, 450}, {550, 550}, {450, 550}},
+                                {{{480, 480}, {520, 480}, {520, 520}, {480, 520}}}),
               square(-320, -20, -280, 20)};
-  p.bodies = {{"enclosed", {500, 500}, 0.9}, {"under_zone", {-300, 0}, 0.9}, {"far", {30000, 0}, 0.9},
+  p.bodies = {{"enclosed", {500, 500}, 0.9},
+              {"under_zone", {-300, 0}, 0.9},
+              {"far", {30000, 0}, 0.9},
               {"fine", {100, 100}, 0.9}};
   p.vehicles[0].endurance_s = 1200;
   const auto plan = planning::plan_delivery(p);

@@ -32,7 +32,8 @@ TEST(PlanFiles, ScanPlansAreQGroundControlMissions) {
              bg::strategy::buffer::end_round(), bg::strategy::buffer::point_circle());
   for (std::size_t v = 0; v < plan.vehicles.size(); ++v) {
     const auto& scan = plan.vehicles[v];
-    const nlohmann::json file = nlohmann::json::parse(sar::test::read_text(dir / ("scan-" + scan.vehicle_id + ".plan")));
+    const nlohmann::json file =
+        nlohmann::json::parse(sar::test::read_text(dir / ("scan-" + scan.vehicle_id + ".plan")));
     EXPECT_EQ(file["fileType"], "Plan");
     EXPECT_EQ(file["groundStation"], "QGroundControl");
     EXPECT_EQ(file["mission"]["version"], 2);
@@ -55,7 +56,8 @@ TEST(PlanFiles, ScanPlansAreQGroundControlMissions) {
       const auto& p = item["params"];
       EXPECT_EQ(item["frame"], 3);
       EXPECT_DOUBLE_EQ(p[6].get<double>(), problem.vehicles[v].altitude_m);
-      const Eigen::Vector3d ned = problem.frame.to_ned({p[4].get<double>(), p[5].get<double>(), problem.frame.origin().alt_m});
+      const Eigen::Vector3d ned =
+          problem.frame.to_ned({p[4].get<double>(), p[5].get<double>(), problem.frame.origin().alt_m});
       const geo::PointEN at{ned.y(), ned.x()};
       double nearest = 1e300;
       for (const auto& q : scan.route.points) nearest = std::min(nearest, bg::distance(at, q));
@@ -79,7 +81,8 @@ TEST(PlanFiles, DeliveryPlansDropAtEveryBody) {
     const nlohmann::json file = planning::delivery_plan_file(plan, v, problem);
     std::size_t bodies = 0;
     for (const auto& t : plan.vehicles[v].trips) bodies += t.bodies.size();
-    const int drop = problem.vehicles[v].payload == "winch" ? planning::mav_cmd::kWinch : planning::mav_cmd::kGripper;
+    const int drop =
+        problem.vehicles[v].payload == "winch" ? planning::mav_cmd::kWinch : planning::mav_cmd::kGripper;
     EXPECT_EQ(items_with(file, drop).size(), bodies);
     EXPECT_EQ(items_with(file, planning::mav_cmd::kTakeoff).size(), plan.vehicles[v].trips.size());
     EXPECT_EQ(items_with(file, planning::mav_cmd::kLand).size(), plan.vehicles[v].trips.size());

@@ -95,15 +95,16 @@ TEST(ScanPlanner, ConvexRotatedArea) {
 }
 
 TEST(ScanPlanner, ConcaveArea) {
-  const auto plan = planned(single_vehicle(polygon({{0, 0}, {300, 0}, {300, 80}, {90, 80}, {90, 250}, {0, 250}})));
+  const auto plan =
+      planned(single_vehicle(polygon({{0, 0}, {300, 0}, {300, 80}, {90, 80}, {90, 250}, {0, 250}})));
   expect_full_coverage(plan);
   EXPECT_GE(plan.vehicles[0].cells, 1);
 }
 
 TEST(ScanPlanner, AreaWithHoles) {
-  const auto plan = planned(single_vehicle(polygon({{0, 0}, {400, 0}, {400, 300}, {0, 300}},
-                                                   {{{60, 60}, {140, 60}, {140, 120}, {60, 120}},
-                                                    {{250, 150}, {330, 150}, {290, 240}}})));
+  const auto plan = planned(single_vehicle(
+      polygon({{0, 0}, {400, 0}, {400, 300}, {0, 300}},
+              {{{60, 60}, {140, 60}, {140, 120}, {60, 120}}, {{250, 150}, {330, 150}, {290, 240}}})));
   expect_full_coverage(plan);
   EXPECT_GE(plan.vehicles[0].cells, 3);  // the holes split the area
 }
@@ -164,7 +165,8 @@ TEST(ScanPlanner, HomeInsideNoFlyIsAnError) {
     (void)planning::plan_scan(problem);
     FAIL() << "expected an error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("uav1: home lies inside a no-fly zone"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("uav1: home lies inside a no-fly zone"), std::string::npos)
+        << e.what();
   }
 }
 

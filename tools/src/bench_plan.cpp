@@ -44,15 +44,18 @@ double max_length_ratio(const planning::DeliveryPlan& plan, const VisibilityGrap
       stops.insert(stops.end(), trip.drop_points.begin(), trip.drop_points.end());
       stops.push_back(trip.route.points.size() - 1);
       for (std::size_t k = 0; k + 1 < stops.size(); ++k) {
-        const std::vector<geo::PointEN> leg(trip.route.points.begin() + static_cast<std::ptrdiff_t>(stops[k]),
-                                            trip.route.points.begin() + static_cast<std::ptrdiff_t>(stops[k + 1] + 1));
-        worst = std::max(worst, planning::polyline_length_m(leg) / reference.shortest_m(leg.front(), leg.back()));
+        const std::vector<geo::PointEN> leg(
+            trip.route.points.begin() + static_cast<std::ptrdiff_t>(stops[k]),
+            trip.route.points.begin() + static_cast<std::ptrdiff_t>(stops[k + 1] + 1));
+        worst =
+            std::max(worst, planning::polyline_length_m(leg) / reference.shortest_m(leg.front(), leg.back()));
       }
     }
   return worst;
 }
 
-nlohmann::json scan_figures(const planning::ScanProblem& problem, const planning::ScanConfig& config, double ms) {
+nlohmann::json scan_figures(const planning::ScanProblem& problem, const planning::ScanConfig& config,
+                            double ms) {
   planning::ScanPlan plan = planning::plan_scan(problem, config);
   planning::evaluate_coverage(plan, problem, config);
   std::vector<const planning::Route*> routes;
@@ -83,26 +86,40 @@ int run(const BenchPlanOptions& o) {
       {"bit_star", planning::PathAlgorithm::BitStar}};
 
   auto configure = [&o](benchmark::internal::Benchmark* b, int reps) {
-    b->Repetitions(reps)->ReportAggregatesOnly(true)->UseRealTime()->MinTime(0.05)->Unit(benchmark::kMillisecond);
+    b->Repetitions(reps)->ReportAggregatesOnly(true)->UseRealTime()->MinTime(0.05)->Unit(
+        benchmark::kMillisecond);
   };
-  configure(benchmark::RegisterBenchmark("scan_paper", [&](benchmark::State& s) {
-    for (auto _ : s) benchmark::DoNotOptimize(planning::plan_scan(paper));
-  }), o.repetitions);
-  configure(benchmark::RegisterBenchmark("scan_paper_shortest_sweeps", [&](benchmark::State& s) {
-    for (auto _ : s) benchmark::DoNotOptimize(planning::plan_scan(paper, shortest));
-  }), o.repetitions);
-  configure(benchmark::RegisterBenchmark("scan_complex", [&](benchmark::State& s) {
-    for (auto _ : s) benchmark::DoNotOptimize(planning::plan_scan(complex));
-  }), o.repetitions);
+  configure(benchmark::RegisterBenchmark("scan_paper",
+                                         [&](benchmark::State& s) {
+                                           for (auto _ : s)
+                                             benchmark::DoNotOptimize(planning::plan_scan(paper));
+                                         }),
+            o.repetitions);
+  configure(benchmark::RegisterBenchmark("scan_paper_shortest_sweeps",
+                                         [&](benchmark::State& s) {
+                                           for (auto _ : s)
+                                             benchmark::DoNotOptimize(planning::plan_scan(paper, shortest));
+                                         }),
+            o.repetitions);
+  configure(benchmark::RegisterBenchmark("scan_complex",
+                                         [&](benchmark::State& s) {
+                                           for (auto _ : s)
+                                             benchmark::DoNotOptimize(planning::plan_scan(complex));
+                                         }),
+            o.repetitions);
   for (const auto& [label, algorithm] : algorithms) {
     planning::DeliveryConfig config;
     config.paths.algorithm = algorithm;
     // The anytime planners are slow per plan: fewer repetitions, one plan each.
-    auto* b = benchmark::RegisterBenchmark(("delivery_" + label).c_str(), [&delivery, config](benchmark::State& s) {
-      for (auto _ : s) benchmark::DoNotOptimize(planning::plan_delivery(delivery, config));
-    });
-    if (algorithm == planning::PathAlgorithm::PrmStar) configure(b, o.repetitions);
-    else b->Repetitions(3)->ReportAggregatesOnly(true)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+    auto* b =
+        benchmark::RegisterBenchmark(("delivery_" + label).c_str(), [&delivery, config](benchmark::State& s) {
+          for (auto _ : s) benchmark::DoNotOptimize(planning::plan_delivery(delivery, config));
+        });
+    if (algorithm == planning::PathAlgorithm::PrmStar)
+      configure(b, o.repetitions);
+    else
+      b->Repetitions(3)->ReportAggregatesOnly(true)->UseRealTime()->Iterations(1)->Unit(
+          benchmark::kMillisecond);
   }
   MedianCollector collector;
   benchmark::RunSpecifiedBenchmarks(&collector);
@@ -139,14 +156,18 @@ int run(const BenchPlanOptions& o) {
   }
   for (const char* key : {"scan_paper", "scan_paper_shortest_sweeps", "scan_complex"}) {
     const auto& s = out[key];
-    std::printf("%-27s coverage %.4f  least observation %.2f s  sweep ratio %.3f  flight %.0f s  legs in no-fly %d  %.1f ms\n",
-                key, s["coverage"].get<double>(), s["min_observation_s"].get<double>(), s["sweep_ratio"].get<double>(),
-                s["flight_time_s"].get<double>(), s["legs_in_no_fly"].get<int>(), s["ms"].get<double>());
+    std::printf(
+        "%-27s coverage %.4f  least observation %.2f s  sweep ratio %.3f  flight %.0f s  legs in no-fly %d  "
+        "%.1f ms\n",
+        key, s["coverage"].get<double>(), s["min_observation_s"].get<double>(),
+        s["sweep_ratio"].get<double>(), s["flight_time_s"].get<double>(), s["legs_in_no_fly"].get<int>(),
+        s["ms"].get<double>());
   }
   for (const auto& [label, p] : planners.items())
-    std::printf("delivery %-18s max leg / shortest %.4f  served %d  makespan %.0f s  legs in no-fly %d  %.1f ms\n",
-                label.c_str(), p["max_length_ratio"].get<double>(), p["served"].get<int>(),
-                p["makespan_s"].get<double>(), p["legs_in_no_fly"].get<int>(), p["ms"].get<double>());
+    std::printf(
+        "delivery %-18s max leg / shortest %.4f  served %d  makespan %.0f s  legs in no-fly %d  %.1f ms\n",
+        label.c_str(), p["max_length_ratio"].get<double>(), p["served"].get<int>(),
+        p["makespan_s"].get<double>(), p["legs_in_no_fly"].get<int>(), p["ms"].get<double>());
   return 0;
 }
 

@@ -19,7 +19,8 @@ geo::Polygon box_polygon(double x0, double y0, double x1, double y1) {
   return geo::make_polygon({{y0, x0}, {y1, x0}, {y1, x1}, {y0, x1}});
 }
 
-geo::Polygon ring_polygon(const std::vector<geo::PointEN>& pts, const std::vector<std::vector<geo::PointEN>>& holes = {}) {
+geo::Polygon ring_polygon(const std::vector<geo::PointEN>& pts,
+                          const std::vector<std::vector<geo::PointEN>>& holes = {}) {
   geo::RingNE outer;
   for (const auto& p : pts) outer.emplace_back(p.y(), p.x());
   std::vector<geo::RingNE> inner;
@@ -54,20 +55,24 @@ geo::Camera pal_camera() {
 planning::ScanProblem paper_scan_problem() {
   planning::ScanProblem p(geo::LocalFrame(kOrigin), pal_camera());
   p.area.push_back(box_polygon(0, 0, 290, 185));
-  p.vehicles = {helicopter("uav1", home_at(p.frame, 40, -30)), helicopter("uav2", home_at(p.frame, 250, -30))};
+  p.vehicles = {helicopter("uav1", home_at(p.frame, 40, -30)),
+                helicopter("uav2", home_at(p.frame, 250, -30))};
   return p;
 }
 
 planning::ScanProblem complex_scan_problem() {
   planning::ScanProblem p(geo::LocalFrame(kOrigin), pal_camera());
-  p.area.push_back(ring_polygon({{0, 0}, {0, 500}, {240, 450}, {240, 220}, {560, 220}, {560, 500}, {850, 500}, {800, 0}},
-                                {{{80, 80}, {140, 80}, {140, 130}, {80, 130}},
-                                 {{400, 60}, {460, 60}, {430, 120}},
-                                 {{650, 300}, {700, 300}, {700, 360}, {650, 360}}}));
-  p.no_fly = {box_polygon(300, 120, 340, 180), box_polygon(100, 300, 160, 340), box_polygon(760, -40, 840, 40),
-              box_polygon(350, -120, 450, -60), box_polygon(620, 400, 700, 440)};
+  p.area.push_back(
+      ring_polygon({{0, 0}, {0, 500}, {240, 450}, {240, 220}, {560, 220}, {560, 500}, {850, 500}, {800, 0}},
+                   {{{80, 80}, {140, 80}, {140, 130}, {80, 130}},
+                    {{400, 60}, {460, 60}, {430, 120}},
+                    {{650, 300}, {700, 300}, {700, 360}, {650, 360}}}));
+  p.no_fly = {box_polygon(300, 120, 340, 180), box_polygon(100, 300, 160, 340),
+              box_polygon(760, -40, 840, 40), box_polygon(350, -120, 450, -60),
+              box_polygon(620, 400, 700, 440)};
   for (auto& polygon : p.no_fly) bg::correct(polygon);
-  p.vehicles = {helicopter("uav1", home_at(p.frame, 150, -150)), helicopter("uav2", home_at(p.frame, 400, -150)),
+  p.vehicles = {helicopter("uav1", home_at(p.frame, 150, -150)),
+                helicopter("uav2", home_at(p.frame, 400, -150)),
                 helicopter("uav3", home_at(p.frame, 650, -150))};
   return p;
 }
@@ -86,7 +91,8 @@ planning::DeliveryProblem delivery_problem(unsigned seed) {
     const bool triangle = i % 4 == 3;
     const std::vector<std::pair<double, double>> corners =
         triangle ? std::vector<std::pair<double, double>>{{-w / 2, -h / 2}, {w / 2, -h / 2}, {0, h / 2}}
-                 : std::vector<std::pair<double, double>>{{-w / 2, -h / 2}, {w / 2, -h / 2}, {w / 2, h / 2}, {-w / 2, h / 2}};
+                 : std::vector<std::pair<double, double>>{
+                       {-w / 2, -h / 2}, {w / 2, -h / 2}, {w / 2, h / 2}, {-w / 2, h / 2}};
     for (const auto& [x, y] : corners)
       pts.push_back({cx + x * std::cos(a) - y * std::sin(a), cy + x * std::sin(a) + y * std::cos(a)});
     p.no_fly.push_back(ring_polygon(pts));
@@ -129,7 +135,8 @@ nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons, const geo::Lo
     };
     add(polygon.outer());
     for (const auto& h : polygon.inners()) add(h);
-    features.push_back({{"type", "Feature"}, {"properties", {{"kind", "no_fly"}}},
+    features.push_back({{"type", "Feature"},
+                        {"properties", {{"kind", "no_fly"}}},
                         {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}});
   }
   return {{"type", "FeatureCollection"}, {"features", features}};

@@ -24,7 +24,8 @@ struct PolygonFeature {
 /// feature is checked before any is returned: an unclosed ring, fewer than 3 distinct points,
 /// self-intersection, NaN or out-of-range coordinates throw sar::InputError naming `source`, the
 /// feature index and the reason.
-[[nodiscard]] std::vector<PolygonFeature> parse_polygon_features(const std::string& text, const std::string& source,
+[[nodiscard]] std::vector<PolygonFeature> parse_polygon_features(const std::string& text,
+                                                                 const std::string& source,
                                                                  const LocalFrame& frame);
 
 /// Reads and parses a file (sar::InputError naming the file when it cannot be read).

@@ -17,18 +17,18 @@ namespace sar::planning {
 /// A confirmed body as the delivery planner needs it.
 struct DeliveryBody {
   std::string id;
-  geo::PointEN position;          ///< local frame (x = east_m, y = north_m)
-  double p_body = 1.0;            ///< certainty from the saliency map
-  double ellipse_major_m = 0.0;   ///< 95 % error ellipse semi-axes (0 when unknown)
+  geo::PointEN position;         ///< local frame (x = east_m, y = north_m)
+  double p_body = 1.0;           ///< certainty from the saliency map
+  double ellipse_major_m = 0.0;  ///< 95 % error ellipse semi-axes (0 when unknown)
   double ellipse_minor_m = 0.0;
 };
 
 struct DeliveryProblem {
   geo::LocalFrame frame{geo::Geodetic{}};
-  geo::PointEN base;                 ///< where every trip starts and ends (local frame)
+  geo::PointEN base;  ///< where every trip starts and ends (local frame)
   std::vector<DeliveryBody> bodies;
-  geo::MultiPolygon no_fly;          ///< local metres
-  std::vector<VehicleSpec> vehicles; ///< their homes are ignored: they fly from the base
+  geo::MultiPolygon no_fly;           ///< local metres
+  std::vector<VehicleSpec> vehicles;  ///< their homes are ignored: they fly from the base
 };
 
 struct DeliveryConfig {
@@ -39,12 +39,12 @@ struct DeliveryConfig {
 
 /// One trip: base -> bodies -> base.
 struct Trip {
-  std::vector<std::size_t> bodies;  ///< indices into DeliveryProblem::bodies, in drop order
-  Route route;                      ///< at altitude, Delivery segments
+  std::vector<std::size_t> bodies;       ///< indices into DeliveryProblem::bodies, in drop order
+  Route route;                           ///< at altitude, Delivery segments
   std::vector<std::size_t> drop_points;  ///< index in route.points of each drop
-  double start_s = 0.0;             ///< take-off, from the start of deliveries
-  double end_s = 0.0;               ///< landed at the base
-  std::vector<double> served_s;     ///< when each body's package is down
+  double start_s = 0.0;                  ///< take-off, from the start of deliveries
+  double end_s = 0.0;                    ///< landed at the base
+  std::vector<double> served_s;          ///< when each body's package is down
 };
 
 struct VehicleDelivery {
@@ -59,11 +59,11 @@ struct UnreachableBody {
 };
 
 struct DeliveryMetrics {
-  double makespan_s = 0.0;       ///< the last body served
+  double makespan_s = 0.0;  ///< the last body served
   double total_length_m = 0.0;
   int served = 0;
-  int legs = 0;                  ///< distinct point-to-point paths planned
-  int ompl_legs = 0;             ///< of which needed OMPL (a straight leg was blocked)
+  int legs = 0;       ///< distinct point-to-point paths planned
+  int ompl_legs = 0;  ///< of which needed OMPL (a straight leg was blocked)
   double plan_ms = 0.0;
 };
 

@@ -24,13 +24,13 @@ enum class PathAlgorithm {
 
 struct PathPlannerConfig {
   PathAlgorithm algorithm = PathAlgorithm::PrmStar;
-  double clearance_m = 0.0;             ///< no-fly polygons grown by this much before planning
-  unsigned roadmap_milestones = 1000;   ///< PRM*: uniform samples added to the corner milestones
-  unsigned roadmap_growth_rounds = 2;   ///< PRM*: extra rounds of that many when a query finds no path
-  double single_query_time_s = 0.05;    ///< RRT* / BIT*: planning time per query
-  unsigned simplify_rounds = 8;         ///< rounds of OMPL's vertex reduction + shortcutting
-  std::uint32_t seed = 1;               ///< PRM*: the whole plan repeats exactly for one seed
-  double workspace_margin_m = 300.0;    ///< sampling box = obstacles and query points grown by this
+  double clearance_m = 0.0;            ///< no-fly polygons grown by this much before planning
+  unsigned roadmap_milestones = 1000;  ///< PRM*: uniform samples added to the corner milestones
+  unsigned roadmap_growth_rounds = 2;  ///< PRM*: extra rounds of that many when a query finds no path
+  double single_query_time_s = 0.05;   ///< RRT* / BIT*: planning time per query
+  unsigned simplify_rounds = 8;        ///< rounds of OMPL's vertex reduction + shortcutting
+  std::uint32_t seed = 1;              ///< PRM*: the whole plan repeats exactly for one seed
+  double workspace_margin_m = 300.0;   ///< sampling box = obstacles and query points grown by this
 };
 
 /// What became of one query.
@@ -54,7 +54,8 @@ class PathPlanner {
  public:
   /// @param no_fly obstacles in the local frame; @param extent points the queries will use (they
   /// and the obstacles set the sampling box).
-  PathPlanner(const geo::MultiPolygon& no_fly, const std::vector<geo::PointEN>& extent, PathPlannerConfig config = {});
+  PathPlanner(const geo::MultiPolygon& no_fly, const std::vector<geo::PointEN>& extent,
+              PathPlannerConfig config = {});
   ~PathPlanner();
   PathPlanner(const PathPlanner&) = delete;
   PathPlanner& operator=(const PathPlanner&) = delete;

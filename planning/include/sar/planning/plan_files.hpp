@@ -34,7 +34,8 @@ inline constexpr int kWinch = 42600;
 /// QGroundControl plan (fileType "Plan") of one vehicle's scan: take-off at home, transit, gimbal
 /// down and video on at S, the sweeps, video off at E, transit, land at home; the no-fly zones
 /// as exclusion polygons in the geoFence.
-[[nodiscard]] nlohmann::json scan_plan_file(const ScanPlan& plan, std::size_t vehicle, const ScanProblem& problem);
+[[nodiscard]] nlohmann::json scan_plan_file(const ScanPlan& plan, std::size_t vehicle,
+                                            const ScanProblem& problem);
 /// The same for one vehicle's deliveries: per trip take-off at the base, legs, at each body a hold
 /// and the drop (winch or gripper), back to the base and land.
 [[nodiscard]] nlohmann::json delivery_plan_file(const DeliveryPlan& plan, std::size_t vehicle,
@@ -43,7 +44,8 @@ inline constexpr int kWinch = 42600;
 /// Routes as a FeatureCollection of LineStrings (properties: vehicle, kind) plus, for deliveries,
 /// Points for the bodies (served or unreachable, with the reason).
 [[nodiscard]] nlohmann::json scan_routes_geojson(const ScanPlan& plan, const ScanProblem& problem);
-[[nodiscard]] nlohmann::json delivery_routes_geojson(const DeliveryPlan& plan, const DeliveryProblem& problem);
+[[nodiscard]] nlohmann::json delivery_routes_geojson(const DeliveryPlan& plan,
+                                                     const DeliveryProblem& problem);
 [[nodiscard]] std::string routes_kml(const nlohmann::json& routes_geojson, const std::string& name);
 
 /// Metrics as JSON (what `sar plan ... --json` prints).
@@ -53,6 +55,7 @@ inline constexpr int kWinch = 42600;
 /// Writes scan-<id>.plan per vehicle, scan-routes.geojson and scan-routes.kml into `dir`.
 void write_scan_files(const std::filesystem::path& dir, const ScanPlan& plan, const ScanProblem& problem);
 /// Writes delivery-<id>.plan per vehicle, delivery-routes.geojson and delivery-routes.kml.
-void write_delivery_files(const std::filesystem::path& dir, const DeliveryPlan& plan, const DeliveryProblem& problem);
+void write_delivery_files(const std::filesystem::path& dir, const DeliveryPlan& plan,
+                          const DeliveryProblem& problem);
 
 }  // namespace sar::planning

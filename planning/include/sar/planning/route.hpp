@@ -11,20 +11,20 @@ namespace sar::planning {
 
 /// What a route segment is for.
 enum class SegmentKind {
-  Transit,  ///< home <-> scan, between cells, base <-> body: sensor off, cruise speed
-  Sweep,    ///< a scan line: sensor on, scan speed
-  Connect,  ///< from one scan line to the next inside a cell: sensor on, scan speed
-  Delivery, ///< a leg of a delivery trip
+  Transit,   ///< home <-> scan, between cells, base <-> body: sensor off, cruise speed
+  Sweep,     ///< a scan line: sensor on, scan speed
+  Connect,   ///< from one scan line to the next inside a cell: sensor on, scan speed
+  Delivery,  ///< a leg of a delivery trip
 };
 
 [[nodiscard]] std::string to_string(SegmentKind kind);
 
 /// Limits of the motion model (RMAX-like helicopter: it can stop and turn on the spot).
 struct MotionLimits {
-  double max_accel_mps2 = 1.5;    ///< along the path
-  double max_yaw_rate_dps = 30.0; ///< turning on the spot at a stop
-  double corner_stop_deg = 30.0;  ///< heading changes above this stop the vehicle; below, speed
-                                  ///< through the corner is scaled by cos(change)
+  double max_accel_mps2 = 1.5;     ///< along the path
+  double max_yaw_rate_dps = 30.0;  ///< turning on the spot at a stop
+  double corner_stop_deg = 30.0;   ///< heading changes above this stop the vehicle; below, speed
+                                   ///< through the corner is scaled by cos(change)
 };
 
 /// A polyline with a speed and a kind per segment (segments[i] runs points[i] -> points[i+1]).

@@ -19,44 +19,44 @@ namespace sar::planning {
 /// One helicopter as the planners see it (vehicles.json, docs/planning.md).
 struct VehicleSpec {
   std::string id;
-  geo::Geodetic home;               ///< take-off and landing point (the ground height for the scan)
-  double altitude_m = 50.0;         ///< scan and transit height above home
-  double max_speed_mps = 10.0;      ///< cruise (transit) speed; the scan speed is at most this
+  geo::Geodetic home;           ///< take-off and landing point (the ground height for the scan)
+  double altitude_m = 50.0;     ///< scan and transit height above home
+  double max_speed_mps = 10.0;  ///< cruise (transit) speed; the scan speed is at most this
   double max_accel_mps2 = 1.5;
   double max_yaw_rate_dps = 30.0;
-  double climb_rate_mps = 2.0;      ///< take-off and landing
+  double climb_rate_mps = 2.0;  ///< take-off and landing
   // Delivery
   int packages_per_trip = 1;
-  double endurance_s = 1200.0;      ///< longest trip, take-off to landing
-  std::string payload = "winch";    ///< "winch" or "gripper": how a package is dropped
-  double drop_time_s = 20.0;        ///< hover at a body while the package goes down
-  double reload_time_s = 120.0;     ///< on the ground at the base between trips
+  double endurance_s = 1200.0;    ///< longest trip, take-off to landing
+  std::string payload = "winch";  ///< "winch" or "gripper": how a package is dropped
+  double drop_time_s = 20.0;      ///< hover at a body while the package goes down
+  double reload_time_s = 120.0;   ///< on the ground at the base between trips
 };
 
 /// Settings of the scan planner (docs/planning.md lists each with unit, default and range).
 struct ScanConfig {
-  double side_overlap = 0.1;          ///< fraction of the usable footprint width shared by neighbours, [0, 0.9]
-  double min_observation_s = 5.0;     ///< the saliency map's minimum observation time, (0, 600]
-  double observation_margin = 0.2;    ///< extra fraction of observation time planned for, [0, 5]
-  bool extend_lines = false;          ///< fly past the area's edge at line ends and scan faster
-                                      ///< (false: end on the edge, scan at the speed the ends need)
-  bool shortest_sweeps = false;       ///< per cell, the sweep direction with the shortest sweep
-                                      ///< length instead of the shortest flight time
-  double raster_m = 1.0;              ///< coverage raster cell, (0, 20]
-  double raster_dt_s = 0.05;          ///< coverage raster time step, (0, 1]
-  PathPlannerConfig paths;            ///< transits (clearance, planner, seed)
+  double side_overlap = 0.1;        ///< fraction of the usable footprint width shared by neighbours, [0, 0.9]
+  double min_observation_s = 5.0;   ///< the saliency map's minimum observation time, (0, 600]
+  double observation_margin = 0.2;  ///< extra fraction of observation time planned for, [0, 5]
+  bool extend_lines = false;        ///< fly past the area's edge at line ends and scan faster
+                                    ///< (false: end on the edge, scan at the speed the ends need)
+  bool shortest_sweeps = false;     ///< per cell, the sweep direction with the shortest sweep
+                                    ///< length instead of the shortest flight time
+  double raster_m = 1.0;            ///< coverage raster cell, (0, 20]
+  double raster_dt_s = 0.05;        ///< coverage raster time step, (0, 1]
+  PathPlannerConfig paths;          ///< transits (clearance, planner, seed)
 };
 
 /// What a camera on the PTU sees of level ground from the scan height, in the vehicle's track frame.
 struct SweepModel {
-  double usable_width_m = 0.0;   ///< across-track width of the rectangle every line guarantees
-  double lateral_offset_m = 0.0; ///< centre of that rectangle, left of the track (PTU pan)
-  double along_min_m = 0.0;      ///< rectangle's along-track extent relative to the vehicle ...
-  double along_max_m = 0.0;      ///< ... (forward positive)
-  double line_spacing_m = 0.0;   ///< usable width x (1 - overlap)
+  double usable_width_m = 0.0;    ///< across-track width of the rectangle every line guarantees
+  double lateral_offset_m = 0.0;  ///< centre of that rectangle, left of the track (PTU pan)
+  double along_min_m = 0.0;       ///< rectangle's along-track extent relative to the vehicle ...
+  double along_max_m = 0.0;       ///< ... (forward positive)
+  double line_spacing_m = 0.0;    ///< usable width x (1 - overlap)
   double scan_speed_mps = 0.0;
-  double extend_start_m = 0.0;   ///< how far a line starts before the area edge
-  double extend_end_m = 0.0;     ///< how far a line runs past the area edge
+  double extend_start_m = 0.0;                ///< how far a line starts before the area edge
+  double extend_end_m = 0.0;                  ///< how far a line runs past the area edge
   std::vector<geo::PointEN> footprint_track;  ///< full footprint, x = right_m, y = forward_m
 };
 
@@ -80,27 +80,27 @@ struct ScanProblem {
 /// One vehicle's part of the scan.
 struct VehicleScan {
   std::string vehicle_id;
-  Route route;                  ///< home -> scan start -> ... -> scan end -> home, at altitude
-  std::size_t scan_start = 0;   ///< index in route.points where the detector goes on (S)
-  std::size_t scan_end = 0;     ///< ... and off (E)
+  Route route;                 ///< home -> scan start -> ... -> scan end -> home, at altitude
+  std::size_t scan_start = 0;  ///< index in route.points where the detector goes on (S)
+  std::size_t scan_end = 0;    ///< ... and off (E)
   SweepModel sweep;
-  double flight_time_s = 0.0;   ///< take-off, route, landing
-  double scan_time_s = 0.0;     ///< S -> E
-  geo::MultiPolygon assigned;   ///< the part of the area this vehicle covers
+  double flight_time_s = 0.0;  ///< take-off, route, landing
+  double scan_time_s = 0.0;    ///< S -> E
+  geo::MultiPolygon assigned;  ///< the part of the area this vehicle covers
   int cells = 0;
   int lines = 0;
 };
 
 struct ScanMetrics {
-  double route_length_m = 0.0;      ///< all vehicles
-  double sweep_length_m = 0.0;      ///< scan lines only
-  double lower_bound_m = 0.0;       ///< free area / nominal line spacing
-  double sweep_ratio = 0.0;         ///< sweep_length / lower_bound
-  double max_flight_time_s = 0.0;   ///< slowest vehicle
-  double coverage = 0.0;            ///< fraction of raster cells observed >= min_observation_s
-  double min_observation_s = 0.0;   ///< least time any cell of the free area was observed
+  double route_length_m = 0.0;     ///< all vehicles
+  double sweep_length_m = 0.0;     ///< scan lines only
+  double lower_bound_m = 0.0;      ///< free area / nominal line spacing
+  double sweep_ratio = 0.0;        ///< sweep_length / lower_bound
+  double max_flight_time_s = 0.0;  ///< slowest vehicle
+  double coverage = 0.0;           ///< fraction of raster cells observed >= min_observation_s
+  double min_observation_s = 0.0;  ///< least time any cell of the free area was observed
   double free_area_m2 = 0.0;
-  double plan_ms = 0.0;             ///< planning alone (not this evaluation)
+  double plan_ms = 0.0;  ///< planning alone (not this evaluation)
 };
 
 struct ScanPlan {

@@ -26,7 +26,8 @@ namespace sar::tools {
 [[nodiscard]] planning::DeliveryProblem delivery_problem(unsigned seed = 7);
 
 /// Polygons as a GeoJSON FeatureCollection (for writing test inputs).
-[[nodiscard]] nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons, const geo::LocalFrame& frame);
+[[nodiscard]] nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons,
+                                              const geo::LocalFrame& frame);
 /// Vehicles as vehicles.json.
 [[nodiscard]] nlohmann::json vehicles_json(const std::vector<planning::VehicleSpec>& vehicles);
 
