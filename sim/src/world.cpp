@@ -1,0 +1,267 @@
+// World files: a small validating reader (every key checked, every error with its key path).
+#include "sar/sim/world.hpp"
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "sar/geo/error.hpp"
+#include "sar/geo/geojson.hpp"
+
+namespace sar::sim {
+namespace {
+
+const std::vector<std::pair<CoverClass, std::string>> kCoverNames = {
+    {CoverClass::Grass, "grass"}, {CoverClass::Asphalt, "asphalt"}, {CoverClass::Gravel, "gravel"},
+    {CoverClass::Trees, "trees"}, {CoverClass::Water, "water"},     {CoverClass::Roof, "roof"},
+    {CoverClass::Sand, "sand"}};
+const std::vector<std::pair<DistractorKind, std::string>> kDistractorNames = {
+    {DistractorKind::Car, "car"}, {DistractorKind::Animal, "animal"}, {DistractorKind::WarmRoof, "warm_roof"},
+    {DistractorKind::Fire, "fire"}, {DistractorKind::Vent, "vent"}};
+
+template <typename E>
+E enum_of(const std::vector<std::pair<E, std::string>>& names, const std::string& value, const std::string& path) {
+  std::string all;
+  for (const auto& [e, n] : names) {
+    if (n == value) return e;
+    all += (all.empty() ? "" : ", ") + n;
+  }
+  throw InputError(path + ": '" + value + "' is not one of " + all);
+}
+
+// A JSON object at a key path: typed getters with ranges, and a check that no key is unknown.
+class Node {
+ public:
+  Node(const nlohmann::json& j, std::string path) : j_(j), path_(std::move(path)) {
+    if (!j_.is_object()) throw InputError(path_ + ": expected an object");
+  }
+  void only(const std::set<std::string>& keys) const {
+    for (const auto& [k, _] : j_.items())
+      if (!keys.count(k)) throw InputError(at(k) + ": unknown key");
+  }
+  bool has(const std::string& k) const { return j_.contains(k); }
+  double number(const std::string& k, double lo, double hi, std::optional<double> fallback = std::nullopt) const {
+    if (!j_.contains(k)) {
+      if (fallback) return *fallback;
+      throw InputError(at(k) + ": missing");
+    }
+    const auto& v = j_[k];
+    if (!v.is_number()) throw InputError(at(k) + ": expected a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || d < lo || d > hi)
+      throw InputError(at(k) + ": " + std::to_string(d) + " is outside [" + std::to_string(lo) + ", " +
+                       std::to_string(hi) + "]");
+    return d;
+  }
+  std::string string(const std::string& k, std::optional<std::string> fallback = std::nullopt) const {
+    if (!j_.contains(k)) {
+      if (fallback) return *fallback;
+      throw InputError(at(k) + ": missing");
+    }
+    if (!j_[k].is_string()) throw InputError(at(k) + ": expected a string");
+    return j_[k].get<std::string>();
+  }
+  Node object(const std::string& k) const {
+    if (!j_.contains(k)) throw InputError(at(k) + ": missing");
+    return Node(j_[k], at(k));
+  }
+  const nlohmann::json& array(const std::string& k) const {
+    static const nlohmann::json empty = nlohmann::json::array();
+    if (!j_.contains(k)) return empty;
+    if (!j_[k].is_array()) throw InputError(at(k) + ": expected an array");
+    return j_[k];
+  }
+  std::string at(const std::string& k) const { return path_ + "." + k; }
+  const nlohmann::json& json() const { return j_; }
+
+ private:
+  const nlohmann::json& j_;
+  std::string path_;
+};
+
+Eigen::Vector2d position(const Node& n, const geo::LocalFrame& frame) {
+  const geo::Geodetic g{n.number("lat", -90, 90), n.number("lon", -180, 180), frame.origin().alt_m};
+  const Eigen::Vector3d ned = frame.to_ned(g);
+  return ned.head<2>();
+}
+
+}  // namespace
+
+std::string to_string(CoverClass c) {
+  for (const auto& [e, n] : kCoverNames)
+    if (e == c) return n;
+  throw InternalError("unknown CoverClass");
+}
+
+std::string to_string(DistractorKind k) {
+  for (const auto& [e, n] : kDistractorNames)
+    if (e == k) return n;
+  throw InternalError("unknown DistractorKind");
+}
+
+const CoverAppearance& appearance(CoverClass c) {
+  // Summer midday in southern Sweden: dark surfaces warm, water and shade cool.
+  static const std::map<CoverClass, CoverAppearance> table = {
+      {CoverClass::Grass, {22.0, 1.5, {60, 130, 80}, 18}},   {CoverClass::Asphalt, {31.0, 1.0, {70, 70, 72}, 10}},
+      {CoverClass::Gravel, {27.0, 1.5, {120, 135, 145}, 22}}, {CoverClass::Trees, {19.0, 2.0, {40, 85, 45}, 25}},
+      {CoverClass::Water, {14.0, 0.5, {95, 70, 45}, 6}},      {CoverClass::Roof, {35.0, 1.0, {60, 60, 140}, 12}},
+      {CoverClass::Sand, {28.0, 1.5, {150, 190, 205}, 15}}};
+  return table.at(c);
+}
+
+ErrorModel ErrorModel::none() {
+  ErrorModel e;
+  e.gps_bias_sd_m = e.gps_noise_sd_m = e.gps_alt_noise_sd_m = 0.0;
+  e.attitude_noise_sd_deg = e.ptu_noise_sd_deg = e.vibration_sd_deg = 0.0;
+  e.mount_misalignment_deg = {0.0, 0.0, 0.0};
+  e.state_time_offset_s = e.ptu_time_offset_s = 0.0;
+  return e;
+}
+
+double World::ground_up_m(double north_m, double east_m) const {
+  return terrain ? terrain->height_up_m(north_m, east_m) : ground_height_m;
+}
+
+CoverClass World::cover_at(double north_m, double east_m) const {
+  for (auto it = cover.rbegin(); it != cover.rend(); ++it)
+    if (geo::contains(it->polygon, north_m, east_m)) return it->cover;
+  return background;
+}
+
+World parse_world(const nlohmann::json& doc, const std::string& source) {
+  const Node root(doc, source + ": world");
+  root.only({"origin", "terrain", "ground_cover", "bodies", "distractors", "error_model", "wind", "seed"});
+  World w;
+  const Node origin = root.object("origin");
+  origin.only({"lat", "lon", "alt_m"});
+  w.origin = {origin.number("lat", -90, 90), origin.number("lon", -180, 180), origin.number("alt_m", -500, 9000)};
+  const geo::LocalFrame frame(w.origin);
+  w.seed = static_cast<std::uint32_t>(root.number("seed", 0, 4294967295.0, 1.0));
+
+  if (root.has("terrain")) {
+    const Node t = root.object("terrain");
+    const std::string type = t.string("type");
+    if (type == "flat") {
+      t.only({"type", "height_m"});
+      w.ground_height_m = t.number("height_m", -500, 9000, 0.0);
+    } else if (type == "grid") {
+      t.only({"type", "south_west_north_m", "south_west_east_m", "spacing_m", "rows", "cols", "heights_m"});
+      const double rows = t.number("rows", 2, 100000), cols = t.number("cols", 2, 100000);
+      const auto& h = t.array("heights_m");
+      if (h.size() != static_cast<std::size_t>(rows * cols))
+        throw InputError(t.at("heights_m") + ": expected rows x cols = " + std::to_string(int(rows * cols)) +
+                         " heights, found " + std::to_string(h.size()));
+      std::vector<double> heights;
+      for (std::size_t i = 0; i < h.size(); ++i) {
+        if (!h[i].is_number() || !std::isfinite(h[i].get<double>()))
+          throw InputError(t.at("heights_m") + "[" + std::to_string(i) + "]: expected a finite number");
+        heights.push_back(h[i].get<double>());
+      }
+      w.terrain.emplace(Eigen::Vector2d(t.number("south_west_north_m", -1e6, 1e6), t.number("south_west_east_m", -1e6, 1e6)),
+                        t.number("spacing_m", 0.01, 1000), static_cast<int>(rows), static_cast<int>(cols),
+                        std::move(heights));
+    } else {
+      throw InputError(t.at("type") + ": '" + type + "' is not flat or grid");
+    }
+  }
+
+  const auto& cover = root.array("ground_cover");
+  for (std::size_t i = 0; i < cover.size(); ++i) {
+    const std::string at = root.at("ground_cover") + "[" + std::to_string(i) + "]";
+    const Node c(cover[i], at);
+    c.only({"class", "polygon"});
+    GroundCover g;
+    g.cover = enum_of(kCoverNames, c.string("class"), c.at("class"));
+    // The polygon is a GeoJSON Polygon geometry; the shared reader checks its rings.
+    const auto features = geo::parse_polygon_features(c.object("polygon").json().dump(), c.at("polygon"), frame);
+    if (features.at(0).shape.size() != 1) throw InputError(c.at("polygon") + ": expected one Polygon");
+    g.polygon = features[0].shape[0];
+    w.cover.push_back(std::move(g));
+  }
+
+  auto on_terrain = [&](const Eigen::Vector2d& p, const std::string& at) {
+    if (w.terrain && !w.terrain->contains(p.x(), p.y()))
+      throw InputError(at + ": lies outside the terrain grid");
+  };
+  std::set<std::string> ids;
+  const auto& bodies = root.array("bodies");
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const std::string at = root.at("bodies") + "[" + std::to_string(i) + "]";
+    const Node b(bodies[i], at);
+    b.only({"id", "lat", "lon", "heading_deg", "kind", "temperature_c"});
+    Body body;
+    body.id = b.string("id", "body" + std::to_string(i + 1));
+    if (!ids.insert(body.id).second) throw InputError(b.at("id") + ": '" + body.id + "' is used twice");
+    body.position_ne_m = position(b, frame);
+    body.heading_deg = b.number("heading_deg", -360, 360, 0.0);
+    const std::string kind = b.string("kind", "person");
+    if (kind != "person" && kind != "dummy") throw InputError(b.at("kind") + ": '" + kind + "' is not person or dummy");
+    body.kind = kind == "person" ? BodyKind::Person : BodyKind::Dummy;
+    body.temperature_c = b.number("temperature_c", -20, 45, kind == "person" ? 34.0 : 29.0);
+    on_terrain(body.position_ne_m, at);
+    w.bodies.push_back(std::move(body));
+  }
+  const auto& distractors = root.array("distractors");
+  for (std::size_t i = 0; i < distractors.size(); ++i) {
+    const std::string at = root.at("distractors") + "[" + std::to_string(i) + "]";
+    const Node d(distractors[i], at);
+    d.only({"lat", "lon", "kind", "length_m", "width_m", "heading_deg", "temperature_c"});
+    Distractor x;
+    x.position_ne_m = position(d, frame);
+    x.kind = enum_of(kDistractorNames, d.string("kind"), d.at("kind"));
+    x.length_m = d.number("length_m", 0.1, 100, 4.5);
+    x.width_m = d.number("width_m", 0.1, 100, 1.8);
+    x.heading_deg = d.number("heading_deg", -360, 360, 0.0);
+    x.temperature_c = d.number("temperature_c", -20, 1000, 40.0);
+    on_terrain(x.position_ne_m, at);
+    w.distractors.push_back(x);
+  }
+
+  if (root.has("error_model")) {
+    const Node e = root.object("error_model");
+    e.only({"gps_bias_sd_m", "gps_bias_tau_s", "gps_noise_sd_m", "gps_alt_noise_sd_m", "attitude_noise_sd_deg",
+            "ptu_noise_sd_deg", "vibration_sd_deg", "vibration_hz", "mount_misalignment_deg", "state_time_offset_s",
+            "ptu_time_offset_s"});
+    ErrorModel& m = w.errors;
+    m.gps_bias_sd_m = e.number("gps_bias_sd_m", 0, 100, m.gps_bias_sd_m);
+    m.gps_bias_tau_s = e.number("gps_bias_tau_s", 1, 1e6, m.gps_bias_tau_s);
+    m.gps_noise_sd_m = e.number("gps_noise_sd_m", 0, 100, m.gps_noise_sd_m);
+    m.gps_alt_noise_sd_m = e.number("gps_alt_noise_sd_m", 0, 100, m.gps_alt_noise_sd_m);
+    m.attitude_noise_sd_deg = e.number("attitude_noise_sd_deg", 0, 10, m.attitude_noise_sd_deg);
+    m.ptu_noise_sd_deg = e.number("ptu_noise_sd_deg", 0, 10, m.ptu_noise_sd_deg);
+    m.vibration_sd_deg = e.number("vibration_sd_deg", 0, 10, m.vibration_sd_deg);
+    m.vibration_hz = e.number("vibration_hz", 0, 100, m.vibration_hz);
+    m.state_time_offset_s = e.number("state_time_offset_s", -1, 1, m.state_time_offset_s);
+    m.ptu_time_offset_s = e.number("ptu_time_offset_s", -1, 1, m.ptu_time_offset_s);
+    if (e.has("mount_misalignment_deg")) {
+      const auto& a = e.json()["mount_misalignment_deg"];
+      if (!a.is_array() || a.size() != 3)
+        throw InputError(e.at("mount_misalignment_deg") + ": expected [roll, pitch, yaw]");
+      for (int k = 0; k < 3; ++k) {
+        if (!a[k].is_number() || std::abs(a[k].get<double>()) > 10)
+          throw InputError(e.at("mount_misalignment_deg") + "[" + std::to_string(k) + "]: expected a number in [-10, 10]");
+        m.mount_misalignment_deg[k] = a[k].get<double>();
+      }
+    }
+  }
+  if (root.has("wind")) {
+    const Node wn = root.object("wind");
+    wn.only({"speed_mps", "from_deg", "gust_sd_mps"});
+    w.wind.speed_mps = wn.number("speed_mps", 0, 30, w.wind.speed_mps);
+    w.wind.from_deg = wn.number("from_deg", -360, 360, w.wind.from_deg);
+    w.wind.gust_sd_mps = wn.number("gust_sd_mps", 0, 15, w.wind.gust_sd_mps);
+  }
+  return w;
+}
+
+World read_world(const std::filesystem::path& file) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(geo::read_text_file(file));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string() + ": not JSON (" + e.what() + ")");
+  }
+  return parse_world(doc, file.string());
+}
+
+}  // namespace sar::sim

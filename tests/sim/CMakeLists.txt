@@ -1,0 +1,3 @@
+sar_add_test(sim_tests LABEL sim
+  SOURCES world_test.cpp
+  LIBS sar::sim nlohmann_json::nlohmann_json)
