@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -24,11 +25,11 @@ inline std::string read_text(const std::filesystem::path& file) {
   return s.str();
 }
 
-/// A fresh, empty folder for one test's files.
+/// A fresh, empty folder for one test's files. The process id keeps tests that ctest runs in
+/// parallel (each in its own process, with the same unseeded std::rand()) out of each other's way.
 inline std::filesystem::path scratch_dir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() /
-                   ("sar-test-" + name + "-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                    "-" + std::to_string(std::rand()));
+                   ("sar-test-" + name + "-" + std::to_string(::getpid()) + "-" + std::to_string(std::rand()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
