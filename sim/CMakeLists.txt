@@ -1,6 +1,7 @@
 # sar::sim: the simulated world (so far: world files and real human appearance from vtest.avi).
 add_library(sar_sim
   src/pedestrians.cpp
+  src/sensors.cpp
   src/world.cpp
 )
 add_library(sar::sim ALIAS sar_sim)

@@ -16,11 +16,15 @@ const std::vector<std::pair<CoverClass, std::string>> kCoverNames = {
     {CoverClass::Trees, "trees"}, {CoverClass::Water, "water"},     {CoverClass::Roof, "roof"},
     {CoverClass::Sand, "sand"}};
 const std::vector<std::pair<DistractorKind, std::string>> kDistractorNames = {
-    {DistractorKind::Car, "car"}, {DistractorKind::Animal, "animal"}, {DistractorKind::WarmRoof, "warm_roof"},
-    {DistractorKind::Fire, "fire"}, {DistractorKind::Vent, "vent"}};
+    {DistractorKind::Car, "car"},
+    {DistractorKind::Animal, "animal"},
+    {DistractorKind::WarmRoof, "warm_roof"},
+    {DistractorKind::Fire, "fire"},
+    {DistractorKind::Vent, "vent"}};
 
 template <typename E>
-E enum_of(const std::vector<std::pair<E, std::string>>& names, const std::string& value, const std::string& path) {
+E enum_of(const std::vector<std::pair<E, std::string>>& names, const std::string& value,
+          const std::string& path) {
   std::string all;
   for (const auto& [e, n] : names) {
     if (n == value) return e;
@@ -40,7 +44,8 @@ class Node {
       if (!keys.count(k)) throw InputError(at(k) + ": unknown key");
   }
   bool has(const std::string& k) const { return j_.contains(k); }
-  double number(const std::string& k, double lo, double hi, std::optional<double> fallback = std::nullopt) const {
+  double number(const std::string& k, double lo, double hi,
+                std::optional<double> fallback = std::nullopt) const {
     if (!j_.contains(k)) {
       if (fallback) return *fallback;
       throw InputError(at(k) + ": missing");
@@ -102,9 +107,12 @@ std::string to_string(DistractorKind k) {
 const CoverAppearance& appearance(CoverClass c) {
   // Summer midday in southern Sweden: dark surfaces warm, water and shade cool.
   static const std::map<CoverClass, CoverAppearance> table = {
-      {CoverClass::Grass, {22.0, 1.5, {60, 130, 80}, 18}},   {CoverClass::Asphalt, {31.0, 1.0, {70, 70, 72}, 10}},
-      {CoverClass::Gravel, {27.0, 1.5, {120, 135, 145}, 22}}, {CoverClass::Trees, {19.0, 2.0, {40, 85, 45}, 25}},
-      {CoverClass::Water, {14.0, 0.5, {95, 70, 45}, 6}},      {CoverClass::Roof, {35.0, 1.0, {60, 60, 140}, 12}},
+      {CoverClass::Grass, {22.0, 1.5, {60, 130, 80}, 18}},
+      {CoverClass::Asphalt, {31.0, 1.0, {70, 70, 72}, 10}},
+      {CoverClass::Gravel, {27.0, 1.5, {120, 135, 145}, 22}},
+      {CoverClass::Trees, {19.0, 2.0, {40, 85, 45}, 25}},
+      {CoverClass::Water, {14.0, 0.5, {95, 70, 45}, 6}},
+      {CoverClass::Roof, {35.0, 1.0, {60, 60, 140}, 12}},
       {CoverClass::Sand, {28.0, 1.5, {150, 190, 205}, 15}}};
   return table.at(c);
 }
@@ -134,7 +142,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
   World w;
   const Node origin = root.object("origin");
   origin.only({"lat", "lon", "alt_m"});
-  w.origin = {origin.number("lat", -90, 90), origin.number("lon", -180, 180), origin.number("alt_m", -500, 9000)};
+  w.origin = {origin.number("lat", -90, 90), origin.number("lon", -180, 180),
+              origin.number("alt_m", -500, 9000)};
   const geo::LocalFrame frame(w.origin);
   w.seed = static_cast<std::uint32_t>(root.number("seed", 0, 4294967295.0, 1.0));
 
@@ -157,7 +166,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
           throw InputError(t.at("heights_m") + "[" + std::to_string(i) + "]: expected a finite number");
         heights.push_back(h[i].get<double>());
       }
-      w.terrain.emplace(Eigen::Vector2d(t.number("south_west_north_m", -1e6, 1e6), t.number("south_west_east_m", -1e6, 1e6)),
+      w.terrain.emplace(Eigen::Vector2d(t.number("south_west_north_m", -1e6, 1e6),
+                                        t.number("south_west_east_m", -1e6, 1e6)),
                         t.number("spacing_m", 0.01, 1000), static_cast<int>(rows), static_cast<int>(cols),
                         std::move(heights));
     } else {
@@ -173,7 +183,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
     GroundCover g;
     g.cover = enum_of(kCoverNames, c.string("class"), c.at("class"));
     // The polygon is a GeoJSON Polygon geometry; the shared reader checks its rings.
-    const auto features = geo::parse_polygon_features(c.object("polygon").json().dump(), c.at("polygon"), frame);
+    const auto features =
+        geo::parse_polygon_features(c.object("polygon").json().dump(), c.at("polygon"), frame);
     if (features.at(0).shape.size() != 1) throw InputError(c.at("polygon") + ": expected one Polygon");
     g.polygon = features[0].shape[0];
     w.cover.push_back(std::move(g));
@@ -195,7 +206,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
     body.position_ne_m = position(b, frame);
     body.heading_deg = b.number("heading_deg", -360, 360, 0.0);
     const std::string kind = b.string("kind", "person");
-    if (kind != "person" && kind != "dummy") throw InputError(b.at("kind") + ": '" + kind + "' is not person or dummy");
+    if (kind != "person" && kind != "dummy")
+      throw InputError(b.at("kind") + ": '" + kind + "' is not person or dummy");
     body.kind = kind == "person" ? BodyKind::Person : BodyKind::Dummy;
     body.temperature_c = b.number("temperature_c", -20, 45, kind == "person" ? 34.0 : 29.0);
     on_terrain(body.position_ne_m, at);
@@ -219,9 +231,9 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
 
   if (root.has("error_model")) {
     const Node e = root.object("error_model");
-    e.only({"gps_bias_sd_m", "gps_bias_tau_s", "gps_noise_sd_m", "gps_alt_noise_sd_m", "attitude_noise_sd_deg",
-            "ptu_noise_sd_deg", "vibration_sd_deg", "vibration_hz", "mount_misalignment_deg", "state_time_offset_s",
-            "ptu_time_offset_s"});
+    e.only({"gps_bias_sd_m", "gps_bias_tau_s", "gps_noise_sd_m", "gps_alt_noise_sd_m",
+            "attitude_noise_sd_deg", "ptu_noise_sd_deg", "vibration_sd_deg", "vibration_hz",
+            "mount_misalignment_deg", "state_time_offset_s", "ptu_time_offset_s"});
     ErrorModel& m = w.errors;
     m.gps_bias_sd_m = e.number("gps_bias_sd_m", 0, 100, m.gps_bias_sd_m);
     m.gps_bias_tau_s = e.number("gps_bias_tau_s", 1, 1e6, m.gps_bias_tau_s);
@@ -239,7 +251,8 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
         throw InputError(e.at("mount_misalignment_deg") + ": expected [roll, pitch, yaw]");
       for (int k = 0; k < 3; ++k) {
         if (!a[k].is_number() || std::abs(a[k].get<double>()) > 10)
-          throw InputError(e.at("mount_misalignment_deg") + "[" + std::to_string(k) + "]: expected a number in [-10, 10]");
+          throw InputError(e.at("mount_misalignment_deg") + "[" + std::to_string(k) +
+                           "]: expected a number in [-10, 10]");
         m.mount_misalignment_deg[k] = a[k].get<double>();
       }
     }

@@ -60,7 +60,8 @@ TEST(WorldFile, ParsesEveryPart) {
   EXPECT_EQ(w.cover_at(10, 10), sim::CoverClass::Asphalt);
   EXPECT_EQ(w.cover_at(-50, -50), sim::CoverClass::Grass);
   EXPECT_NEAR(w.ground_up_m(0, 0), 4.0, 1e-9);  // the grid's centre post
-  EXPECT_GT(sim::appearance(sim::CoverClass::Roof).temperature_c, sim::appearance(sim::CoverClass::Water).temperature_c);
+  EXPECT_GT(sim::appearance(sim::CoverClass::Roof).temperature_c,
+            sim::appearance(sim::CoverClass::Water).temperature_c);
 }
 
 TEST(WorldFile, FlatByDefaultAndErrorsOffOnRequest) {

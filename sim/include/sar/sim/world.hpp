@@ -20,10 +20,10 @@ enum class CoverClass { Grass, Asphalt, Gravel, Trees, Water, Roof, Sand };
 
 /// Appearance of a cover class (docs/world-format.md lists the table).
 struct CoverAppearance {
-  double temperature_c;      ///< apparent temperature, degrees C
-  double temperature_sd_c;   ///< texture spread of the temperature
-  std::array<int, 3> bgr;    ///< mean colour
-  int colour_sd;             ///< texture spread of the colour (0..255)
+  double temperature_c;     ///< apparent temperature, degrees C
+  double temperature_sd_c;  ///< texture spread of the temperature
+  std::array<int, 3> bgr;   ///< mean colour
+  int colour_sd;            ///< texture spread of the colour (0..255)
 };
 [[nodiscard]] const CoverAppearance& appearance(CoverClass c);
 
@@ -39,7 +39,7 @@ struct Body {
   Eigen::Vector2d position_ne_m;  ///< local frame, on the terrain
   double heading_deg = 0.0;       ///< direction of the head, clockwise from north
   BodyKind kind = BodyKind::Person;
-  double temperature_c = 34.0;    ///< apparent surface temperature
+  double temperature_c = 34.0;  ///< apparent surface temperature
 };
 
 enum class DistractorKind { Car, Animal, WarmRoof, Fire, Vent };
@@ -55,17 +55,17 @@ struct Distractor {
 
 /// Every error source of the measured state (defaults: the paper's uncorrected GPS and its rig).
 struct ErrorModel {
-  double gps_bias_sd_m = 1.6;           ///< per-flight horizontal bias, each axis
-  double gps_bias_tau_s = 600.0;        ///< correlation time of the bias (first-order Gauss-Markov)
-  double gps_noise_sd_m = 0.3;          ///< white noise per fix, each axis
+  double gps_bias_sd_m = 1.6;     ///< per-flight horizontal bias, each axis
+  double gps_bias_tau_s = 600.0;  ///< correlation time of the bias (first-order Gauss-Markov)
+  double gps_noise_sd_m = 0.3;    ///< white noise per fix, each axis
   double gps_alt_noise_sd_m = 0.5;
-  double attitude_noise_sd_deg = 0.3;   ///< roll, pitch, yaw measurement noise
-  double ptu_noise_sd_deg = 0.2;        ///< PTU angle readings
-  double vibration_sd_deg = 0.4;        ///< spring-mounted platform oscillation amplitude
+  double attitude_noise_sd_deg = 0.3;  ///< roll, pitch, yaw measurement noise
+  double ptu_noise_sd_deg = 0.2;       ///< PTU angle readings
+  double vibration_sd_deg = 0.4;       ///< spring-mounted platform oscillation amplitude
   double vibration_hz = 7.0;
   std::array<double, 3> mount_misalignment_deg{0.5, -0.4, 0.3};  ///< roll, pitch, yaw of the camera mount
-  double state_time_offset_s = 0.02;    ///< state estimate older than the image by this
-  double ptu_time_offset_s = 0.03;      ///< PTU reading older than the image by this
+  double state_time_offset_s = 0.02;  ///< state estimate older than the image by this
+  double ptu_time_offset_s = 0.03;    ///< PTU reading older than the image by this
 
   /// All sources off (the measured state is the truth).
   [[nodiscard]] static ErrorModel none();
@@ -73,7 +73,7 @@ struct ErrorModel {
 
 struct Wind {
   double speed_mps = 3.0;
-  double from_deg = 270.0;   ///< where the wind comes from, clockwise from north
+  double from_deg = 270.0;  ///< where the wind comes from, clockwise from north
   double gust_sd_mps = 1.0;
 };
 
@@ -82,7 +82,7 @@ struct World {
   double ground_height_m = 0.0;             ///< flat terrain: height above the origin
   std::optional<geo::TerrainGrid> terrain;  ///< or a height grid (heights above the origin)
   CoverClass background = CoverClass::Grass;
-  std::vector<GroundCover> cover;           ///< later entries lie on top of earlier ones
+  std::vector<GroundCover> cover;  ///< later entries lie on top of earlier ones
   std::vector<Body> bodies;
   std::vector<Distractor> distractors;
   ErrorModel errors;
