@@ -2,6 +2,7 @@
 add_library(sar_sim
   src/pedestrians.cpp
   src/sensors.cpp
+  src/vehicle.cpp
   src/world.cpp
 )
 add_library(sar::sim ALIAS sar_sim)

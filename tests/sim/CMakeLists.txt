@@ -1,3 +1,3 @@
 sar_add_test(sim_tests LABEL sim
-  SOURCES sensors_test.cpp world_test.cpp
+  SOURCES sensors_test.cpp vehicle_test.cpp world_test.cpp
   LIBS sar::sim nlohmann_json::nlohmann_json)
