@@ -1,6 +1,7 @@
 # sar::sim: the simulated world (so far: world files and real human appearance from vtest.avi).
 add_library(sar_sim
   src/pedestrians.cpp
+  src/render.cpp
   src/sensors.cpp
   src/vehicle.cpp
   src/world.cpp

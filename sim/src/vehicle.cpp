@@ -21,19 +21,22 @@ double wrap(double a) {
 
 }  // namespace
 
-SimVehicle::SimVehicle(const Eigen::Vector3d& home_ned_m, std::vector<Waypoint> route, VehicleLimits limits, Wind wind,
-                       std::uint32_t seed)
+SimVehicle::SimVehicle(const Eigen::Vector3d& home_ned_m, std::vector<Waypoint> route, VehicleLimits limits,
+                       Wind wind, std::uint32_t seed)
     : route_(std::move(route)), limits_(limits), wind_(wind), rng_(seed), ground_down_m_(home_ned_m.z()) {
   state_.position_ned_m = home_ned_m;
   state_.ptu = {0.0, -M_PI / 2};
-  if (route_.empty()) phase_ = Phase::Landed;
-  else if (route_.size() > 1) state_.attitude.yaw_rad = std::atan2(route_[1].position_ned_m.y() - home_ned_m.y(),
-                                                                   route_[1].position_ned_m.x() - home_ned_m.x());
+  if (route_.empty())
+    phase_ = Phase::Landed;
+  else if (route_.size() > 1)
+    state_.attitude.yaw_rad = std::atan2(route_[1].position_ned_m.y() - home_ned_m.y(),
+                                         route_[1].position_ned_m.x() - home_ned_m.x());
 }
 
 bool SimVehicle::stops_at(std::size_t i) const {
   if (i + 1 >= route_.size() || route_[i].hold_s > 0) return true;
-  const Eigen::Vector2d a = (route_[i].position_ned_m - (i ? route_[i - 1].position_ned_m : state_.position_ned_m)).head<2>();
+  const Eigen::Vector2d a =
+      (route_[i].position_ned_m - (i ? route_[i - 1].position_ned_m : state_.position_ned_m)).head<2>();
   const Eigen::Vector2d b = (route_[i + 1].position_ned_m - route_[i].position_ned_m).head<2>();
   if (a.norm() < 1e-6 || b.norm() < 1e-6) return true;
   const double turn = std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0));
@@ -76,7 +79,8 @@ void SimVehicle::step(double dt_s) {
     case Phase::TakeOff: {
       const double target_down = route_.front().position_ned_m.z();
       velocity_ = {0.0, 0.0, -limits_.climb_rate_mps};
-      state_.position_ned_m.z() = std::max(target_down, state_.position_ned_m.z() - limits_.climb_rate_mps * dt_s);
+      state_.position_ned_m.z() =
+          std::max(target_down, state_.position_ned_m.z() - limits_.climb_rate_mps * dt_s);
       if (state_.position_ned_m.z() <= target_down + 1e-9) {
         velocity_.setZero();
         phase_ = Phase::Cruise;
@@ -105,7 +109,8 @@ void SimVehicle::step(double dt_s) {
       if (velocity_.head<2>().norm() > 0.3) {
         const double want = std::atan2(velocity_.y(), velocity_.x());
         const double max_turn = limits_.max_yaw_rate_dps * M_PI / 180.0 * dt_s;
-        state_.attitude.yaw_rad = wrap(state_.attitude.yaw_rad + std::clamp(wrap(want - state_.attitude.yaw_rad), -max_turn, max_turn));
+        state_.attitude.yaw_rad = wrap(state_.attitude.yaw_rad +
+                                       std::clamp(wrap(want - state_.attitude.yaw_rad), -max_turn, max_turn));
       }
       break;
     }
@@ -120,7 +125,8 @@ void SimVehicle::step(double dt_s) {
         break;
       }
       velocity_ = {0.0, 0.0, limits_.climb_rate_mps};
-      state_.position_ned_m.z() = std::min(ground_down_m_, state_.position_ned_m.z() + limits_.climb_rate_mps * dt_s);
+      state_.position_ned_m.z() =
+          std::min(ground_down_m_, state_.position_ned_m.z() + limits_.climb_rate_mps * dt_s);
       if (state_.position_ned_m.z() >= ground_down_m_) {
         velocity_.setZero();
         phase_ = Phase::Landed;

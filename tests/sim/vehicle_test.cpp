@@ -9,7 +9,11 @@ using namespace sar;
 namespace {
 
 std::vector<sim::Waypoint> square() {
-  return {{{0, 0, -50}, 5}, {{200, 0, -50}, 10}, {{200, 100, -50}, 3}, {{0, 100, -50}, 10, 5.0}, {{0, 0, -50}, 10}};
+  return {{{0, 0, -50}, 5},
+          {{200, 0, -50}, 10},
+          {{200, 100, -50}, 3},
+          {{0, 100, -50}, 10, 5.0},
+          {{0, 0, -50}, 10}};
 }
 
 sim::Wind calm() { return {0.0, 0.0, 0.0}; }
@@ -55,12 +59,14 @@ TEST(SimVehicle, FliesTheRouteWithinItsLimitsAndLands) {
 TEST(SimVehicle, TiltsIntoTheWindAndItsAcceleration) {
   sim::VehicleLimits limits;
   // Hovering in a 5 m/s wind from the west: the vehicle leans west (into the wind).
-  sim::SimVehicle hover({0, 0, 0}, {{{0, 0, -30}, 5, 1000.0}, {{0, 0, -30}, 5}}, limits, {5.0, 270.0, 0.0}, 2);
+  sim::SimVehicle hover({0, 0, 0}, {{{0, 0, -30}, 5, 1000.0}, {{0, 0, -30}, 5}}, limits, {5.0, 270.0, 0.0},
+                        2);
   for (int k = 0; k < 2000; ++k) hover.step(0.02);
   const Eigen::Matrix3d r = geo::rotation_ned_from_body(hover.state().attitude);
   const Eigen::Vector3d thrust_ned = r * Eigen::Vector3d(0, 0, -1);  // up along the rotor axis
-  EXPECT_LT(thrust_ned.y(), 0.0);                                      // towards the west
-  EXPECT_NEAR(std::atan2(-thrust_ned.y(), -thrust_ned.z()), std::atan2(limits.drag_per_s * 5.0, 9.80665), 1e-3);
+  EXPECT_LT(thrust_ned.y(), 0.0);                                    // towards the west
+  EXPECT_NEAR(std::atan2(-thrust_ned.y(), -thrust_ned.z()), std::atan2(limits.drag_per_s * 5.0, 9.80665),
+              1e-3);
   // Cruising north in calm air: nose down by the drag tilt.
   sim::SimVehicle cruise({0, 0, 0}, {{{0, 0, -30}, 10}, {{2000, 0, -30}, 10}}, limits, calm(), 3);
   for (int k = 0; k < 3000; ++k) cruise.step(0.02);
@@ -70,7 +76,8 @@ TEST(SimVehicle, TiltsIntoTheWindAndItsAcceleration) {
 
 TEST(SimVehicle, SameSeedSameFlight) {
   const sim::Wind gusty{4.0, 200.0, 1.5};
-  sim::SimVehicle a({0, 0, 0}, square(), {}, gusty, 9), b({0, 0, 0}, square(), {}, gusty, 9), c({0, 0, 0}, square(), {}, gusty, 10);
+  sim::SimVehicle a({0, 0, 0}, square(), {}, gusty, 9), b({0, 0, 0}, square(), {}, gusty, 9),
+      c({0, 0, 0}, square(), {}, gusty, 10);
   for (int k = 0; k < 2000; ++k) {  // 80 s: in the air
     a.step(0.04);
     b.step(0.04);

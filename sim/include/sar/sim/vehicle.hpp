@@ -22,8 +22,8 @@ struct VehicleLimits {
   double max_accel_mps2 = 1.5;
   double max_yaw_rate_dps = 30.0;
   double climb_rate_mps = 2.0;
-  double drag_per_s = 0.14;        ///< horizontal drag acceleration per m/s of airspeed (8 deg tilt at 10 m/s)
-  double corner_stop_deg = 30.0;   ///< sharper turns stop at the waypoint
+  double drag_per_s = 0.14;       ///< horizontal drag acceleration per m/s of airspeed (8 deg tilt at 10 m/s)
+  double corner_stop_deg = 30.0;  ///< sharper turns stop at the waypoint
 };
 
 class SimVehicle {

@@ -1,0 +1,77 @@
+// Rendering the world for the cameras: the ground painted once on a north-up orthomosaic (colour
+// and apparent temperature, <= 5 cm/px), then each frame sampled through the camera's true pose
+// and calibration (a homography on flat ground; a per-pixel map when the lens distorts).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <random>
+
+#include "sar/geo/camera.hpp"
+#include "sar/geo/rotation.hpp"
+#include "sar/sim/pedestrians.hpp"
+#include "sar/sim/world.hpp"
+
+namespace sar::sim {
+
+struct OrthoConfig {
+  double resolution_m = 0.05;   ///< ground size of one raster pixel
+  double margin_m = 60.0;       ///< painted beyond the cover, bodies and distractors
+  double body_length_m = 1.75;  ///< a person's (and a dummy's) length on the ground
+};
+
+/// The painted ground. Bodies use real walkers (vtest.avi crops with their masks) lying at their
+/// heading; the thermal silhouette is the same mask at the body's temperature.
+class Orthomosaic {
+ public:
+  /// Throws sar::InputError when there are bodies but no crops.
+  Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config = {});
+
+  [[nodiscard]] const cv::Mat& colour() const { return colour_; }              ///< CV_8UC3
+  [[nodiscard]] const cv::Mat& temperature_c() const { return temperature_; }  ///< CV_32FC1
+  /// Raster coordinates (column, row) of a local point: north up, pixel centres at integers.
+  [[nodiscard]] Eigen::Vector2d to_raster(double north_m, double east_m) const;
+  /// 3x3 matrix taking raster (column, row, 1) to local (north, east, 1).
+  [[nodiscard]] Eigen::Matrix3d raster_to_local() const;
+  [[nodiscard]] double resolution_m() const { return config_.resolution_m; }
+
+ private:
+  OrthoConfig config_;
+  double north0_m_ = 0, east0_m_ = 0;  // local position of raster pixel (0, 0)
+  cv::Mat colour_, temperature_;
+};
+
+struct RenderConfig {
+  double colour_noise_sd = 3.0;      ///< sensor noise, grey levels
+  double thermal_noise_sd_c = 0.12;  ///< NETD-like noise, degrees C
+  double optics_blur_px = 0.7;       ///< Gaussian sigma of the optics, both cameras
+  bool radiometric = false;          ///< thermal as 16-bit counts (T = counts x 0.01 - 273.15)
+  double agc_clip_fraction = 0.005;  ///< automatic gain: share of pixels clipped at each end
+};
+
+/// Renders frames; one instance per thread (it keeps scratch maps and an RNG).
+class Renderer {
+ public:
+  Renderer(const Orthomosaic& ortho, const World& world, RenderConfig config = {}, std::uint32_t seed = 1);
+
+  /// The colour image (CV_8UC3) of a camera at its true pose.
+  [[nodiscard]] cv::Mat colour(const geo::Camera& camera, const geo::CameraPose& pose);
+  /// The thermal image: CV_8UC1 with automatic gain, or CV_16UC1 radiometric counts.
+  [[nodiscard]] cv::Mat thermal(const geo::Camera& camera, const geo::CameraPose& pose);
+
+ private:
+  cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
+                 int border_type, const cv::Scalar& border);
+  const Orthomosaic& ortho_;
+  double ground_down_m_;
+  RenderConfig config_;
+  std::mt19937 rng_;
+  cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
+  struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
+    geo::CameraIntrinsics k;
+    cv::Mat xy;  // CV_32FC2
+  };
+  std::vector<Undistorted> undistorted_;
+};
+
+}  // namespace sar::sim

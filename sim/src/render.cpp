@@ -1,0 +1,290 @@
+// Orthomosaic painting and frame sampling. The ground is painted once; a frame is one warp of the
+// raster (plus blur, noise and gain), which is what makes whole missions cheap to simulate.
+#include "sar/sim/render.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "sar/geo/error.hpp"
+
+namespace sar::sim {
+namespace {
+
+constexpr double kMaxRasterPixels = 400e6;
+
+struct DistractorLook {
+  cv::Scalar bgr;
+  bool round;
+};
+
+DistractorLook look(DistractorKind k) {
+  switch (k) {
+    case DistractorKind::Car:
+      return {{40, 30, 150}, false};
+    case DistractorKind::Animal:
+      return {{40, 70, 110}, true};
+    case DistractorKind::WarmRoof:
+      return {{50, 50, 150}, false};
+    case DistractorKind::Fire:
+      return {{30, 140, 250}, true};
+    case DistractorKind::Vent:
+      return {{150, 150, 150}, false};
+  }
+  return {{128, 128, 128}, false};
+}
+
+// Smooth N(0, 1) texture: coarse noise upsampled (patches of grass, stains on asphalt) plus fine grain.
+cv::Mat texture(cv::Size size, std::mt19937& rng, double coarse_px) {
+  const cv::Size small(std::max(2, static_cast<int>(size.width / coarse_px)),
+                       std::max(2, static_cast<int>(size.height / coarse_px)));
+  cv::Mat coarse(small, CV_32F), fine(size, CV_32F), out;
+  cv::theRNG().state = rng();
+  cv::randn(coarse, 0.0, 0.8);
+  cv::resize(coarse, out, size, 0, 0, cv::INTER_LINEAR);
+  cv::randn(fine, 0.0, 0.6);
+  return out + fine;
+}
+
+std::vector<cv::Point> raster_polygon(const geo::Polygon& polygon, const Orthomosaic& o, int shift) {
+  std::vector<cv::Point> pts;
+  for (const auto& p : polygon.outer()) {
+    const Eigen::Vector2d r = o.to_raster(p.y(), p.x());
+    pts.emplace_back(static_cast<int>(std::lround(r.x() * (1 << shift))),
+                     static_cast<int>(std::lround(r.y() * (1 << shift))));
+  }
+  return pts;
+}
+
+}  // namespace
+
+Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config)
+    : config_(config) {
+  if (!world.bodies.empty() && crops.empty())
+    throw InputError("rendering bodies needs walker crops (vtest.avi from opencv-doc; run scripts/setup)");
+  double min_n = 0, max_n = 0, min_e = 0, max_e = 0;
+  auto grow = [&](double n, double e) {
+    min_n = std::min(min_n, n), max_n = std::max(max_n, n), min_e = std::min(min_e, e),
+    max_e = std::max(max_e, e);
+  };
+  for (const auto& c : world.cover)
+    for (const auto& p : c.polygon.outer()) grow(p.y(), p.x());
+  for (const auto& b : world.bodies) grow(b.position_ne_m.x(), b.position_ne_m.y());
+  for (const auto& d : world.distractors) grow(d.position_ne_m.x(), d.position_ne_m.y());
+  min_n -= config.margin_m, max_n += config.margin_m, min_e -= config.margin_m, max_e += config.margin_m;
+  const double res = config.resolution_m;
+  const int cols = static_cast<int>(std::ceil((max_e - min_e) / res)) + 1;
+  const int rows = static_cast<int>(std::ceil((max_n - min_n) / res)) + 1;
+  if (static_cast<double>(rows) * cols > kMaxRasterPixels)
+    throw InputError("world: " + std::to_string(rows) + " x " + std::to_string(cols) +
+                     " raster pixels at this resolution; make the world smaller or the resolution coarser");
+  north0_m_ = max_n;
+  east0_m_ = min_e;
+  std::mt19937 rng(world.seed * 2654435761u + 17u);
+
+  // Ground: background class, then cover polygons in order, each with its texture.
+  const cv::Mat grain = texture({cols, rows}, rng, 40.0);
+  std::vector<cv::Mat> bgr(3);
+  temperature_.create(rows, cols, CV_32F);
+  auto paint = [&](CoverClass c, const cv::Mat& mask, const cv::Rect& roi) {
+    const CoverAppearance& a = appearance(c);
+    const cv::Mat g = grain(roi);
+    for (int k = 0; k < 3; ++k) {
+      cv::Mat channel = a.bgr[k] + a.colour_sd * g;
+      if (bgr[k].empty()) bgr[k].create(rows, cols, CV_32F);
+      channel.copyTo(bgr[k](roi), mask);
+    }
+    cv::Mat t = a.temperature_c + a.temperature_sd_c * g;
+    t.copyTo(temperature_(roi), mask);
+  };
+  paint(world.background, cv::Mat(), cv::Rect(0, 0, cols, rows));
+  constexpr int kShift = 3;
+  for (const auto& c : world.cover) {
+    const auto pts = raster_polygon(c.polygon, *this, kShift);
+    cv::Rect roi = cv::boundingRect(pts);
+    roi = cv::Rect(roi.x >> kShift, roi.y >> kShift, (roi.width >> kShift) + 2, (roi.height >> kShift) + 2) &
+          cv::Rect(0, 0, cols, rows);
+    if (roi.empty()) continue;
+    cv::Mat mask(roi.size(), CV_8U, cv::Scalar(0));
+    std::vector<cv::Point> local;
+    for (const auto& p : pts) local.emplace_back(p.x - (roi.x << kShift), p.y - (roi.y << kShift));
+    cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{local}, cv::Scalar(255), cv::LINE_8, kShift);
+    paint(c.cover, mask, roi);
+  }
+  cv::Mat colour_f;
+  cv::merge(bgr, colour_f);
+  colour_f.convertTo(colour_, CV_8UC3);
+
+  // Distractors: shapes of their colour and temperature.
+  for (const auto& d : world.distractors) {
+    const Eigen::Vector2d c = to_raster(d.position_ne_m.x(), d.position_ne_m.y());
+    const cv::RotatedRect shape(
+        cv::Point2f(static_cast<float>(c.x()), static_cast<float>(c.y())),
+        cv::Size2f(static_cast<float>(d.width_m / res), static_cast<float>(d.length_m / res)),
+        static_cast<float>(d.heading_deg));
+    const DistractorLook l = look(d.kind);
+    // Outline in float, drawn with sub-pixel precision (shift), so positions hold to 1/8 pixel.
+    constexpr int kSub = 3;
+    std::vector<cv::Point> p;
+    if (l.round) {
+      for (int k = 0; k < 48; ++k) {
+        const double a = 2 * M_PI * k / 48, h = d.heading_deg * M_PI / 180;
+        const double x = 0.5 * d.width_m / res * std::cos(a), y = -0.5 * d.length_m / res * std::sin(a);
+        p.emplace_back(
+            static_cast<int>(std::lround((c.x() + x * std::cos(h) - y * std::sin(h)) * (1 << kSub))),
+            static_cast<int>(std::lround((c.y() + x * std::sin(h) + y * std::cos(h)) * (1 << kSub))));
+      }
+    } else {
+      cv::Point2f corners[4];
+      shape.points(corners);
+      for (const auto& q : corners)
+        p.emplace_back(static_cast<int>(std::lround(q.x * (1 << kSub))),
+                       static_cast<int>(std::lround(q.y * (1 << kSub))));
+    }
+    cv::fillConvexPoly(colour_, p, l.bgr, cv::LINE_AA, kSub);
+    cv::fillConvexPoly(temperature_, p, cv::Scalar(d.temperature_c), cv::LINE_8, kSub);
+  }
+
+  // Bodies: a walker scaled to the body length, head towards the heading, pasted through its mask.
+  for (std::size_t i = 0; i < world.bodies.size(); ++i) {
+    const Body& b = world.bodies[i];
+    const PedestrianCrop& crop = crops[i % crops.size()];
+    const cv::Rect extent = cv::boundingRect(crop.mask);
+    if (extent.height < 2) continue;
+    const double scale = config.body_length_m / res / extent.height;
+    const cv::Point2f centre(extent.x + extent.width / 2.0f, extent.y + extent.height / 2.0f);
+    const Eigen::Vector2d at = to_raster(b.position_ne_m.x(), b.position_ne_m.y());
+    const int half = static_cast<int>(std::ceil(config.body_length_m / res)) + 2;
+    const cv::Rect roi = cv::Rect(static_cast<int>(at.x()) - half, static_cast<int>(at.y()) - half,
+                                  2 * half + 1, 2 * half + 1) &
+                         cv::Rect(0, 0, cols, rows);
+    if (roi.empty()) continue;
+    // Clockwise heading from north = clockwise on a north-up raster = negative OpenCV angle.
+    cv::Mat m = cv::getRotationMatrix2D(centre, -b.heading_deg, scale);
+    m.at<double>(0, 2) += at.x() - roi.x - centre.x;
+    m.at<double>(1, 2) += at.y() - roi.y - centre.y;
+    cv::Mat body, mask;
+    cv::warpAffine(crop.bgr, body, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::warpAffine(crop.mask, mask, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+    body.copyTo(colour_(roi), mask);
+    temperature_(roi).setTo(b.temperature_c, mask);
+  }
+}
+
+Eigen::Vector2d Orthomosaic::to_raster(double north_m, double east_m) const {
+  return {(east_m - east0_m_) / config_.resolution_m, (north0_m_ - north_m) / config_.resolution_m};
+}
+
+Eigen::Matrix3d Orthomosaic::raster_to_local() const {
+  Eigen::Matrix3d a;
+  a << 0, -config_.resolution_m, north0_m_, config_.resolution_m, 0, east0_m_, 0, 0, 1;
+  return a;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Renderer::Renderer(const Orthomosaic& ortho, const World& world, RenderConfig config, std::uint32_t seed)
+    : ortho_(ortho), ground_down_m_(-world.ground_height_m), config_(config), rng_(seed) {
+  if (world.terrain)
+    throw InputError("world: rendering a terrain grid is not supported yet (flat ground only)");
+}
+
+cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
+                         int border_type, const cv::Scalar& border) {
+  // Local ground (north, east, 1) -> optical ray: R^T [e1 e2 (d0 e3 - C)].
+  const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
+  Eigen::Matrix3d g;
+  g.col(0) = rt.col(0);
+  g.col(1) = rt.col(1);
+  g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_m_) - pose.position_ned_m);
+  const Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local();
+  const geo::CameraIntrinsics& k = camera.intrinsics();
+  const cv::Size size(k.width_px, k.height_px);
+  cv::Mat out;
+  if (!camera.has_distortion()) {
+    Eigen::Matrix3d kmat;
+    kmat << k.fx_px, 0, k.cx_px, 0, k.fy_px, k.cy_px, 0, 0, 1;
+    const Eigen::Matrix3d h = kmat * raster_to_normalised;
+    cv::Mat hm(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
+    cv::warpPerspective(raster, out, hm, size, cv::INTER_LINEAR, border_type, border);
+    return out;
+  }
+  // A distorting lens: each pixel's undistorted direction (computed once per camera), then the
+  // inverse homography to the raster, then a remap.
+  auto it = std::find_if(undistorted_.begin(), undistorted_.end(), [&](const Undistorted& u) {
+    return u.k.fx_px == k.fx_px && u.k.cx_px == k.cx_px && u.k.distortion == k.distortion &&
+           u.k.width_px == k.width_px;
+  });
+  if (it == undistorted_.end()) {
+    Undistorted u{k, cv::Mat(size, CV_32FC2)};
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const Eigen::Vector2d n = camera.undistort_to_normalized({x, y});
+        u.xy.at<cv::Vec2f>(y, x) = {static_cast<float>(n.x()), static_cast<float>(n.y())};
+      }
+    undistorted_.push_back(std::move(u));
+    it = undistorted_.end() - 1;
+  }
+  const Eigen::Matrix3d inv = raster_to_normalised.inverse();
+  cv::Mat im(3, 3, CV_64F), map;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) im.at<double>(r, c) = inv(r, c);
+  cv::perspectiveTransform(it->xy, map, im);
+  cv::remap(raster, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
+  return out;
+}
+
+cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose) {
+  cv::Mat img = sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {});
+  if (config_.optics_blur_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), config_.optics_blur_px);
+  if (config_.colour_noise_sd > 0) {
+    if (noise_bank_bgr_.rows < 2 * img.rows || noise_bank_bgr_.cols < 2 * img.cols) {
+      noise_bank_bgr_.create(2 * img.rows, 2 * img.cols, CV_16SC3);
+      cv::theRNG().state = rng_();
+      cv::randn(noise_bank_bgr_, 0.0, config_.colour_noise_sd);
+    }
+    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
+    cv::Mat noisy;
+    cv::add(img, noise_bank_bgr_(cv::Rect(ox(rng_), oy(rng_), img.cols, img.rows)), noisy, cv::noArray(),
+            CV_8U);
+    img = noisy;
+  }
+  return img;
+}
+
+cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose) {
+  cv::Mat t = sample(ortho_.temperature_c(), camera, pose, cv::BORDER_REPLICATE, {});
+  if (config_.optics_blur_px > 0) cv::GaussianBlur(t, t, cv::Size(0, 0), config_.optics_blur_px);
+  if (config_.thermal_noise_sd_c > 0) {
+    if (noise_bank_c_.rows < 2 * t.rows || noise_bank_c_.cols < 2 * t.cols) {
+      noise_bank_c_.create(2 * t.rows, 2 * t.cols, CV_32F);
+      cv::theRNG().state = rng_();
+      cv::randn(noise_bank_c_, 0.0, config_.thermal_noise_sd_c);
+    }
+    std::uniform_int_distribution<int> ox(0, t.cols), oy(0, t.rows);
+    t += noise_bank_c_(cv::Rect(ox(rng_), oy(rng_), t.cols, t.rows));
+  }
+  cv::Mat out;
+  if (config_.radiometric) {
+    t.convertTo(out, CV_16U, 100.0, 273.15 * 100.0);
+    return out;
+  }
+  // Automatic gain like the ThermalEye: the frame's range, a small share clipped at each end.
+  std::vector<float> s;
+  s.reserve(static_cast<std::size_t>(t.total() / 16 + 1));
+  for (int y = 0; y < t.rows; y += 4)
+    for (int x = 0; x < t.cols; x += 4) s.push_back(t.at<float>(y, x));
+  const std::size_t clip = static_cast<std::size_t>(config_.agc_clip_fraction * s.size());
+  std::nth_element(s.begin(), s.begin() + clip, s.end());
+  const double lo = s[clip];
+  std::nth_element(s.begin(), s.end() - 1 - clip, s.end());
+  const double hi = std::max(lo + 1.0, static_cast<double>(s[s.size() - 1 - clip]));
+  t.convertTo(out, CV_8U, 255.0 / (hi - lo), -lo * 255.0 / (hi - lo));
+  return out;
+}
+
+}  // namespace sar::sim

@@ -1,0 +1,141 @@
+// Rendering: a marker at a known position appears where geo/ projects it (both cameras, with and
+// without lens distortion); frames repeat for a seed; thermal output formats.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+#include <sar/geo/error.hpp>
+#include <sar/geo/projection.hpp>
+#include <sar/sim/render.hpp>
+
+using namespace sar;
+using nlohmann::json;
+
+namespace {
+
+const geo::Geodetic kOrigin{55.6950, 13.4440, 60.0};
+
+sim::World marker_world(double lat, double lon) {
+  return sim::parse_world(
+      {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+       {"distractors",
+        {{{"lat", lat},
+          {"lon", lon},
+          {"kind", "fire"},
+          {"length_m", 0.6},
+          {"width_m", 0.6},
+          {"temperature_c", 300}}}}},
+      "marker.json");
+}
+
+// Centroid of the pixels selected by a mask.
+Eigen::Vector2d centroid(const cv::Mat& mask) {
+  const cv::Moments m = cv::moments(mask, true);
+  return {m.m10 / m.m00, m.m01 / m.m00};
+}
+
+geo::CameraPose pose_of(const Eigen::Vector3d& position, double yaw_deg, double tilt_deg,
+                        const geo::CameraMounting& mounting = {}) {
+  geo::VehiclePose v;
+  v.position_ned_m = position;
+  v.attitude.yaw_rad = geo::deg_to_rad(yaw_deg);
+  v.attitude.roll_rad = geo::deg_to_rad(2.0);
+  return geo::camera_pose(v, {geo::deg_to_rad(5.0), geo::deg_to_rad(tilt_deg)}, mounting);
+}
+
+geo::Camera distorted() {
+  geo::CameraIntrinsics k = geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50));
+  k.distortion = {-0.12, 0.03, 0.001, -0.0005, 0.0};
+  return geo::Camera(k);
+}
+
+}  // namespace
+
+TEST(Render, MarkerAppearsWhereGeoProjectsIt) {
+  const sim::World world = marker_world(55.69512, 13.44415);
+  const sim::Orthomosaic ortho(world, {});
+  sim::RenderConfig quiet;
+  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
+  quiet.radiometric = true;
+  sim::Renderer renderer(ortho, world, quiet, 1);
+  const Eigen::Vector2d marker_ne = world.distractors[0].position_ne_m;
+  const Eigen::Vector3d marker(marker_ne.x(), marker_ne.y(), 0.0);
+  geo::CameraMounting colour_mount;  // the colour camera sits 0.3 m aside, turned 2 deg
+  colour_mount.camera_offset_ptu_m = {0.0, 0.3, 0.0};
+  colour_mount.rotation_ptu_from_camera =
+      Eigen::AngleAxisd(geo::deg_to_rad(2.0), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  struct Case {
+    const char* name;
+    geo::Camera camera;
+    geo::CameraPose pose;
+  };
+  const Eigen::Vector3d above(marker_ne.x() - 6.0, marker_ne.y() + 4.0, -40.0);
+  const std::vector<Case> cases = {
+      {"thermal nadir", pal, pose_of(above, 30, -90)},
+      {"thermal oblique", pal, pose_of(above - Eigen::Vector3d(25, 0, 0), 0, -60)},
+      {"colour, own mounting", pal, pose_of(above, 30, -90, colour_mount)},
+  };
+  // The distorting lens with the marker far from the image centre (where distortion is largest).
+  std::vector<Case> all = cases;
+  for (double dn = -20; dn <= 20 && all.size() == cases.size(); dn += 2)
+    for (double de = -20; de <= 20 && all.size() == cases.size(); de += 2) {
+      const geo::CameraPose p = pose_of(marker + Eigen::Vector3d(dn, de, -40.0), 120, -90);
+      const auto px = geo::project_to_pixel(distorted(), p, marker);
+      if (px && px->x() > 60 && px->x() < 708 && px->y() > 60 && px->y() < 516 &&
+          (*px - Eigen::Vector2d(383.5, 287.5)).norm() > 250)
+        all.push_back({"distorting lens", distorted(), p});
+    }
+  ASSERT_EQ(all.size(), cases.size() + 1);
+  for (const auto& c : all) {
+    const auto expected = geo::project_to_pixel(c.camera, c.pose, marker);
+    ASSERT_TRUE(expected) << c.name;
+    const cv::Mat t = renderer.thermal(c.camera, c.pose);
+    ASSERT_EQ(t.type(), CV_16UC1);
+    cv::Mat hot = t > (150.0 + 273.15) * 100.0;
+    ASSERT_GT(cv::countNonZero(hot), 4) << c.name;
+    EXPECT_LE((centroid(hot) - *expected).norm(), 0.5)
+        << c.name << ": at " << centroid(hot).transpose() << ", expected " << expected->transpose();
+    const cv::Mat rgb = renderer.colour(c.camera, c.pose);
+    std::vector<cv::Mat> ch;
+    cv::split(rgb, ch);
+    cv::Mat orange = (ch[2] > 200) & (ch[0] < 100);
+    ASSERT_GT(cv::countNonZero(orange), 4) << c.name;
+    EXPECT_LE((centroid(orange) - *expected).norm(), 0.5) << c.name;
+  }
+}
+
+TEST(Render, SameSeedSameFramesOtherSeedOtherNoise) {
+  const sim::World world = marker_world(55.69512, 13.44415);
+  const sim::Orthomosaic ortho(world, {});
+  sim::Renderer a(ortho, world, {}, 5), b(ortho, world, {}, 5), c(ortho, world, {}, 6);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const geo::CameraPose pose = pose_of({0, 0, -40}, 10, -90);
+  const cv::Mat ta = a.thermal(pal, pose), tb = b.thermal(pal, pose), tc = c.thermal(pal, pose);
+  EXPECT_EQ(ta.type(), CV_8UC1);
+  EXPECT_EQ(cv::norm(ta, tb, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(ta, tc, cv::NORM_L1), 0.0);
+  EXPECT_EQ(cv::norm(a.colour(pal, pose), b.colour(pal, pose), cv::NORM_INF), 0.0);
+}
+
+TEST(Render, CoverSetsColourAndTemperature) {
+  json doc = {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+              {"ground_cover",
+               {{{"class", "water"},
+                 {"polygon",
+                  {{"type", "Polygon"},
+                   {"coordinates",
+                    {{{13.4440, 55.6950},
+                      {13.4450, 55.6950},
+                      {13.4450, 55.6956},
+                      {13.4440, 55.6956},
+                      {13.4440, 55.6950}}}}}}}}}};
+  const sim::World world = sim::parse_world(doc, "cover.json");
+  const sim::Orthomosaic ortho(world, {});
+  const Eigen::Vector2d water = ortho.to_raster(30.0, 30.0), grass = ortho.to_raster(-30.0, -30.0);
+  EXPECT_NEAR(ortho.temperature_c().at<float>(int(water.y()), int(water.x())), 14.0, 3.0);
+  EXPECT_NEAR(ortho.temperature_c().at<float>(int(grass.y()), int(grass.x())), 22.0, 6.0);
+  const sim::World with_body = sim::parse_world({{"origin", {{"lat", 55.7}, {"lon", 13.4}, {"alt_m", 0}}},
+                                                 {"bodies", {{{"lat", 55.7}, {"lon", 13.4}}}}},
+                                                "b.json");
+  EXPECT_THROW(sim::Orthomosaic(with_body, {}), InputError);  // bodies need walker crops
+}
