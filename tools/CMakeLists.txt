@@ -4,6 +4,7 @@ add_library(sar_tools
   src/bench_db.cpp
   src/bench_plan.cpp
   src/bench_scene.cpp
+  src/bench_sim.cpp
   src/eval_command.cpp
   src/plan_scenarios.cpp
   src/thermal_eval.cpp

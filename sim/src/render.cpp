@@ -199,9 +199,43 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   g.col(0) = rt.col(0);
   g.col(1) = rt.col(1);
   g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_m_) - pose.position_ned_m);
-  const Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local();
+  Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local();
   const geo::CameraIntrinsics& k = camera.intrinsics();
   const cv::Size size(k.width_px, k.height_px);
+  // Sample from the part of the raster the view covers, copied out first: a rotated view walks
+  // across raster rows, and a few megabytes in cache are read many times faster than a huge raster.
+  const Eigen::Matrix3d normalised_to_raster = raster_to_normalised.inverse();
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int i = 0; i <= 4; ++i)
+    for (int j = 0; j <= 4; ++j) {
+      if (i > 0 && i < 4 && j > 0 && j < 4) continue;  // the border is enough
+      const Eigen::Vector2d n =
+          camera.undistort_to_normalized({(k.width_px - 1) * i / 4.0, (k.height_px - 1) * j / 4.0});
+      const Eigen::Vector3d r = normalised_to_raster * Eigen::Vector3d(n.x(), n.y(), 1.0);
+      if (r.z() <= 0) {  // a corner above the horizon: the whole raster may be in view
+        x0 = y0 = -1e300;
+        x1 = y1 = 1e300;
+        continue;
+      }
+      x0 = std::min(x0, r.x() / r.z()), x1 = std::max(x1, r.x() / r.z());
+      y0 = std::min(y0, r.y() / r.z()), y1 = std::max(y1, r.y() / r.z());
+    }
+  const cv::Rect all(0, 0, raster.cols, raster.rows);
+  cv::Rect roi = all;
+  if (x0 > -1e299) {
+    const double margin = 4.0 + 0.05 * std::max(x1 - x0, y1 - y0);  // the lens bulges between samples
+    roi = cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1.0, x0 - margin))),
+                             static_cast<int>(std::floor(std::max(-1.0, y0 - margin)))),
+                   cv::Point(static_cast<int>(std::ceil(std::min(1e9, x1 + margin))),
+                             static_cast<int>(std::ceil(std::min(1e9, y1 + margin))))) &
+          all;
+  }
+  if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
+  raster(roi).copyTo(window_);
+  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();  // window (col, row) -> raster (col, row)
+  shift(0, 2) = roi.x;
+  shift(1, 2) = roi.y;
+  raster_to_normalised = raster_to_normalised * shift;
   cv::Mat out;
   if (!camera.has_distortion()) {
     Eigen::Matrix3d kmat;
@@ -210,7 +244,7 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
     cv::Mat hm(3, 3, CV_64F);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
-    cv::warpPerspective(raster, out, hm, size, cv::INTER_LINEAR, border_type, border);
+    cv::warpPerspective(window_, out, hm, size, cv::INTER_LINEAR, border_type, border);
     return out;
   }
   // A distorting lens: each pixel's undistorted direction (computed once per camera), then the
@@ -234,7 +268,7 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) im.at<double>(r, c) = inv(r, c);
   cv::perspectiveTransform(it->xy, map, im);
-  cv::remap(raster, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
+  cv::remap(window_, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
   return out;
 }
 

@@ -21,6 +21,7 @@ namespace sar::tools {
 
 void add_bench_db_command(CLI::App& bench, Action& action);    // bench_db.cpp
 void add_bench_plan_command(CLI::App& bench, Action& action);  // bench_plan.cpp
+void add_bench_sim_command(CLI::App& bench, Action& action);   // bench_sim.cpp
 
 namespace {
 
@@ -173,6 +174,7 @@ void add_bench_commands(CLI::App& app, Action& action) {
   detect->callback([&action, o] { action = [o] { return run(*o); }; });
   add_bench_db_command(*bench, action);
   add_bench_plan_command(*bench, action);
+  add_bench_sim_command(*bench, action);
 }
 
 }  // namespace sar::tools

@@ -66,6 +66,7 @@ class Renderer {
   double ground_down_m_;
   RenderConfig config_;
   std::mt19937 rng_;
+  cv::Mat window_;  // the part of the raster in view
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
   struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
     geo::CameraIntrinsics k;
