@@ -199,7 +199,7 @@ DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig&
           eval.time[v][a][b] = leg_time(legs.points(a, b), problem.vehicles[v]);
 
   // Bodies no vehicle can serve even alone on one trip are reported, not planned.
-  std::vector<std::size_t> todo;
+  std::vector<std::size_t> servable;
   for (std::size_t b = 1; b < n; ++b) {
     if (!reachable[b]) continue;
     bool any = false;
@@ -210,20 +210,20 @@ DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig&
       any = any || d <= problem.vehicles[v].endurance_s;
     }
     if (any) {
-      todo.push_back(b);
+      servable.push_back(b);
     } else {
       plan.unreachable.push_back({b - 1, "a round trip takes " + std::to_string(static_cast<int>(shortest)) +
                                              " s, longer than every vehicle's endurance"});
     }
   }
-  std::stable_sort(todo.begin(), todo.end(), [&](std::size_t a, std::size_t b) {
+  std::stable_sort(servable.begin(), servable.end(), [&](std::size_t a, std::size_t b) {
     return problem.bodies[a - 1].p_body > problem.bodies[b - 1].p_body;
   });
   Schedule schedule(problem.vehicles.size());
-  for (std::size_t b : todo)
+  for (std::size_t b : servable)
     if (insert_best(schedule, b, eval) == kInf)
       plan.unreachable.push_back({b - 1, "cannot be added to any trip within capacity and endurance"});
-  improve(schedule, todo, eval, config.max_passes);
+  improve(schedule, servable, eval, config.max_passes);
   std::sort(plan.unreachable.begin(), plan.unreachable.end(),
             [](const auto& a, const auto& b) { return a.body < b.body; });
 

@@ -272,18 +272,23 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   return out;
 }
 
+cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
+  // Drawn once at twice the frame size; each frame takes a window at a random offset.
+  if (bank.rows < 2 * size.height || bank.cols < 2 * size.width) {
+    bank.create(2 * size.height, 2 * size.width, type);
+    cv::theRNG().state = rng_();
+    cv::randn(bank, 0.0, sd);
+  }
+  std::uniform_int_distribution<int> ox(0, size.width), oy(0, size.height);
+  return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
+}
+
 cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose) {
   cv::Mat img = sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {});
   if (config_.optics_blur_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
-    if (noise_bank_bgr_.rows < 2 * img.rows || noise_bank_bgr_.cols < 2 * img.cols) {
-      noise_bank_bgr_.create(2 * img.rows, 2 * img.cols, CV_16SC3);
-      cv::theRNG().state = rng_();
-      cv::randn(noise_bank_bgr_, 0.0, config_.colour_noise_sd);
-    }
-    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
     cv::Mat noisy;
-    cv::add(img, noise_bank_bgr_(cv::Rect(ox(rng_), oy(rng_), img.cols, img.rows)), noisy, cv::noArray(),
+    cv::add(img, noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size()), noisy, cv::noArray(),
             CV_8U);
     img = noisy;
   }
@@ -293,15 +298,7 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose)
 cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose) {
   cv::Mat t = sample(ortho_.temperature_c(), camera, pose, cv::BORDER_REPLICATE, {});
   if (config_.optics_blur_px > 0) cv::GaussianBlur(t, t, cv::Size(0, 0), config_.optics_blur_px);
-  if (config_.thermal_noise_sd_c > 0) {
-    if (noise_bank_c_.rows < 2 * t.rows || noise_bank_c_.cols < 2 * t.cols) {
-      noise_bank_c_.create(2 * t.rows, 2 * t.cols, CV_32F);
-      cv::theRNG().state = rng_();
-      cv::randn(noise_bank_c_, 0.0, config_.thermal_noise_sd_c);
-    }
-    std::uniform_int_distribution<int> ox(0, t.cols), oy(0, t.rows);
-    t += noise_bank_c_(cv::Rect(ox(rng_), oy(rng_), t.cols, t.rows));
-  }
+  if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, config_.thermal_noise_sd_c, t.size());
   cv::Mat out;
   if (config_.radiometric) {
     t.convertTo(out, CV_16U, 100.0, 273.15 * 100.0);

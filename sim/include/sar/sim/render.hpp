@@ -62,11 +62,12 @@ class Renderer {
  private:
   cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                  int border_type, const cv::Scalar& border);
+  cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
   const Orthomosaic& ortho_;
   double ground_down_m_;
   RenderConfig config_;
   std::mt19937 rng_;
-  cv::Mat window_;  // the part of the raster in view
+  cv::Mat window_;                         // the part of the raster in view
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
   struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
     geo::CameraIntrinsics k;
