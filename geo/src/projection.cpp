@@ -1,4 +1,5 @@
 // Pixel <-> ground through a posed camera.
+#include <algorithm>
 #include <sar/geo/projection.hpp>
 
 #include <cmath>
@@ -26,11 +27,12 @@ GroundHit locate_on_terrain(const Camera& camera, const CameraPose& pose, const 
 }
 
 Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const Plane& ground, int samples_per_edge,
-                           double max_range_m) {
+                           double max_range_m, double inset_px) {
   const double w = camera.width_px() - 1.0, h = camera.height_px() - 1.0;
+  const double m = std::clamp(inset_px, 0.0, 0.45 * std::min(w, h));
   const int n = std::max(1, samples_per_edge);
   // Clockwise around the image: top edge, right edge, bottom edge, left edge.
-  const Eigen::Vector2d corners[4] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
+  const Eigen::Vector2d corners[4] = {{m, m}, {w - m, m}, {w - m, h - m}, {m, h - m}};
   RingNE ring;
   for (int edge = 0; edge < 4; ++edge) {
     const Eigen::Vector2d& a = corners[edge];

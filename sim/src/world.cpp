@@ -7,9 +7,13 @@
 
 #include "sar/geo/error.hpp"
 #include "sar/geo/geojson.hpp"
+#include "sar/geo/json_node.hpp"
 
 namespace sar::sim {
 namespace {
+
+using geo::enum_of;
+using geo::Node;
 
 const std::vector<std::pair<CoverClass, std::string>> kCoverNames = {
     {CoverClass::Grass, "grass"}, {CoverClass::Asphalt, "asphalt"}, {CoverClass::Gravel, "gravel"},
@@ -21,68 +25,6 @@ const std::vector<std::pair<DistractorKind, std::string>> kDistractorNames = {
     {DistractorKind::WarmRoof, "warm_roof"},
     {DistractorKind::Fire, "fire"},
     {DistractorKind::Vent, "vent"}};
-
-template <typename E>
-E enum_of(const std::vector<std::pair<E, std::string>>& names, const std::string& value,
-          const std::string& path) {
-  std::string all;
-  for (const auto& [e, n] : names) {
-    if (n == value) return e;
-    all += (all.empty() ? "" : ", ") + n;
-  }
-  throw InputError(path + ": '" + value + "' is not one of " + all);
-}
-
-// A JSON object at a key path: typed getters with ranges, and a check that no key is unknown.
-class Node {
- public:
-  Node(const nlohmann::json& j, std::string path) : j_(j), path_(std::move(path)) {
-    if (!j_.is_object()) throw InputError(path_ + ": expected an object");
-  }
-  void only(const std::set<std::string>& keys) const {
-    for (const auto& [k, _] : j_.items())
-      if (!keys.count(k)) throw InputError(at(k) + ": unknown key");
-  }
-  bool has(const std::string& k) const { return j_.contains(k); }
-  double number(const std::string& k, double lo, double hi,
-                std::optional<double> fallback = std::nullopt) const {
-    if (!j_.contains(k)) {
-      if (fallback) return *fallback;
-      throw InputError(at(k) + ": missing");
-    }
-    const auto& v = j_[k];
-    if (!v.is_number()) throw InputError(at(k) + ": expected a number");
-    const double d = v.get<double>();
-    if (!std::isfinite(d) || d < lo || d > hi)
-      throw InputError(at(k) + ": " + std::to_string(d) + " is outside [" + std::to_string(lo) + ", " +
-                       std::to_string(hi) + "]");
-    return d;
-  }
-  std::string string(const std::string& k, std::optional<std::string> fallback = std::nullopt) const {
-    if (!j_.contains(k)) {
-      if (fallback) return *fallback;
-      throw InputError(at(k) + ": missing");
-    }
-    if (!j_[k].is_string()) throw InputError(at(k) + ": expected a string");
-    return j_[k].get<std::string>();
-  }
-  Node object(const std::string& k) const {
-    if (!j_.contains(k)) throw InputError(at(k) + ": missing");
-    return Node(j_[k], at(k));
-  }
-  const nlohmann::json& array(const std::string& k) const {
-    static const nlohmann::json empty = nlohmann::json::array();
-    if (!j_.contains(k)) return empty;
-    if (!j_[k].is_array()) throw InputError(at(k) + ": expected an array");
-    return j_[k];
-  }
-  std::string at(const std::string& k) const { return path_ + "." + k; }
-  const nlohmann::json& json() const { return j_; }
-
- private:
-  const nlohmann::json& j_;
-  std::string path_;
-};
 
 Eigen::Vector2d position(const Node& n, const geo::LocalFrame& frame) {
   const geo::Geodetic g{n.number("lat", -90, 90), n.number("lon", -180, 180), frame.origin().alt_m};

@@ -31,9 +31,11 @@ namespace sar::geo {
 /// The camera's footprint on a plane: the image border sampled every `samples_per_edge` points,
 /// each projected to the ground. A border ray that misses the plane or meets it beyond
 /// `max_range_m` is cut at `max_range_m` horizontally, so a view above the horizon still has a
-/// bounded footprint. Returns a valid polygon (corrected orientation).
+/// bounded footprint. `inset_px` shrinks the image rectangle first (the part of the frame where
+/// something of that half-size lies wholly inside). Returns a valid polygon (corrected orientation).
 [[nodiscard]] Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const Plane& ground,
-                                         int samples_per_edge = 8, double max_range_m = 1'000.0);
+                                         int samples_per_edge = 8, double max_range_m = 1'000.0,
+                                         double inset_px = 0.0);
 
 /// Ground sampling distance at a pixel on a plane: the ground length covered by one pixel step.
 struct GroundSampling {
