@@ -2,7 +2,10 @@
 #include <sar/sim/pedestrians.hpp>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
+
+#include <memory>
 
 #include <algorithm>
 #include <cstdlib>
@@ -22,7 +25,7 @@ std::optional<std::filesystem::path> vtest_avi() {
 }
 
 std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video, int first, int count,
-                                             int min_height_px) {
+                                             int min_height_px, const std::function<bool(const cv::Mat&)>& accept) {
   cv::VideoCapture cap(video.string());
   std::vector<cv::Mat> frames;
   cv::Mat f;
@@ -41,6 +44,7 @@ std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video,
         background.at<cv::Vec3b>(y, x)[ch] = v[v.size() / 2];
       }
   std::vector<PedestrianCrop> crops;
+  std::vector<std::pair<int, cv::Rect>> accepted;  // frame and box of each crop taken
   for (int i = first; i < std::min<int>(first + count, static_cast<int>(frames.size())); ++i) {
     cv::Mat diff, grey, mask;
     cv::absdiff(frames[i], background, diff);
@@ -54,17 +58,57 @@ std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video,
       const cv::Rect box(stats.at<int>(id, 0), stats.at<int>(id, 1), stats.at<int>(id, 2), stats.at<int>(id, 3));
       // A single walker: tall, about 2-4 times as high as wide.
       if (box.height < min_height_px || box.height < 2 * box.width || box.height > 4.5 * box.width) continue;
+      // Wholly in the frame, and the whole body visible: every eighth of the height has walker
+      // pixels across a good part of the width (a walker behind the sign post has a gap).
+      if (box.x <= 0 || box.y <= 0 || box.br().x >= mask.cols || box.br().y >= mask.rows) continue;
+      const cv::Mat walker = labels(box) == id;
+      bool whole = static_cast<double>(stats.at<int>(id, cv::CC_STAT_AREA)) >= 0.35 * box.area();
+      for (int band = 0; band < 8 && whole; ++band) {
+        const int y0 = box.height * band / 8, y1 = box.height * (band + 1) / 8;
+        const double fill = cv::countNonZero(walker.rowRange(y0, y1)) / static_cast<double>((y1 - y0) * box.width);
+        whole = fill >= 0.15;
+      }
+      if (!whole) continue;
+      // One crop per walker and second: the same walker a few frames on looks the same.
+      bool seen = false;
+      for (const auto& [frame, other] : accepted)
+        seen = seen || (i - frame < 25 && (box & other).area() > 0);
+      if (seen) continue;
+      accepted.emplace_back(i, box);
       const int margin = box.height / 6;
       const cv::Rect padded = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
                               cv::Rect(0, 0, mask.cols, mask.rows);
       PedestrianCrop c;
       c.bgr = frames[i](padded).clone();
+      if (accept && !accept(c.bgr)) continue;
       cv::compare(labels(padded), id, c.mask, cv::CMP_EQ);
       c.frame = i;
       crops.push_back(c);
     }
   }
   return crops;
+}
+
+std::function<bool(const cv::Mat&)> cascade_recognises(const std::filesystem::path& cascade_xml, int height_px) {
+  auto cascade = std::make_shared<cv::CascadeClassifier>();
+  if (!std::filesystem::exists(cascade_xml) || !cascade->load(cascade_xml.string()))
+    throw InputError(cascade_xml.string() + ": not a loadable OpenCV cascade (opencv-data)");
+  return [cascade, height_px](const cv::Mat& bgr) {
+    cv::Mat grey, small;
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    std::vector<cv::Rect> hits;
+    cascade->detectMultiScale(grey, hits, 1.1, 1);
+    if (hits.empty()) return false;
+    const double f = static_cast<double>(height_px) / grey.rows;
+    cv::resize(grey, small, cv::Size(), f, f, cv::INTER_AREA);
+    cascade->detectMultiScale(small, hits, 1.1, 1);
+    return !hits.empty();
+  };
+}
+
+std::vector<PedestrianCrop> recognisable_walkers(const std::filesystem::path& video,
+                                                 const std::filesystem::path& cascade_dir) {
+  return pedestrian_crops(video, 0, 1 << 20, 70, cascade_recognises(cascade_dir / "haarcascade_fullbody.xml"));
 }
 
 }  // namespace sar::sim

@@ -170,6 +170,21 @@ Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& 
     cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
     body.copyTo(colour_(roi), mask);
     temperature_(roi).setTo(b.temperature_c, mask);
+
+    // The same walker for the colour frames, at the crop's own resolution.
+    const double s = config.body_length_m / extent.height, h = geo::deg_to_rad(b.heading_deg);
+    const double cx = centre.x, cy = centre.y;
+    BodySprite sprite;
+    sprite.bgr = crop.bgr;
+    // The colour sprite keeps the street the walker was filmed on: the cascades were trained on
+    // people in their surroundings, and cut-outs on grass are rarely classified (tests/sim).
+    sprite.mask = cv::Mat(crop.bgr.size(), CV_8U, cv::Scalar(255));
+    // Head (crop up) along the heading; crop right is the heading turned 90 deg clockwise.
+    sprite.crop_to_local << -s * std::sin(h), -s * std::cos(h), b.position_ne_m.x() + s * (std::sin(h) * cx + std::cos(h) * cy),
+        s * std::cos(h), -s * std::sin(h), b.position_ne_m.y() + s * (-std::cos(h) * cx + std::sin(h) * cy), 0, 0, 1;
+    sprite.position_ne_m = b.position_ne_m;
+    sprite.radius_m = s * std::hypot(crop.bgr.cols, crop.bgr.rows);
+    sprites_.push_back(std::move(sprite));
   }
 }
 
@@ -283,8 +298,57 @@ cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
   return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
 }
 
+void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const {
+  const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
+  Eigen::Matrix3d g;  // local ground (north, east, 1) -> optical ray
+  g.col(0) = rt.col(0);
+  g.col(1) = rt.col(1);
+  g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_m_) - pose.position_ned_m);
+  const geo::CameraIntrinsics& k = camera.intrinsics();
+  Eigen::Matrix3d kmat;
+  kmat << k.fx_px, 0, k.cx_px, 0, k.fy_px, k.cy_px, 0, 0, 1;
+  const cv::Rect frame(0, 0, img.cols, img.rows);
+  for (const auto& b : ortho_.body_sprites()) {
+    const Eigen::Vector3d c = g * Eigen::Vector3d(b.position_ne_m.x(), b.position_ne_m.y(), 1.0);
+    if (c.z() <= 0) continue;  // behind the camera
+    Eigen::Matrix3d h = kmat * g * b.crop_to_local;
+    // A distorting lens moves the body as a whole: shift it to where the lens puts its centre.
+    if (camera.has_distortion()) {
+      const auto d = camera.distort_from_normalized({c.x() / c.z(), c.y() / c.z()});
+      const Eigen::Vector3d u = kmat * (c / c.z());
+      Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+      shift(0, 2) = d.x() - u.x();
+      shift(1, 2) = d.y() - u.y();
+      h = shift * h;
+    }
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    bool behind = false;
+    for (const auto& q : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(b.bgr.cols, 0, 1),
+                          Eigen::Vector3d(0, b.bgr.rows, 1), Eigen::Vector3d(b.bgr.cols, b.bgr.rows, 1)}) {
+      const Eigen::Vector3d p = h * q;
+      if (p.z() <= 0) behind = true;
+      x0 = std::min(x0, p.x() / p.z()), x1 = std::max(x1, p.x() / p.z());
+      y0 = std::min(y0, p.y() / p.z()), y1 = std::max(y1, p.y() / p.z());
+    }
+    if (behind || x1 < 0 || y1 < 0 || x0 >= img.cols || y0 >= img.rows || x1 - x0 > img.cols) continue;
+    const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
+                                  cv::Point(static_cast<int>(std::ceil(x1)) + 1, static_cast<int>(std::ceil(y1)) + 1)) &
+                         frame;
+    if (roi.width < 2 || roi.height < 2) continue;
+    cv::Mat hm(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q) hm.at<double>(r, q) = h(r, q) - (r < 2 ? (r == 0 ? roi.x : roi.y) * h(2, q) : 0.0);
+    cv::Mat body, mask;
+    cv::warpPerspective(b.bgr, body, hm, roi.size(), cv::INTER_AREA, cv::BORDER_CONSTANT);
+    cv::warpPerspective(b.mask, mask, hm, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+    body.copyTo(img(roi), mask);
+  }
+}
+
 cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose) {
   cv::Mat img = sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {});
+  draw_bodies(img, camera, pose);
   if (config_.optics_blur_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
     cv::Mat noisy;

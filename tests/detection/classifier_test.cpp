@@ -44,7 +44,7 @@ class Cascades : public ::testing::Test {
 };
 
 TEST_F(Cascades, FireOnRealWalkersAtAnyHeading) {
-  const auto crops = sar::sim::pedestrian_crops(*video_, 100, 40, 60);
+  const auto crops = sar::sim::pedestrian_crops(*video_, 0, 400, 60);  // one crop per walker and second
   ASSERT_GE(crops.size(), 20u) << "background subtraction found too few walkers";
   int upright = 0, tried = 0, fired = 0;
   for (const auto& crop : crops) {

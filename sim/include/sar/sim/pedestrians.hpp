@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -21,7 +22,22 @@ struct PedestrianCrop {
 
 /// Walkers at least `min_height_px` tall from frames [first, first + count). Throws
 /// sar::InputError naming the file when it cannot be decoded.
-[[nodiscard]] std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video, int first, int count,
-                                                           int min_height_px = 70);
+/// `accept`, when given, is asked about every walker that passes the shape checks (the crop upright
+/// at the video's resolution) and can turn it down.
+[[nodiscard]] std::vector<PedestrianCrop> pedestrian_crops(
+    const std::filesystem::path& video, int first, int count, int min_height_px = 70,
+    const std::function<bool(const cv::Mat& crop_bgr)>& accept = {});
+
+/// Accepts a walker when OpenCV's full-body cascade (`cascade_xml`) finds it upright both at the
+/// video's resolution and scaled to `height_px` tall. Some vtest walkers are never recognised,
+/// even upright and sharp (light clothes on light pavement, the sign post in front): bodies drawn
+/// from them would measure the cascade's training, not the search system.
+[[nodiscard]] std::function<bool(const cv::Mat&)> cascade_recognises(const std::filesystem::path& cascade_xml,
+                                                                    int height_px = 48);
+
+/// The simulator's bodies: every walker of the whole clip that the full-body cascade in
+/// `cascade_dir` recognises (see cascade_recognises), one per walker and second.
+[[nodiscard]] std::vector<PedestrianCrop> recognisable_walkers(const std::filesystem::path& video,
+                                                               const std::filesystem::path& cascade_dir);
 
 }  // namespace sar::sim

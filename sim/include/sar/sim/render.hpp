@@ -35,8 +35,20 @@ class Orthomosaic {
   [[nodiscard]] Eigen::Matrix3d raster_to_local() const;
   [[nodiscard]] double resolution_m() const { return config_.resolution_m; }
 
+  /// A body's walker at its own resolution, for drawing it sharp in the colour frames: the raster
+  /// keeps every body too, but at a few centimetres per pixel a 1.75 m walker there has too little
+  /// detail for the cascades at low altitude.
+  struct BodySprite {
+    cv::Mat bgr, mask;
+    Eigen::Matrix3d crop_to_local;  ///< crop (column, row, 1) -> local (north, east, 1)
+    Eigen::Vector2d position_ne_m;
+    double radius_m = 1.0;
+  };
+  [[nodiscard]] const std::vector<BodySprite>& body_sprites() const { return sprites_; }
+
  private:
   OrthoConfig config_;
+  std::vector<BodySprite> sprites_;
   double north0_m_ = 0, east0_m_ = 0;  // local position of raster pixel (0, 0)
   cv::Mat colour_, temperature_;
 };
@@ -63,6 +75,7 @@ class Renderer {
   cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                  int border_type, const cv::Scalar& border);
   cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
+  void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
   const Orthomosaic& ortho_;
   double ground_down_m_;
   RenderConfig config_;

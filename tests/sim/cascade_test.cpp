@@ -1,0 +1,96 @@
+// The Kruppa cascades meet real human appearance in rendered frames: bodies (vtest.avi walkers at
+// every heading, rendered through the camera) 30-60 px long are classified as bodies by the
+// detection pipeline, and windows of rendered ground with no body near almost never are.
+#include <gtest/gtest.h>
+
+#include <sar/detection/detector.hpp>
+#include <sar/geo/projection.hpp>
+#include <sar/sim/render.hpp>
+
+#include <cstdio>
+#include <random>
+
+using namespace sar;
+
+namespace {
+
+const geo::Geodetic kOrigin{55.7030, 13.4050, 60.0};
+
+// Twelve bodies in a 3 x 4 grid, 7 m apart, headings 30 deg apart, on grass.
+sim::World body_world() {
+  const geo::LocalFrame frame(kOrigin);
+  nlohmann::json bodies = nlohmann::json::array();
+  for (int i = 0; i < 12; ++i) {
+    const geo::Geodetic g = frame.to_geodetic({7.0 * (i / 4) - 7.0, 7.0 * (i % 4) - 10.5, 0.0});
+    bodies.push_back({{"lat", g.lat_deg}, {"lon", g.lon_deg}, {"heading_deg", 30 * i}, {"kind", "person"}});
+  }
+  return sim::parse_world({{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+                           {"bodies", bodies}},
+                          "cascade world");
+}
+
+}  // namespace
+
+TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
+  const auto video = sim::vtest_avi();
+  if (!video) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const sim::World world = body_world();
+  const sim::Orthomosaic ortho(world, sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir()));
+  sim::Renderer renderer(ortho, world, {}, 7);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50.0)));
+  const geo::LocalFrame frame(kOrigin);
+  // The settings of data/missions/paper.json (docs/detection-config.md says why they differ from
+  // the paper's minNeighbors 1 and scaleFactor 1.2).
+  detection::DetectorConfig config;
+  config.classifier.min_neighbors = 0;
+  config.classifier.scale_factor = 1.1;
+  detection::Detector detector({pal, {}, pal, {}}, frame, geo::Plane::level(0.0), config);
+  detection::BodyClassifier classifier(detection::BodyClassifier::default_cascade_dir(), config.classifier);
+  std::mt19937 rng(5);
+  const double f_px = pal.intrinsics().fx_px;
+  for (const double body_px : {30.0, 45.0, 60.0}) {
+    const double altitude_m = 1.75 * f_px / body_px;
+    int bodies = 0, classified = 0, ground_windows = 0, ground_fired = 0;
+    for (int k = 0; k < 8; ++k) {  // yaw and position change every frame
+      geo::VehiclePose v;
+      v.position_ned_m = {0.3 * k, -0.2 * k, -altitude_m};
+      v.attitude.yaw_rad = geo::deg_to_rad(45.0 * k);
+      const geo::PtuAngles ptu{0.0, -M_PI / 2};
+      const geo::CameraPose pose = geo::camera_pose(v, ptu, {});
+      detection::FramePair pair{renderer.thermal(pal, pose), renderer.colour(pal, pose), v, ptu, 0.04 * k};
+      const detection::FrameResult res = detector.process(pair);
+      ASSERT_TRUE(res) << res.reason;
+      for (const auto& b : world.bodies) {
+        const auto px = geo::project_to_pixel(pal, pose, {b.position_ne_m.x(), b.position_ne_m.y(), 0.0});
+        if (!px || px->x() < 40 || px->y() < 40 || px->x() > 728 || px->y() > 536) continue;
+        ++bodies;
+        for (const auto& c : res.candidates)
+          if ((c.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && c.classification.body()) {
+            ++classified;
+            break;
+          }
+      }
+      // Ground with no body near: windows of a body's size at random places and axes.
+      for (int w = 0; w < 40; ++w) {
+        const Eigen::Vector2d px(std::uniform_real_distribution<double>(80, 688)(rng),
+                                 std::uniform_real_distribution<double>(80, 496)(rng));
+        const auto hit = geo::locate_on_plane(pal, pose, px, geo::Plane::level(0.0));
+        bool near_body = false;
+        for (const auto& b : world.bodies) near_body = near_body || (hit.point_ned_m.head<2>() - b.position_ne_m).norm() < 2.5;
+        if (near_body) continue;
+        ++ground_windows;
+        ground_fired += classifier
+                            .classify(pair.colour, px, 1.8 * f_px / altitude_m,
+                                      std::uniform_real_distribution<double>(-1.5, 1.5)(rng))
+                            .body();
+      }
+    }
+    const double rate = static_cast<double>(classified) / std::max(1, bodies);
+    std::printf("bodies %.0f px long (%.1f m up): %d of %d body frames classified (%.2f); ground: %d of %d windows\n",
+                body_px, altitude_m, classified, bodies, rate, ground_fired, ground_windows);
+    EXPECT_GT(bodies, 40);
+    EXPECT_GE(rate, 0.75) << body_px << " px";
+    EXPECT_GT(ground_windows, 150);
+    EXPECT_LE(ground_fired, ground_windows / 100) << body_px << " px";
+  }
+}
