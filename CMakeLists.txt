@@ -45,6 +45,8 @@ find_package(benchmark REQUIRED)
 # Where tests and benchmarks find the shared real data; SAR_DATA_DIR in the environment wins.
 set(SAR_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")
 
+# Everything may end up inside a plugin (a shared object).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_subdirectory(geo)
 add_subdirectory(db)
 add_subdirectory(detection)

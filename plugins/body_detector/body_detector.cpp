@@ -1,0 +1,164 @@
+// The body_detector plugin: detection/ on every frame pair, then the saliency map in the
+// vehicle's onboard database (db/). One instance per vehicle; config keys in docs/plugins.md.
+#include <sar/db/database.hpp>
+#include <sar/detection/detector.hpp>
+#include <sar/detection/saliency.hpp>
+#include <sar/detection/view.hpp>
+#include <sar/geo/json_node.hpp>
+#include <sar/geo/projection.hpp>
+#include <sar/plugin_sdk.hpp>
+
+#include <chrono>
+
+namespace {
+
+using namespace sar;
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+cv::Mat wrap(const sar_image_view& v, const char* what) {
+  if (!v.data || v.width_px <= 0 || v.height_px <= 0) throw plugin::BadInput(std::string(what) + ": no pixels");
+  const int type = v.format == SAR_PIXEL_GRAY8 ? CV_8UC1 : v.format == SAR_PIXEL_GRAY16 ? CV_16UC1
+                   : v.format == SAR_PIXEL_BGR8 ? CV_8UC3 : -1;
+  if (type < 0) throw plugin::BadInput(std::string(what) + ": unknown pixel format " + std::to_string(v.format));
+  if (v.stride_bytes < v.width_px * static_cast<int>(CV_ELEM_SIZE(type)))
+    throw plugin::BadInput(std::string(what) + ": stride shorter than a row");
+  return cv::Mat(v.height_px, v.width_px, type, const_cast<uint8_t*>(v.data), static_cast<std::size_t>(v.stride_bytes));
+}
+
+class BodyDetector {
+ public:
+  BodyDetector(const std::string& config_text, plugin::EventSink sink) : sink_(sink) {
+    nlohmann::json doc;
+    try {
+      doc = nlohmann::json::parse(config_text);
+    } catch (const std::exception& e) {
+      throw plugin::BadInput(std::string("body_detector config: not JSON: ") + e.what());
+    }
+    try {
+      configure(geo::Node(doc, "body_detector"));
+    } catch (const InputError& e) {
+      throw plugin::BadInput(e.what());
+    }
+  }
+
+  void process(const sar_frame& f, sar_frame_result& r) {
+    const auto t0 = Clock::now();
+    detection::FramePair pair;
+    pair.thermal = wrap(f.thermal, "thermal");
+    pair.colour = wrap(f.colour, "colour");
+    pair.vehicle.position_ned_m = {f.state.north_m, f.state.east_m, f.state.down_m};
+    pair.vehicle.attitude = {f.state.roll_rad, f.state.pitch_rad, f.state.yaw_rad};
+    pair.ptu = {f.state.pan_rad, f.state.tilt_rad};
+    pair.t_s = f.state.t_s;
+    if (!std::isfinite(pair.t_s)) throw plugin::BadInput("state.t_s: not finite");
+    const detection::FrameResult found = detector_->process(pair);
+    // An invalid frame (NaN pose, wrong size) never reaches the map: no location from a bad state.
+    if (!found) throw plugin::BadInput(std::string(detection::to_string(found.status)) + ": " + found.reason);
+
+    const auto t_map = Clock::now();
+    const geo::CameraPose pose = geo::camera_pose(pair.vehicle, pair.ptu, detector_->rig().thermal_mount);
+    // T_frame counts only where a body could be seen whole and classified: the thermal frame inset
+    // by the colour window's half-height (0.7 body lengths at the image centre's scale). Counting
+    // the frame's rim too would let a body sliding out of view lose p_body it could never earn.
+    const detection::View view{&detector_->rig().thermal, pose, ground_, nullptr};
+    const auto gsd = view.gsd_m_per_px({0.5 * (detector_->rig().thermal.width_px() - 1),
+                                        0.5 * (detector_->rig().thermal.height_px() - 1)});
+    const double inset_px = gsd ? 0.7 * body_length_m_ / *gsd : 0.0;
+    const geo::Polygon footprint = geo::footprint_on_plane(detector_->rig().thermal, pose, ground_, 8, 1000.0, inset_px);
+    std::vector<detection::SaliencyObservation> obs;
+    for (const auto& c : found.candidates) {
+      obs.push_back({c.position_ned_m.x(), c.position_ned_m.y(), c.classification.body()});
+      r.classified_body += c.classification.body() ? 1 : 0;
+    }
+    const detection::SaliencyUpdate u = map_->update(pair.t_s, footprint, obs);
+    r.candidates = static_cast<int32_t>(found.candidates.size());
+    r.dropped_excluded = u.dropped_excluded;
+    r.locations_created = u.created;
+    r.locations_merged = u.merged;
+    r.locations_in_view = u.locations_in_view;
+    r.newly_confirmed = static_cast<int32_t>(u.newly_confirmed.size());
+    for (const std::int64_t id : u.newly_confirmed) announce(id, pair.t_s);
+    r.thermal_ms = found.timings.thermal_ms;
+    r.classification_ms = found.timings.classification_ms;
+    r.map_ms = ms_since(t_map);
+    r.total_ms = ms_since(t0);
+  }
+
+  void finish() { db_->checkpoint(); }
+
+ private:
+  void configure(const geo::Node& n) {
+    n.only({"vehicle_id", "mission", "database", "origin", "ground_down_m", "thermal_camera", "colour_camera",
+            "colour_offset_m", "excluded_regions", "thermal", "classifier", "encoding", "body_length_m", "saliency",
+            "cascade_dir"});
+    const geo::Node o = n.object("origin");
+    o.only({"lat", "lon", "alt_m"});
+    const geo::Geodetic origin{o.number("lat", -90, 90), o.number("lon", -180, 180), o.number("alt_m", -500, 9000)};
+    ground_ = geo::Plane::level(n.number("ground_down_m", -9000, 9000, 0.0));
+    detection::CameraRig rig{geo::Camera::load_yaml(n.string("thermal_camera")), {},
+                             geo::Camera::load_yaml(n.string("colour_camera")), {}};
+    const auto& off = n.array("colour_offset_m");
+    if (!off.empty()) {
+      if (off.size() != 3) throw InputError(n.at("colour_offset_m") + ": expected [forward, right, down] metres");
+      for (int i = 0; i < 3; ++i) {
+        if (!off[i].is_number()) throw InputError(n.at("colour_offset_m") + ": expected numbers");
+        rig.colour_mount.camera_offset_ptu_m[i] = off[i].get<double>();
+      }
+    }
+    detection::DetectorConfig dc;
+    if (n.has("thermal")) detection::apply_parameters(detection::thermal_parameters(), n.json()["thermal"], n.at("thermal"), dc.thermal);
+    if (n.has("classifier"))
+      detection::apply_parameters(detection::classifier_parameters(), n.json()["classifier"], n.at("classifier"), dc.classifier);
+    dc.encoding = geo::enum_of<detection::ThermalEncoding>(
+        {{detection::ThermalEncoding::gray8, "gray8"}, {detection::ThermalEncoding::radiometric16, "radiometric16"}},
+        n.string("encoding", "gray8"), n.at("encoding"));
+    dc.body_length_m = n.number("body_length_m", 0.2, 4.0, 1.8);
+    body_length_m_ = dc.body_length_m;
+    detection::SaliencyConfig sc;
+    if (n.has("saliency")) detection::apply_parameters(detection::saliency_parameters(), n.json()["saliency"], n.at("saliency"), sc);
+
+    const std::string cascades = n.string("cascade_dir", detection::BodyClassifier::default_cascade_dir().string());
+    const geo::LocalFrame frame(origin);
+    detector_ = std::make_unique<detection::Detector>(rig, frame, ground_, dc, cascades);
+    db_ = std::make_unique<db::Database>(db::Database::open(n.string("database"), origin));
+    for (const auto& file : n.array("excluded_regions")) {
+      if (!file.is_string()) throw InputError(n.at("excluded_regions") + ": expected file names");
+      db_->import_excluded_regions_file(file.get<std::string>());
+    }
+    const std::int64_t flight = db_->add_flight(n.string("vehicle_id"), n.string("mission", ""), 0.0);
+    map_ = std::make_unique<detection::SaliencyMap>(*db_, flight, sc);
+  }
+
+  void announce(std::int64_t id, double t_s) {
+    for (const auto& l : db_->locations("confirmed")) {
+      if (l.id != id) continue;
+      sar_event e{};
+      e.kind = SAR_EVENT_BODY_CONFIRMED;
+      e.t_s = t_s;
+      e.location_id = id;
+      e.north_m = l.north_m;
+      e.east_m = l.east_m;
+      e.lat_deg = l.lat_deg;
+      e.lon_deg = l.lon_deg;
+      e.p_body = l.p_body();
+      e.t_frame_s = l.t_frame_s;
+      plugin::write_message(e.text, sizeof e.text, "body confirmed");
+      sink_.emit(e);
+    }
+  }
+
+  plugin::EventSink sink_;
+  geo::Plane ground_ = geo::Plane::level(0.0);
+  double body_length_m_ = 1.8;
+  std::unique_ptr<detection::Detector> detector_;
+  std::unique_ptr<db::Database> db_;
+  std::unique_ptr<detection::SaliencyMap> map_;
+};
+
+const sar_plugin_descriptor kDescriptor = {SAR_PLUGIN_ABI_VERSION, sizeof(sar_plugin_descriptor), "body_detector",
+                                           SAR_PLUGIN_DETECTOR, plugin::detector_table<BodyDetector>(), nullptr};
+
+}  // namespace
+
+SAR_PLUGIN_EXPORT const sar_plugin_descriptor* sar_plugin_entry(uint32_t /*host_abi_version*/) { return &kDescriptor; }
