@@ -6,6 +6,7 @@ add_library(sar_tools
   src/bench_scene.cpp
   src/bench_sim.cpp
   src/eval_command.cpp
+  src/mission_eval.cpp
   src/plan_scenarios.cpp
   src/thermal_eval.cpp
 )

@@ -1,5 +1,7 @@
 // `sar plan scan | delivery`: the planners on operator files, writing QGroundControl plans and
 // route GeoJSON/KML, printing the metrics.
+#include "delivery_bodies.hpp"
+
 #include <sar/db/database.hpp>
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
@@ -13,6 +15,7 @@
 namespace bg = boost::geometry;
 
 namespace sar::executive {
+
 namespace {
 
 struct PathOptions {
@@ -99,18 +102,6 @@ struct DeliveryOptions {
   bool json = false;
   PathOptions paths;
 };
-
-std::vector<planning::DeliveryBody> bodies_from_map(const std::string& file, const geo::LocalFrame& frame) {
-  const db::Database map = db::Database::open_existing(file, {.read_only = true});
-  std::vector<planning::DeliveryBody> out;
-  for (const auto& l : map.locations("confirmed")) {
-    const Eigen::Vector3d ned = frame.to_ned({l.lat_deg, l.lon_deg, frame.origin().alt_m});
-    const db::ErrorEllipse e = l.error_ellipse_95();
-    out.push_back(
-        {"location" + std::to_string(l.id), {ned.y(), ned.x()}, l.p_body(), e.semi_major_m, e.semi_minor_m});
-  }
-  return out;
-}
 
 // Point features (our bodies.geojson, or any): properties p_body, id, status (only "confirmed"
 // bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m.
@@ -201,6 +192,19 @@ int run_delivery(const DeliveryOptions& o) {
 }
 
 }  // namespace
+
+std::vector<planning::DeliveryBody> bodies_from_map(const std::string& file, const geo::LocalFrame& frame) {
+  const db::Database map = db::Database::open_existing(file, {.read_only = true});
+  std::vector<planning::DeliveryBody> out;
+  for (const auto& l : map.locations("confirmed")) {
+    const Eigen::Vector3d ned = frame.to_ned({l.lat_deg, l.lon_deg, frame.origin().alt_m});
+    const db::ErrorEllipse e = l.error_ellipse_95();
+    out.push_back(
+        {"location" + std::to_string(l.id), {ned.y(), ned.x()}, l.p_body(), e.semi_major_m, e.semi_minor_m});
+  }
+  return out;
+}
+
 
 void add_plan_commands(CLI::App& app, Action& action) {
   CLI::App* plan = app.add_subcommand("plan", "Scan patterns before take-off, supply deliveries after");

@@ -1,5 +1,6 @@
 // `sar eval thermal`.
 #include <sar/tools/commands.hpp>
+#include <sar/tools/mission_eval.hpp>
 #include <sar/tools/thermal_eval.hpp>
 
 #include <fstream>
@@ -66,6 +67,7 @@ void add_eval_commands(CLI::App& app, Action& action) {
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys (docs/detection-config.md)");
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });
+  add_eval_mission_command(*eval, action);
 }
 
 }  // namespace sar::tools

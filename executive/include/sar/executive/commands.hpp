@@ -17,6 +17,9 @@ void add_geo_commands(CLI::App& app, Action& action);
 /// `sar db ...`: export, merge, import-regions.
 void add_db_commands(CLI::App& app, Action& action);
 
+/// `sar mission run`: the whole search mission.
+void add_mission_commands(CLI::App& app, Action& action);
+
 /// `sar plan ...`: scan, delivery.
 void add_plan_commands(CLI::App& app, Action& action);
 

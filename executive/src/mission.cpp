@@ -1,0 +1,209 @@
+// Mission files: every key checked, every error with the file and its key path.
+#include "mission.hpp"
+
+#include <sar/geo/camera.hpp>
+#include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
+#include <sar/planning/plan_files.hpp>
+
+#include <fstream>
+
+namespace sar::executive {
+namespace {
+
+namespace fs = std::filesystem;
+using geo::Node;
+
+fs::path existing_file(const Node& n, const std::string& key, const fs::path& base) {
+  fs::path p = n.string(key);
+  if (p.empty()) throw InputError(n.at(key) + ": empty file name");
+  if (p.is_relative()) p = base / p;
+  if (!fs::is_regular_file(p)) throw InputError(n.at(key) + ": " + p.string() + ": no such file");
+  return fs::weakly_canonical(p);
+}
+
+geo::Geodetic geodetic(const Node& n, bool need_alt) {
+  n.only({"lat", "lon", "alt_m"});
+  geo::Geodetic g{n.number("lat", -90, 90), n.number("lon", -180, 180), 0.0};
+  g.alt_m = need_alt ? n.number("alt_m", -500, 9000) : n.number("alt_m", -500, 9000, 0.0);
+  return g;
+}
+
+// A GeoJSON value: an inline object, or a file name relative to the mission.
+std::string geojson_text(const nlohmann::json& value, const std::string& at, const fs::path& base,
+                         std::string& source) {
+  if (value.is_object()) {
+    source = at;
+    return value.dump();
+  }
+  if (!value.is_string()) throw InputError(at + ": expected a GeoJSON object or a file name");
+  fs::path p = value.get<std::string>();
+  if (p.is_relative()) p = base / p;
+  if (!fs::is_regular_file(p)) throw InputError(at + ": " + p.string() + ": no such file");
+  source = at + " (" + p.string() + ")";
+  return geo::read_text_file(p);
+}
+
+PluginChoice plugin_choice(const Node& n, const std::string& fallback) {
+  n.only({"plugin", "config"});
+  PluginChoice c{n.string("plugin", fallback), nlohmann::json::object()};
+  if (c.name.empty() || c.name.find_first_of("/\\.") != std::string::npos)
+    throw InputError(n.at("plugin") + ": '" + c.name + "' must be a plain name (no path, no extension)");
+  if (n.has("config")) {
+    c.config = n.json()["config"];
+    if (!c.config.is_object()) throw InputError(n.at("config") + ": expected an object");
+  }
+  return c;
+}
+
+planning::ScanConfig scan_config(const Node& n) {
+  n.only({"side_overlap", "min_observation_s", "observation_margin", "extend_lines", "shortest_sweeps"});
+  planning::ScanConfig c;
+  c.side_overlap = n.number("side_overlap", 0, 0.9, c.side_overlap);
+  c.min_observation_s = n.number("min_observation_s", 1e-3, 600, c.min_observation_s);
+  c.observation_margin = n.number("observation_margin", 0, 5, c.observation_margin);
+  c.extend_lines = n.boolean("extend_lines", c.extend_lines);
+  c.shortest_sweeps = n.boolean("shortest_sweeps", c.shortest_sweeps);
+  return c;
+}
+
+const std::set<std::string> kCameraKeys = {"thermal_camera", "colour_camera", "colour_offset_m", "ptu",
+                                           "frame_rate_hz"};
+
+}  // namespace
+
+Mission parse_mission(const nlohmann::json& doc, const std::string& source, const fs::path& base_dir) {
+  const Node m(doc, source + ": mission");
+  m.only({"name", "origin", "search_area", "excluded_regions", "vehicles", "scan", "detection", "saliency",
+          "platform", "detector", "plugin_dirs", "delivery"});
+  Mission out;
+  out.name = m.string("name", "mission");
+  out.origin = geodetic(m.object("origin"), true);
+  const geo::LocalFrame frame(out.origin);
+
+  // Search area and excluded regions.
+  if (!m.has("search_area")) throw InputError(m.at("search_area") + ": missing");
+  {
+    std::string where;
+    const std::string text = geojson_text(m.json()["search_area"], m.at("search_area"), base_dir, where);
+    for (auto& f : geo::parse_polygon_features(text, where, frame))
+      for (auto& p : f.shape) out.area.push_back(p);
+    if (out.area.empty()) throw InputError(m.at("search_area") + ": no polygon");
+    out.area_geojson = nlohmann::json::parse(text);
+  }
+  out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
+  const auto& excluded = m.array("excluded_regions");
+  for (std::size_t i = 0; i < excluded.size(); ++i) {
+    std::string where;
+    const std::string at = m.at("excluded_regions[" + std::to_string(i) + "]");
+    const std::string text = geojson_text(excluded[i], at, base_dir, where);
+    for (auto& f : geo::parse_polygon_features(text, where, frame)) {
+      nlohmann::json props = f.properties.is_object() ? f.properties : nlohmann::json::object();
+      if (props.value("kind", "") == "no_fly")
+        for (auto& p : f.shape) out.no_fly.push_back(p);
+      out.excluded_geojson["features"].push_back(
+          {{"type", "Feature"}, {"properties", props}, {"geometry", f.geometry}});
+    }
+  }
+
+  // Vehicles: the planner's keys (docs/planning.md) plus their cameras.
+  const auto& list = m.array("vehicles");
+  if (list.empty()) throw InputError(m.at("vehicles") + ": at least one vehicle is needed");
+  nlohmann::json specs = nlohmann::json::array();
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (!list[i].is_object()) throw InputError(m.at("vehicles[" + std::to_string(i) + "]") + ": expected an object");
+    nlohmann::json spec = list[i];
+    for (const auto& k : kCameraKeys) spec.erase(k);
+    specs.push_back(spec);
+  }
+  const auto planned = planning::parse_vehicles({{"vehicles", specs}}, source + ": mission");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const Node v(list[i], m.at("vehicles[" + std::to_string(i) + "]"));
+    MissionVehicle mv;
+    mv.spec = planned[i];
+    mv.thermal_camera = existing_file(v, "thermal_camera", base_dir);
+    mv.colour_camera = existing_file(v, "colour_camera", base_dir);
+    try {
+      (void)geo::Camera::load_yaml(mv.thermal_camera);
+      (void)geo::Camera::load_yaml(mv.colour_camera);
+    } catch (const InputError& e) {
+      throw InputError(v.at("thermal_camera") + " / colour_camera: " + e.what());
+    }
+    const auto& off = v.array("colour_offset_m");
+    if (!off.empty()) {
+      if (off.size() != 3) throw InputError(v.at("colour_offset_m") + ": expected [forward, right, down] metres");
+      for (int k = 0; k < 3; ++k) {
+        if (!off[k].is_number() || std::abs(off[k].get<double>()) > 5)
+          throw InputError(v.at("colour_offset_m") + "[" + std::to_string(k) + "]: expected a number within 5 m");
+        mv.colour_offset_m[k] = off[k].get<double>();
+      }
+    }
+    if (v.has("ptu")) {
+      const Node p = v.object("ptu");
+      p.only({"pan_deg", "tilt_deg"});
+      mv.ptu = {geo::deg_to_rad(p.number("pan_deg", -180, 180, 0.0)),
+                geo::deg_to_rad(p.number("tilt_deg", -90, 0, -90.0))};
+    }
+    mv.frame_rate_hz = v.number("frame_rate_hz", 1, 100, 25.0);
+    out.vehicles.push_back(mv);
+  }
+
+  if (m.has("scan")) out.scan = scan_config(m.object("scan"));
+  if (m.has("detection")) {
+    out.detection = m.json()["detection"];
+    if (!out.detection.is_object()) throw InputError(m.at("detection") + ": expected an object");
+  }
+  if (m.has("saliency")) {
+    out.saliency = m.json()["saliency"];
+    if (!out.saliency.is_object()) throw InputError(m.at("saliency") + ": expected an object");
+    const Node s = m.object("saliency");
+    out.merge_radius_m = s.number("merge_radius_m", 0.1, 50, out.merge_radius_m);
+    out.p_body_threshold = s.number("p_body_threshold", 0, 1, out.p_body_threshold);
+    out.scan.min_observation_s = s.number("min_observation_s", 1e-3, 600, out.scan.min_observation_s);
+  }
+  if (!m.has("platform")) throw InputError(m.at("platform") + ": missing");
+  out.platform = plugin_choice(m.object("platform"), "");
+  if (out.platform.name.empty()) throw InputError(m.at("platform.plugin") + ": missing");
+  out.detector = m.has("detector") ? plugin_choice(m.object("detector"), "body_detector")
+                                   : PluginChoice{"body_detector", nlohmann::json::object()};
+  const auto& dirs = m.array("plugin_dirs");
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    const std::string at = m.at("plugin_dirs[" + std::to_string(i) + "]");
+    if (!dirs[i].is_string()) throw InputError(at + ": expected a directory name");
+    fs::path d = dirs[i].get<std::string>();
+    if (d.is_relative()) throw InputError(at + ": '" + d.string() + "' is relative; plugins load from absolute directories only");
+    if (!fs::is_directory(d)) throw InputError(at + ": " + d.string() + ": no such directory");
+    out.plugin_dirs.push_back(d);
+  }
+
+  if (m.has("delivery")) {
+    const Node d = m.object("delivery");
+    d.only({"base", "vehicles"});
+    Mission::Delivery del;
+    del.base = geodetic(d.object("base"), false);
+    if (d.has("vehicles")) {
+      del.vehicles = planning::parse_vehicles({{"vehicles", d.json()["vehicles"]}}, source + ": mission.delivery");
+    } else {
+      for (const auto& v : out.vehicles) del.vehicles.push_back(v.spec);
+    }
+    out.delivery = del;
+  }
+  return out;
+}
+
+Mission read_mission(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot read the mission file");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file.string() + ": not valid JSON: " + e.what());
+  }
+  Mission m = parse_mission(doc, file.string(), fs::absolute(file).parent_path());
+  m.file = fs::absolute(file);
+  return m;
+}
+
+}  // namespace sar::executive

@@ -1,0 +1,59 @@
+// A mission file (docs/mission-format.md), validated whole before anything moves: every error names
+// the file and the key path, and is a sar::InputError (exit code 2).
+#pragma once
+
+#include <sar/geo/geodesy.hpp>
+#include <sar/geo/polygon.hpp>
+#include <sar/geo/rotation.hpp>
+#include <sar/planning/scan.hpp>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sar::executive {
+
+struct MissionVehicle {
+  planning::VehicleSpec spec;
+  std::filesystem::path thermal_camera, colour_camera;  ///< absolute
+  Eigen::Vector3d colour_offset_m = Eigen::Vector3d::Zero();  ///< in the PTU head frame
+  geo::PtuAngles ptu{0.0, -M_PI / 2};
+  double frame_rate_hz = 25.0;
+};
+
+struct PluginChoice {
+  std::string name;       ///< file <name>.so in a plugin directory
+  nlohmann::json config;  ///< handed to the plugin (the host adds base_dir for a platform)
+};
+
+struct Mission {
+  std::filesystem::path file;
+  std::string name;
+  geo::Geodetic origin;
+  geo::MultiPolygon area;            ///< local metres
+  nlohmann::json area_geojson;       ///< the search area as given
+  nlohmann::json excluded_geojson;   ///< every excluded region, one FeatureCollection
+  geo::MultiPolygon no_fly;          ///< excluded regions of kind no_fly (the planner avoids them)
+  std::vector<MissionVehicle> vehicles;
+  planning::ScanConfig scan;
+  nlohmann::json detection = nlohmann::json::object();  ///< body_detector keys (validated by it)
+  nlohmann::json saliency = nlohmann::json::object();
+  double merge_radius_m = 3.0;     ///< saliency.merge_radius_m, also for merging the vehicles' maps
+  double p_body_threshold = 0.5;   ///< saliency.p_body_threshold
+  PluginChoice platform, detector;
+  std::vector<std::filesystem::path> plugin_dirs;  ///< absolute; empty: the default directory
+  struct Delivery {
+    geo::Geodetic base;
+    std::vector<planning::VehicleSpec> vehicles;
+  };
+  std::optional<Delivery> delivery;
+};
+
+/// Parses a mission document; relative file names are relative to `base_dir`.
+[[nodiscard]] Mission parse_mission(const nlohmann::json& doc, const std::string& source,
+                                    const std::filesystem::path& base_dir);
+[[nodiscard]] Mission read_mission(const std::filesystem::path& file);
+
+}  // namespace sar::executive

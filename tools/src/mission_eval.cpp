@@ -1,0 +1,320 @@
+// Mission evaluation against the truth, and its pictures.
+#include <sar/db/database.hpp>
+#include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
+#include <sar/tools/commands.hpp>
+#include <sar/tools/mission_eval.hpp>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+
+namespace sar::tools {
+namespace {
+
+namespace fs = std::filesystem;
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+struct Picture {  // local metres -> pixels of a north-up image
+  double min_n, min_e, max_n, max_e, px_per_m;
+  cv::Mat img;
+  cv::Point at(double n, double e) const {
+    return {static_cast<int>(std::lround((e - min_e) * px_per_m)), static_cast<int>(std::lround((max_n - n) * px_per_m))};
+  }
+};
+
+std::vector<std::vector<cv::Point>> rings(const geo::MultiPolygon& mp, const Picture& p) {
+  std::vector<std::vector<cv::Point>> out;
+  for (const auto& poly : mp) {
+    std::vector<cv::Point> r;
+    for (const auto& q : poly.outer()) r.push_back(p.at(q.y(), q.x()));
+    out.push_back(r);
+    for (const auto& hole : poly.inners()) {
+      std::vector<cv::Point> h;
+      for (const auto& q : hole) h.push_back(p.at(q.y(), q.x()));
+      out.push_back(h);
+    }
+  }
+  return out;
+}
+
+nlohmann::json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": missing (is this a mission output directory?)");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file.string() + ": not valid JSON: " + e.what());
+  }
+}
+
+void draw_map(const fs::path& outdir, const geo::LocalFrame& frame, const std::vector<TruthPoint>& truth,
+              const std::vector<TruthPoint>& est, const std::vector<Match>& matches) {
+  geo::MultiPolygon area, excluded;
+  if (fs::exists(outdir / "search-area.geojson"))
+    for (auto& f : geo::read_polygon_features(outdir / "search-area.geojson", frame)) area.insert(area.end(), f.shape.begin(), f.shape.end());
+  if (fs::exists(outdir / "excluded.geojson"))
+    for (auto& f : geo::read_polygon_features(outdir / "excluded.geojson", frame))
+      excluded.insert(excluded.end(), f.shape.begin(), f.shape.end());
+  std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> routes;  // kind, (north, east)
+  if (fs::exists(outdir / "scan-routes.geojson"))
+    for (const auto& f : read_json(outdir / "scan-routes.geojson")["features"]) {
+      if (f["geometry"]["type"] != "LineString") continue;
+      std::vector<Eigen::Vector2d> line;
+      for (const auto& c : f["geometry"]["coordinates"]) {
+        const Eigen::Vector3d ned = frame.to_ned({c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m});
+        line.emplace_back(ned.x(), ned.y());
+      }
+      routes.emplace_back(f["properties"].value("kind", ""), line);
+    }
+  Picture p{1e9, 1e9, -1e9, -1e9, 3.0, {}};
+  auto grow = [&](double n, double e) {
+    p.min_n = std::min(p.min_n, n - 15);
+    p.max_n = std::max(p.max_n, n + 15);
+    p.min_e = std::min(p.min_e, e - 15);
+    p.max_e = std::max(p.max_e, e + 15);
+  };
+  for (const auto& poly : area)
+    for (const auto& q : poly.outer()) grow(q.y(), q.x());
+  for (const auto& [_, line] : routes)
+    for (const auto& q : line) grow(q.x(), q.y());
+  for (const auto& t : truth) grow(t.north_m, t.east_m);
+  if (p.min_n > p.max_n) return;
+  p.px_per_m = std::clamp(1400.0 / std::max(p.max_n - p.min_n, p.max_e - p.min_e), 0.5, 6.0);
+  p.img = cv::Mat(static_cast<int>((p.max_n - p.min_n) * p.px_per_m) + 1, static_cast<int>((p.max_e - p.min_e) * p.px_per_m) + 1,
+                  CV_8UC3, cv::Scalar(245, 245, 245));
+  cv::polylines(p.img, rings(area, p), true, cv::Scalar(60, 60, 60), 2, cv::LINE_AA);
+  cv::Mat shade = p.img.clone();
+  cv::fillPoly(shade, rings(excluded, p), cv::Scalar(200, 170, 140));
+  cv::addWeighted(shade, 0.6, p.img, 0.4, 0, p.img);
+  const cv::Scalar colours[] = {{200, 120, 30}, {30, 140, 220}, {120, 60, 160}, {40, 160, 40}};
+  for (std::size_t r = 0; r < routes.size(); ++r) {
+    std::vector<cv::Point> pts;
+    for (const auto& q : routes[r].second) pts.push_back(p.at(q.x(), q.y()));
+    const bool sweep = routes[r].first == "sweep" || routes[r].first == "connect";
+    cv::polylines(p.img, pts, false, colours[r % 4], sweep ? 2 : 1, cv::LINE_AA);
+  }
+  for (const auto& t : truth) cv::circle(p.img, p.at(t.north_m, t.east_m), 6, cv::Scalar(0, 150, 0), 2, cv::LINE_AA);
+  for (const auto& m : matches) {
+    if (m.estimate < 0) continue;
+    const auto& e = est[static_cast<std::size_t>(m.estimate)];
+    const cv::Point c = p.at(e.north_m, e.east_m);
+    if (m.truth < 0) {
+      cv::drawMarker(p.img, c, cv::Scalar(0, 0, 230), cv::MARKER_TILTED_CROSS, 14, 2);
+    } else {
+      cv::drawMarker(p.img, c, cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 10, 2);
+    }
+  }
+  for (const auto& m : matches)
+    if (m.estimate < 0 && m.truth >= 0) {
+      const auto& t = truth[static_cast<std::size_t>(m.truth)];
+      cv::circle(p.img, p.at(t.north_m, t.east_m), 12, cv::Scalar(0, 0, 230), 2, cv::LINE_AA);
+    }
+  cv::putText(p.img, "o truth  + estimate  x false positive  (O) missed   routes per vehicle, excluded shaded",
+              {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::imwrite((outdir / "map.png").string(), p.img);
+}
+
+void draw_errors(const fs::path& outdir, const std::vector<Match>& matches) {
+  const int size = 600;
+  const double px_per_m = size / 12.0;  // +-6 m
+  cv::Mat img(size, size, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Point c(size / 2, size / 2);
+  for (int r = 1; r <= 5; ++r) {
+    cv::circle(img, c, static_cast<int>(r * px_per_m), cv::Scalar(210, 210, 210), 1, cv::LINE_AA);
+    cv::putText(img, std::to_string(r) + " m", c + cv::Point(static_cast<int>(r * px_per_m) + 2, -3),
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(120, 120, 120));
+  }
+  cv::line(img, {0, c.y}, {size, c.y}, cv::Scalar(180, 180, 180));
+  cv::line(img, {c.x, 0}, {c.x, size}, cv::Scalar(180, 180, 180));
+  for (const auto& m : matches)
+    if (m.truth >= 0 && m.estimate >= 0)
+      cv::circle(img, c + cv::Point(static_cast<int>(m.error_east_m * px_per_m), static_cast<int>(-m.error_north_m * px_per_m)),
+                 5, cv::Scalar(200, 60, 20), cv::FILLED, cv::LINE_AA);
+  cv::putText(img, "geolocation error: east right, north up", {10, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::imwrite((outdir / "errors.png").string(), img);
+}
+
+}  // namespace
+
+std::vector<Match> match_bodies(const std::vector<TruthPoint>& truth, const std::vector<TruthPoint>& est,
+                                double radius_m) {
+  struct Pair {
+    double d;
+    int t, e;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t t = 0; t < truth.size(); ++t)
+    for (std::size_t e = 0; e < est.size(); ++e) {
+      const double d = std::hypot(est[e].north_m - truth[t].north_m, est[e].east_m - truth[t].east_m);
+      if (d <= radius_m) pairs.push_back({d, static_cast<int>(t), static_cast<int>(e)});
+    }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::vector<bool> t_used(truth.size()), e_used(est.size());
+  std::vector<Match> out;
+  for (const auto& p : pairs) {
+    if (t_used[static_cast<std::size_t>(p.t)] || e_used[static_cast<std::size_t>(p.e)]) continue;
+    t_used[static_cast<std::size_t>(p.t)] = e_used[static_cast<std::size_t>(p.e)] = true;
+    const auto& a = truth[static_cast<std::size_t>(p.t)];
+    const auto& b = est[static_cast<std::size_t>(p.e)];
+    out.push_back({p.t, p.e, b.north_m - a.north_m, b.east_m - a.east_m});
+  }
+  for (std::size_t t = 0; t < truth.size(); ++t)
+    if (!t_used[t]) out.push_back({static_cast<int>(t), -1, 0, 0});
+  for (std::size_t e = 0; e < est.size(); ++e)
+    if (!e_used[e]) out.push_back({-1, static_cast<int>(e), 0, 0});
+  return out;
+}
+
+nlohmann::json geolocation_stats(const std::vector<Match>& matches) {
+  std::vector<double> d;
+  double sn = 0, se = 0;
+  for (const auto& m : matches)
+    if (m.truth >= 0 && m.estimate >= 0) {
+      d.push_back(std::hypot(m.error_north_m, m.error_east_m));
+      sn += m.error_north_m;
+      se += m.error_east_m;
+    }
+  nlohmann::json j = {{"n", d.size()}};
+  if (d.empty()) {
+    for (const char* k : {"mean_m", "median_m", "p95_m", "max_m", "bias_north_m", "bias_east_m", "spread_m"}) j[k] = nullptr;
+    return j;
+  }
+  const double n = static_cast<double>(d.size());
+  const double bn = sn / n, be = se / n;
+  double var = 0;
+  for (const auto& m : matches)
+    if (m.truth >= 0 && m.estimate >= 0)
+      var += (m.error_north_m - bn) * (m.error_north_m - bn) + (m.error_east_m - be) * (m.error_east_m - be);
+  double sum = 0;
+  for (double x : d) sum += x;
+  j["mean_m"] = sum / n;
+  j["median_m"] = percentile(d, 0.5);
+  j["p95_m"] = percentile(d, 0.95);
+  j["max_m"] = *std::max_element(d.begin(), d.end());
+  j["bias_north_m"] = bn;
+  j["bias_east_m"] = be;
+  j["bias_m"] = std::hypot(bn, be);
+  j["spread_m"] = n > 1 ? std::sqrt(var / (n - 1)) : 0.0;
+  return j;
+}
+
+nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
+  const fs::path merged = outdir / "merged.sqlite";
+  if (!fs::exists(merged)) throw InputError(merged.string() + ": missing (is this a mission output directory?)");
+  const db::Database map = db::Database::open_existing(merged, {.read_only = true});
+  const geo::LocalFrame& frame = map.frame();
+  std::vector<TruthPoint> truth, est;
+  std::vector<std::string> kinds;
+  const nlohmann::json truth_doc = read_json(outdir / "truth.geojson");
+  try {
+    for (const auto& f : truth_doc.at("features")) {
+      const auto& c = f.at("geometry").at("coordinates");
+      const Eigen::Vector3d ned = frame.to_ned({c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m});
+      truth.push_back({f.at("properties").value("id", ""), ned.x(), ned.y()});
+      kinds.push_back(f.at("properties").value("kind", "person"));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError((outdir / "truth.geojson").string() + ": " + e.what());
+  }
+  // Only bodies inside the search area count: a mission over part of a world cannot find the rest.
+  if (fs::exists(outdir / "search-area.geojson")) {
+    geo::MultiPolygon area;
+    for (auto& f : geo::read_polygon_features(outdir / "search-area.geojson", frame))
+      area.insert(area.end(), f.shape.begin(), f.shape.end());
+    std::vector<TruthPoint> inside;
+    std::vector<std::string> inside_kinds;
+    for (std::size_t i = 0; i < truth.size(); ++i)
+      if (geo::contains(area, truth[i].north_m, truth[i].east_m)) {
+        inside.push_back(truth[i]);
+        inside_kinds.push_back(kinds[i]);
+      }
+    truth.swap(inside);
+    kinds.swap(inside_kinds);
+  }
+  const auto confirmed = map.locations("confirmed");
+  for (const auto& l : confirmed) est.push_back({std::to_string(l.id), l.north_m, l.east_m});
+  const auto matches = match_bodies(truth, est, match_radius_m);
+  int tp = 0, fp = 0, missed = 0;
+  nlohmann::json bodies = nlohmann::json::array(), false_positives = nlohmann::json::array();
+  for (const auto& m : matches) {
+    if (m.truth >= 0 && m.estimate >= 0) ++tp;
+    if (m.truth < 0) {
+      ++fp;
+      const auto& l = confirmed[static_cast<std::size_t>(m.estimate)];
+      false_positives.push_back({{"location", l.id}, {"north_m", l.north_m}, {"east_m", l.east_m}, {"p_body", l.p_body()}});
+    }
+    if (m.truth >= 0) {
+      const auto& t = truth[static_cast<std::size_t>(m.truth)];
+      nlohmann::json b = {{"id", t.id}, {"kind", kinds[static_cast<std::size_t>(m.truth)]}, {"found", m.estimate >= 0}};
+      if (m.estimate >= 0) {
+        const auto& l = confirmed[static_cast<std::size_t>(m.estimate)];
+        b["location"] = l.id;
+        b["error_north_m"] = m.error_north_m;
+        b["error_east_m"] = m.error_east_m;
+        b["error_m"] = std::hypot(m.error_north_m, m.error_east_m);
+        b["p_body"] = l.p_body();
+        b["t_frame_s"] = l.t_frame_s;
+      } else {
+        ++missed;
+      }
+      bodies.push_back(b);
+    }
+  }
+  std::sort(bodies.begin(), bodies.end(), [](const auto& a, const auto& b) { return a["id"] < b["id"]; });
+  draw_map(outdir, frame, truth, est, matches);
+  draw_errors(outdir, matches);
+  return {{"match_radius_m", match_radius_m},
+          {"bodies_truth", truth.size()},
+          {"true_positives", tp},
+          {"false_positives", fp},
+          {"missed", missed},
+          {"geolocation", geolocation_stats(matches)},
+          {"bodies", bodies},
+          {"false_positive_locations", false_positives}};
+}
+
+void add_eval_mission_command(CLI::App& eval, std::function<int()>& action) {
+  auto dir = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  CLI::App* cmd = eval.add_subcommand("mission", "Recompute a finished mission's evaluation against the truth");
+  cmd->add_option("OUTDIR", *dir, "the mission's output directory")->required();
+  cmd->add_flag("--json", *json, "print the evaluation as JSON");
+  cmd->callback([&action, dir, json] {
+    action = [dir, json] {
+      const fs::path out(*dir);
+      const nlohmann::json e = evaluate_mission(out);
+      nlohmann::json report = fs::exists(out / "report.json") ? read_json(out / "report.json") : nlohmann::json::object();
+      for (const auto& [k, v] : e.items()) report[k] = v;
+      std::ofstream(out / "report.json") << report.dump(2) << "\n";
+      if (*json) {
+        std::cout << e.dump(2) << "\n";
+      } else {
+        const auto& g = e["geolocation"];
+        std::printf("%d/%d bodies found, %d false positives, %d missed", e["true_positives"].get<int>(),
+                    e["bodies_truth"].get<int>(), e["false_positives"].get<int>(), e["missed"].get<int>());
+        if (!g["mean_m"].is_null())
+          std::printf("; error mean %.2f m, p95 %.2f m, bias (N %.2f, E %.2f) m, spread %.2f m", g["mean_m"].get<double>(),
+                      g["p95_m"].get<double>(), g["bias_north_m"].get<double>(), g["bias_east_m"].get<double>(),
+                      g["spread_m"].get<double>());
+        std::printf("\n");
+      }
+      return 0;
+    };
+  });
+}
+
+}  // namespace sar::tools
