@@ -80,6 +80,16 @@ class MissionLog {
   std::mutex mutex_;
 };
 
+// Why a measured state cannot be used (empty when it can).
+std::string invalid_state(const sar_vehicle_state& s) {
+  const std::pair<const char*, double> fields[] = {{"north_m", s.north_m}, {"east_m", s.east_m}, {"down_m", s.down_m},
+                                                   {"roll_rad", s.roll_rad}, {"pitch_rad", s.pitch_rad},
+                                                   {"yaw_rad", s.yaw_rad}, {"pan_rad", s.pan_rad}, {"tilt_rad", s.tilt_rad}};
+  for (const auto& [name, v] : fields)
+    if (!std::isfinite(v)) return std::string(name) + " is not finite";
+  return {};
+}
+
 struct VehicleRun : EventHandler {
   std::string id;
   int platform_index = -1;
@@ -165,11 +175,17 @@ struct VehicleRun : EventHandler {
                           std::to_string(last_t_s) + " s)");
         continue;
       }
+      if (const std::string why = invalid_state(f.state); !why.empty()) {
+        drop(sim_t_s, "invalid state: " + why);  // never handed on: no location from a bad state
+        continue;
+      }
       sar_frame_result r{};
       const CallStatus d = detector->process(f, r);
       if (!d.ok()) {
         drop(sim_t_s, "detector: " + d.message);
-        if (++consecutive_failures >= kFailedAfterConsecutive) {
+        // A frame the detector refuses (SAR_BAD_INPUT) is the frame's fault; only failures count
+        // towards giving the detector up.
+        if (d.status != SAR_BAD_INPUT && ++consecutive_failures >= kFailedAfterConsecutive) {
           detector_failed = true;
           detector_failure = std::to_string(kFailedAfterConsecutive) + " frames in a row failed; last: " + d.message;
           log->line(sim_t_s, id, "detector FAILED (" + detector_failure + "); flying the mission on without it");
@@ -264,6 +280,7 @@ int run(const RunOptions& o) {
     run->route_points = vs.route.points.size();
     const Eigen::Vector3d home = frame.to_ned(mv.spec.home);
     nlohmann::json dc = m.detection;
+    for (const auto& [k, v] : m.detector.config.items()) dc[k] = v;  // the plugin's own keys
     dc["vehicle_id"] = mv.spec.id;
     dc["mission"] = m.name;
     dc["database"] = (out / ("saliency-" + mv.spec.id + ".sqlite")).string();
@@ -343,10 +360,19 @@ int run(const RunOptions& o) {
     const CallStatus s = r->detector->finish();
     if (!s.ok()) log.line(r->sim_t_s, r->id, "detector finish failed: " + s.message);
     r->detector.reset();
-    maps.push_back(out / ("saliency-" + r->id + ".sqlite"));
+    const fs::path map = out / ("saliency-" + r->id + ".sqlite");
+    if (fs::exists(map)) {
+      maps.push_back(map);
+    } else {
+      log.line(r->sim_t_s, r->id, "no onboard map (" + map.filename().string() + ") from the detector: nothing to merge");
+    }
   }
   const db::ConfirmRule rule{m.scan.min_observation_s, m.p_body_threshold};
-  db::merge_maps(maps, out / "merged.sqlite", m.merge_radius_m, rule);
+  if (maps.empty()) {
+    (void)db::Database::open(out / "merged.sqlite", m.origin);  // an empty map, so every output exists
+  } else {
+    db::merge_maps(maps, out / "merged.sqlite", m.merge_radius_m, rule);
+  }
   {
     const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
     const auto bodies = merged.locations("confirmed");

@@ -1,6 +1,23 @@
+# Plugins made for the host's fault tests, in their own directory (the host loads only from
+# configured directories).
+set(SAR_TEST_PLUGIN_DIR ${CMAKE_CURRENT_BINARY_DIR}/test-plugins)
+function(sar_test_plugin name)
+  add_library(${name} MODULE ${ARGN})
+  set_target_properties(${name} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY ${SAR_TEST_PLUGIN_DIR})
+  target_link_libraries(${name} PRIVATE sar::plugins sar_build_flags nlohmann_json::nlohmann_json)
+endfunction()
+sar_test_plugin(faulty_detector plugins/faulty_detector.cpp)
+sar_test_plugin(bad_version plugins/broken_plugins.cpp)
+target_compile_definitions(bad_version PRIVATE BROKEN_KIND=1)
+sar_test_plugin(null_function plugins/broken_plugins.cpp)
+target_compile_definitions(null_function PRIVATE BROKEN_KIND=2)
+sar_test_plugin(no_entry plugins/broken_plugins.cpp)
+target_compile_definitions(no_entry PRIVATE BROKEN_KIND=0)
+
 sar_add_test(executive_tests LABEL executive
-  SOURCES cli_test.cpp
+  SOURCES cli_test.cpp mission_test.cpp
   LIBS sar::db sar::tools nlohmann_json::nlohmann_json)
-target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>")
-add_dependencies(executive_tests sar)
+target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>"
+  SAR_TEST_PLUGIN_DIR="${SAR_TEST_PLUGIN_DIR}" SAR_PLUGIN_DIR="${SAR_PLUGIN_DIR}")
+add_dependencies(executive_tests sar faulty_detector bad_version null_function no_entry)
 target_compile_options(executive_tests PRIVATE -Wno-maybe-uninitialized)

@@ -2,6 +2,7 @@
 #include <sar/db/database.hpp>
 #include <sar/tools/plan_scenarios.hpp>
 
+#include "run_sar.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
@@ -9,25 +10,11 @@
 
 #include <cstdio>
 #include <fstream>
-#include <sys/wait.h>
 
 namespace {
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-CommandResult sar_run(const std::string& args) {
-  CommandResult r;
-  const std::string cmd = std::string(SAR_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) r.output += buf;
-  const int status = p ? pclose(p) : -1;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using sar::test::sar_run;
+using sar::test::CommandResult;
 
 const std::string kCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/dji-fc6310r-1368.yaml";
 
