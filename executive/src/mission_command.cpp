@@ -14,6 +14,7 @@
 #include <sar/planning/plan_files.hpp>
 #include <sar/tools/mission_eval.hpp>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -232,6 +233,10 @@ struct OutputGuard {
 
 int run(const RunOptions& o) {
   const auto wall0 = Clock::now();
+  // Frame-sized buffers come and go every frame: keep them on the heap instead of fresh mmaps,
+  // whose page faults cost 10-15 % of a mission on this virtual machine (perf).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   const Mission m = read_mission(o.mission);
   const fs::path out = fs::absolute(o.out);
   if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
@@ -440,6 +445,8 @@ int run(const RunOptions& o) {
   report["delivery"] = delivery_json;
   report["realtime"] = o.realtime;
   report["wall_s"] = std::chrono::duration<double>(Clock::now() - wall0).count();
+  report["wall_setup_s"] = std::chrono::duration<double>(fly0 - wall0).count();  // plan, plugins, world
+  report["wall_flight_s"] = fly_wall_s;
   write_json(out / "report.json", report);
   log.line(sim_time, "executive", "mission complete: report.json written");
   log.flush();

@@ -10,6 +10,8 @@
 
 #include <chrono>
 
+#include <opencv2/core/utility.hpp>
+
 namespace {
 
 using namespace sar;
@@ -29,6 +31,9 @@ cv::Mat wrap(const sar_image_view& v, const char* what) {
 class BodyDetector {
  public:
   BodyDetector(const std::string& config_text, plugin::EventSink sink) : sink_(sink) {
+    // The executive runs one thread per vehicle; OpenCV's own thread pool on top of that
+    // oversubscribes the cores (threads spinning in sched_yield, measured in the mission profile).
+    cv::setNumThreads(1);
     nlohmann::json doc;
     try {
       doc = nlohmann::json::parse(config_text);
@@ -61,10 +66,12 @@ class BodyDetector {
     // T_frame counts only where a body could be seen whole and classified: the thermal frame inset
     // by the colour window's half-height (0.7 body lengths at the image centre's scale). Counting
     // the frame's rim too would let a body sliding out of view lose p_body it could never earn.
+    // footprint_margin_m shrinks it further by the expected position error: the footprint comes
+    // from the measured pose, the pixels from the true one.
     const detection::View view{&detector_->rig().thermal, pose, ground_, nullptr};
     const auto gsd = view.gsd_m_per_px({0.5 * (detector_->rig().thermal.width_px() - 1),
                                         0.5 * (detector_->rig().thermal.height_px() - 1)});
-    const double inset_px = gsd ? 0.7 * body_length_m_ / *gsd : 0.0;
+    const double inset_px = gsd ? (0.7 * body_length_m_ + footprint_margin_m_) / *gsd : 0.0;
     const geo::Polygon footprint = geo::footprint_on_plane(detector_->rig().thermal, pose, ground_, 8, 1000.0, inset_px);
     std::vector<detection::SaliencyObservation> obs;
     for (const auto& c : found.candidates) {
@@ -91,7 +98,8 @@ class BodyDetector {
   void configure(const geo::Node& n) {
     n.only({"vehicle_id", "mission", "database", "origin", "ground_down_m", "thermal_camera", "colour_camera",
             "colour_offset_m", "excluded_regions", "thermal", "classifier", "encoding", "body_length_m", "saliency",
-            "cascade_dir"});
+            "cascade_dir", "footprint_margin_m"});
+    footprint_margin_m_ = n.number("footprint_margin_m", 0.0, 50.0, 0.0);
     const geo::Node o = n.object("origin");
     o.only({"lat", "lon", "alt_m"});
     const geo::Geodetic origin{o.number("lat", -90, 90), o.number("lon", -180, 180), o.number("alt_m", -500, 9000)};
@@ -151,6 +159,7 @@ class BodyDetector {
   plugin::EventSink sink_;
   geo::Plane ground_ = geo::Plane::level(0.0);
   double body_length_m_ = 1.8;
+  double footprint_margin_m_ = 0.0;
   std::unique_ptr<detection::Detector> detector_;
   std::unique_ptr<db::Database> db_;
   std::unique_ptr<detection::SaliencyMap> map_;

@@ -8,6 +8,10 @@
 #include <sar/sim/vehicle.hpp>
 
 #include <deque>
+#include <exception>
+#include <thread>
+
+#include <opencv2/core/utility.hpp>
 #include <mutex>
 
 namespace {
@@ -77,6 +81,9 @@ sim::TrueState interpolate(const std::deque<sim::TrueState>& h, double t_s) {
 class SimPlatform {
  public:
   SimPlatform(const std::string& config_text, plugin::EventSink sink) : sink_(sink) {
+    // The executive runs one thread per vehicle; OpenCV's own thread pool on top of that
+    // oversubscribes the cores (threads spinning in sched_yield, measured in the mission profile).
+    cv::setNumThreads(1);
     nlohmann::json doc;
     try {
       doc = nlohmann::json::parse(config_text);
@@ -233,7 +240,8 @@ class SimPlatform {
                                              n.string("thermal_encoding", "gray8"), n.at("thermal_encoding"));
     if (n.has("render")) {
       const geo::Node r = n.object("render");
-      r.only({"colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px"});
+      r.only({"colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px", "agc_clip_fraction"});
+      render_.agc_clip_fraction = r.number("agc_clip_fraction", 0, 0.2, render_.agc_clip_fraction);
       render_.colour_noise_sd = r.number("colour_noise_sd", 0, 50, render_.colour_noise_sd);
       render_.thermal_noise_sd_c = r.number("thermal_noise_sd_c", 0, 10, render_.thermal_noise_sd_c);
       render_.optics_blur_px = r.number("optics_blur_px", 0, 10, render_.optics_blur_px);
@@ -258,12 +266,28 @@ class SimPlatform {
     }
     const auto video = sim::vtest_avi();
     if (!video) throw InputError("sim_platform: vtest.avi not found (Debian opencv-doc; run scripts/setup)");
-    // The cascades only choose which walkers serve as bodies (sim/pedestrians.hpp says why).
+    // The cascades only choose which walkers serve as bodies (sim/pedestrians.hpp says why). The
+    // walkers are found while the ground is painted: each takes seconds.
     const char* env = std::getenv("SAR_CASCADE_DIR");
-    crops_ = sim::recognisable_walkers(
-        *video, n.string("cascade_dir", env && *env ? env : "/usr/share/opencv4/haarcascades"));
+    const std::string cascades = n.string("cascade_dir", env && *env ? env : "/usr/share/opencv4/haarcascades");
+    std::exception_ptr walker_error;
+    std::thread walkers([&] {
+      try {
+        crops_ = sim::recognisable_walkers(*video, cascades);
+      } catch (...) {
+        walker_error = std::current_exception();
+      }
+    });
+    try {
+      ortho_ = std::make_unique<sim::Orthomosaic>(world_);
+    } catch (...) {
+      walkers.join();
+      throw;
+    }
+    walkers.join();
+    if (walker_error) std::rethrow_exception(walker_error);
     if (crops_.empty()) throw InputError("sim_platform: no usable walkers in " + video->string());
-    ortho_ = std::make_unique<sim::Orthomosaic>(world_, crops_);
+    ortho_->paint_bodies(world_, crops_);
   }
 
   plugin::EventSink sink_;

@@ -26,15 +26,18 @@ std::optional<std::filesystem::path> vtest_avi() {
 
 std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video, int first, int count,
                                              int min_height_px, const std::function<bool(const cv::Mat&)>& accept) {
+  // Two passes over the clip: a median background from 25 frames spread through it, then the
+  // walkers frame by frame (the decoded clip would take a gigabyte).
   cv::VideoCapture cap(video.string());
-  std::vector<cv::Mat> frames;
-  cv::Mat f;
-  while (cap.read(f)) frames.push_back(f.clone());
-  if (frames.empty()) throw InputError(video.string() + ": no frames could be decoded");
-  // Median background over frames spread through the whole clip.
+  if (!cap.isOpened()) throw InputError(video.string() + ": cannot be opened as a video");
+  const int total = static_cast<int>(cap.get(cv::CAP_PROP_FRAME_COUNT));
+  const int stride = std::max(1, total / 25);
   std::vector<cv::Mat> samples;
-  for (std::size_t i = 0; i < frames.size(); i += frames.size() / 25) samples.push_back(frames[i]);
-  cv::Mat background(frames[0].size(), CV_8UC3);
+  cv::Mat f;
+  for (int i = 0; cap.read(f); ++i)
+    if (i % stride == 0) samples.push_back(f.clone());
+  if (samples.empty()) throw InputError(video.string() + ": no frames could be decoded");
+  cv::Mat background(samples[0].size(), CV_8UC3);
   std::vector<uchar> v(samples.size());
   for (int y = 0; y < background.rows; ++y)
     for (int x = 0; x < background.cols; ++x)
@@ -43,11 +46,14 @@ std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video,
         std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
         background.at<cv::Vec3b>(y, x)[ch] = v[v.size() / 2];
       }
+  samples.clear();
+  cap.open(video.string());
   std::vector<PedestrianCrop> crops;
   std::vector<std::pair<int, cv::Rect>> accepted;  // frame and box of each crop taken
-  for (int i = first; i < std::min<int>(first + count, static_cast<int>(frames.size())); ++i) {
+  for (int i = 0; i < first + count && cap.read(f); ++i) {
+    if (i < first) continue;
     cv::Mat diff, grey, mask;
-    cv::absdiff(frames[i], background, diff);
+    cv::absdiff(f, background, diff);
     cv::cvtColor(diff, grey, cv::COLOR_BGR2GRAY);
     cv::threshold(grey, mask, 30, 255, cv::THRESH_BINARY);
     cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
@@ -79,7 +85,7 @@ std::vector<PedestrianCrop> pedestrian_crops(const std::filesystem::path& video,
       const cv::Rect padded = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
                               cv::Rect(0, 0, mask.cols, mask.rows);
       PedestrianCrop c;
-      c.bgr = frames[i](padded).clone();
+      c.bgr = f(padded).clone();
       if (accept && !accept(c.bgr)) continue;
       cv::compare(labels(padded), id, c.mask, cv::CMP_EQ);
       c.frame = i;

@@ -60,9 +60,11 @@ std::vector<cv::Point> raster_polygon(const geo::Polygon& polygon, const Orthomo
 }  // namespace
 
 Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config)
-    : config_(config) {
-  if (!world.bodies.empty() && crops.empty())
-    throw InputError("rendering bodies needs walker crops (vtest.avi from opencv-doc; run scripts/setup)");
+    : Orthomosaic(world, config) {
+  paint_bodies(world, crops);
+}
+
+Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(config) {
   double min_n = 0, max_n = 0, min_e = 0, max_e = 0;
   auto grow = [&](double n, double e) {
     min_n = std::min(min_n, n), max_n = std::max(max_n, n), min_e = std::min(min_e, e),
@@ -83,20 +85,22 @@ Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& 
   east0_m_ = min_e;
   std::mt19937 rng(world.seed * 2654435761u + 17u);
 
-  // Ground: background class, then cover polygons in order, each with its texture.
+  // Ground: background class, then cover polygons in order, each with its texture. Colour goes
+  // straight to 8 bits per channel (float channels of a whole world raster are gigabytes).
   const cv::Mat grain = texture({cols, rows}, rng, 40.0);
   std::vector<cv::Mat> bgr(3);
+  for (auto& channel : bgr) channel.create(rows, cols, CV_8U);
   temperature_.create(rows, cols, CV_32F);
   auto paint = [&](CoverClass c, const cv::Mat& mask, const cv::Rect& roi) {
     const CoverAppearance& a = appearance(c);
     const cv::Mat g = grain(roi);
+    cv::Mat channel;
     for (int k = 0; k < 3; ++k) {
-      cv::Mat channel = a.bgr[k] + a.colour_sd * g;
-      if (bgr[k].empty()) bgr[k].create(rows, cols, CV_32F);
+      g.convertTo(channel, CV_8U, a.colour_sd, a.bgr[k]);
       channel.copyTo(bgr[k](roi), mask);
     }
-    cv::Mat t = a.temperature_c + a.temperature_sd_c * g;
-    t.copyTo(temperature_(roi), mask);
+    g.convertTo(channel, CV_32F, a.temperature_sd_c, a.temperature_c);
+    channel.copyTo(temperature_(roi), mask);
   };
   paint(world.background, cv::Mat(), cv::Rect(0, 0, cols, rows));
   constexpr int kShift = 3;
@@ -112,9 +116,7 @@ Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& 
     cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{local}, cv::Scalar(255), cv::LINE_8, kShift);
     paint(c.cover, mask, roi);
   }
-  cv::Mat colour_f;
-  cv::merge(bgr, colour_f);
-  colour_f.convertTo(colour_, CV_8UC3);
+  cv::merge(bgr, colour_);
 
   // Distractors: shapes of their colour and temperature.
   for (const auto& d : world.distractors) {
@@ -146,6 +148,14 @@ Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& 
     cv::fillConvexPoly(temperature_, p, cv::Scalar(d.temperature_c), cv::LINE_8, kSub);
   }
 
+}
+
+void Orthomosaic::paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops) {
+  if (!world.bodies.empty() && crops.empty())
+    throw InputError("rendering bodies needs walker crops (vtest.avi from opencv-doc; run scripts/setup)");
+  const OrthoConfig& config = config_;
+  const double res = config.resolution_m;
+  const int cols = colour_.cols, rows = colour_.rows;
   // Bodies: a walker scaled to the body length, head towards the heading, pasted through its mask.
   for (std::size_t i = 0; i < world.bodies.size(); ++i) {
     const Body& b = world.bodies[i];

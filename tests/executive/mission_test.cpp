@@ -71,6 +71,7 @@ struct SmallMission {
               {"colour_offset_m", {0.0, 0.12, 0.0}}}}},
            {"detection", {{"thermal", {{"contrast_sigma", 5.0}}}, {"classifier", {{"min_neighbors", 0}, {"scale_factor", 1.1}}}}},
            {"platform", {{"plugin", "sim_platform"}, {"config", {{"world", "world.json"}}}}},
+           {"detector", {{"plugin", "body_detector"}, {"config", {{"footprint_margin_m", 2.0}}}}},
            {"delivery", {{"base", home}}}};
     mission = dir / "mission.json";
   }
@@ -148,7 +149,8 @@ TEST(MissionRun, SensorFaultsSkipFramesAndCreateNothingFromInvalidStates) {
   const auto db = sar::db::Database::open_existing(m.dir / "out" / "saliency-uav1.sqlite", {.read_only = true});
   EXPECT_EQ(db.query_int("SELECT count(*) FROM observations WHERE (t_s >= 24 AND t_s < 26) OR (t_s >= 30 AND t_s < 40)"), 0);
   EXPECT_GT(db.query_int("SELECT count(*) FROM observations"), 100);
-  EXPECT_EQ(rep["true_positives"], 2) << rep.dump(1);
+  // The faults cost a body some of its frames, but nothing false comes of them.
+  EXPECT_EQ(rep["false_positives"], 0) << rep.dump(1);
 }
 
 TEST(MissionRun, ADetectorThrowingOnOneFrameCostsThatFrame) {

@@ -52,7 +52,7 @@ geo::Camera distorted() {
 
 TEST(Render, MarkerAppearsWhereGeoProjectsIt) {
   const sim::World world = marker_world(55.69512, 13.44415);
-  const sim::Orthomosaic ortho(world, {});
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
   sim::RenderConfig quiet;
   quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
   quiet.radiometric = true;
@@ -106,7 +106,7 @@ TEST(Render, MarkerAppearsWhereGeoProjectsIt) {
 
 TEST(Render, SameSeedSameFramesOtherSeedOtherNoise) {
   const sim::World world = marker_world(55.69512, 13.44415);
-  const sim::Orthomosaic ortho(world, {});
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
   sim::Renderer a(ortho, world, {}, 5), b(ortho, world, {}, 5), c(ortho, world, {}, 6);
   const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
   const geo::CameraPose pose = pose_of({0, 0, -40}, 10, -90);
@@ -130,12 +130,12 @@ TEST(Render, CoverSetsColourAndTemperature) {
                       {13.4440, 55.6956},
                       {13.4440, 55.6950}}}}}}}}}};
   const sim::World world = sim::parse_world(doc, "cover.json");
-  const sim::Orthomosaic ortho(world, {});
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
   const Eigen::Vector2d water = ortho.to_raster(30.0, 30.0), grass = ortho.to_raster(-30.0, -30.0);
   EXPECT_NEAR(ortho.temperature_c().at<float>(int(water.y()), int(water.x())), 14.0, 3.0);
   EXPECT_NEAR(ortho.temperature_c().at<float>(int(grass.y()), int(grass.x())), 22.0, 6.0);
   const sim::World with_body = sim::parse_world({{"origin", {{"lat", 55.7}, {"lon", 13.4}, {"alt_m", 0}}},
                                                  {"bodies", {{{"lat", 55.7}, {"lon", 13.4}}}}},
                                                 "b.json");
-  EXPECT_THROW(sim::Orthomosaic(with_body, {}), InputError);  // bodies need walker crops
+  EXPECT_THROW(sim::Orthomosaic(with_body, std::vector<sim::PedestrianCrop>{}), InputError);  // bodies need walker crops
 }

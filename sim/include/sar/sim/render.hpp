@@ -26,6 +26,10 @@ class Orthomosaic {
  public:
   /// Throws sar::InputError when there are bodies but no crops.
   Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config = {});
+  /// The ground and the distractors only; paint_bodies() adds the bodies (so the walkers can be
+  /// found while the ground is painted).
+  explicit Orthomosaic(const World& world, OrthoConfig config = {});
+  void paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops);
 
   [[nodiscard]] const cv::Mat& colour() const { return colour_; }              ///< CV_8UC3
   [[nodiscard]] const cv::Mat& temperature_c() const { return temperature_; }  ///< CV_32FC1
@@ -58,7 +62,10 @@ struct RenderConfig {
   double thermal_noise_sd_c = 0.12;  ///< NETD-like noise, degrees C
   double optics_blur_px = 0.7;       ///< Gaussian sigma of the optics, both cameras
   bool radiometric = false;          ///< thermal as 16-bit counts (T = counts x 0.01 - 273.15)
-  double agc_clip_fraction = 0.005;  ///< automatic gain: share of pixels clipped at each end
+  /// Automatic gain: share of pixels clipped at each end. 0.02 % is fewer pixels than a body at
+  /// 50 m, so a lone body on grass sets the top of the range instead of saturating together with
+  /// the warmest grass (at 0.5 % its contrast fell below the relative threshold).
+  double agc_clip_fraction = 0.0002;
 };
 
 /// Renders frames; one instance per thread (it keeps scratch maps and an RNG).
