@@ -26,6 +26,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 namespace sar::executive {
@@ -36,7 +37,8 @@ using Clock = std::chrono::steady_clock;
 
 struct RunOptions {
   std::string mission, out;
-  bool realtime = false, quiet = false, json = false;
+  bool realtime = false, quiet = false, json = false, beside_paper = false;
+  std::optional<long> seed;
 };
 
 enum class Phase { Preflight, TakeOff, Transit, Scan, Return, Land, Landed };
@@ -250,6 +252,7 @@ int run(const RunOptions& o) {
   const auto detector_lib = PluginLibrary::load(find_plugin(m.detector.name, dirs), SAR_PLUGIN_DETECTOR);
   nlohmann::json platform_config = m.platform.config;
   platform_config["base_dir"] = m.file.parent_path().string();
+  if (o.seed) platform_config["seed"] = *o.seed;
   VehicleRun platform_events;  // the platform's own events
   platform_events.id = "platform";
 
@@ -472,6 +475,23 @@ int run(const RunOptions& o) {
     std::printf("%ld frame pairs processed (%ld dropped) in %.1f s wall: %.0f Hz; %.0f s of flight simulated\n", processed,
                 dropped, report["wall_s"].get<double>(), report["processing_hz"].get<double>(), sim_time);
     std::printf("outputs in %s\n", out.string().c_str());
+    if (o.beside_paper && report.contains("true_positives")) {
+      // Rudol & Doherty 2008, the flight test this mission simulates (../shared/docs/PAPER-NOTES.md).
+      const auto& g = report["geolocation"];
+      auto num = [](const nlohmann::json& v) { return v.is_null() ? NAN : v.get<double>(); };
+      std::printf("\n%-18s %-22s %s\n", "", "paper (2008)", "this run");
+      std::printf("%-18s %-22s %d/%d\n", "bodies found", "11/11", report["true_positives"].get<int>(),
+                  report["bodies_truth"].get<int>());
+      std::printf("%-18s %-22s %d\n", "false positives", "3", report["false_positives"].get<int>());
+      std::printf("%-18s %-22s %.1f m (north %+.1f, east %+.1f)\n", "position bias", "about 2 m", num(g["bias_m"]),
+                  num(g["bias_north_m"]), num(g["bias_east_m"]));
+      std::printf("%-18s %-22s %.1f m\n", "position spread", "about 2.5 m", num(g["spread_m"]));
+      std::printf("%-18s %-22s %.1f m / %.1f m\n", "error p95 / max", "-", num(g["p95_m"]), num(g["max_m"]));
+      std::printf("%-18s %-22s %.0f Hz through detection, %zu vehicles\n", "frame rate", "25 Hz per vehicle",
+                  report["processing_hz"].get<double>(), runs.size());
+      std::printf("%-18s %-22s %.0f s wall for %.0f s of flight\n", "time", "about 10 min flight",
+                  report["wall_s"].get<double>(), sim_time);
+    }
   }
   return 0;
 }
@@ -488,6 +508,9 @@ void add_mission_commands(CLI::App& app, Action& action) {
   run_cmd->add_flag("--realtime", o->realtime, "pace the mission clock to real time");
   run_cmd->add_flag("--quiet", o->quiet, "no progress or summary");
   run_cmd->add_flag("--json", o->json, "print report.json at the end");
+  run_cmd->add_option("--seed", o->seed, "the platform's seed (overrides platform.config.seed)")
+      ->check(CLI::Range(0L, 4294967295L));
+  run_cmd->add_flag("--beside-paper", o->beside_paper, "print the figures beside the paper's flight test");
   run_cmd->callback([&action, o] { action = [o] { return run(*o); }; });
 }
 

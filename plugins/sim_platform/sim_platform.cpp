@@ -184,14 +184,19 @@ class SimPlatform {
 
     // Render from the TRUE camera poses: the true state now, the true mounts, the vibration.
     const sim::TrueState& truth = v.flight->state();
-    geo::VehiclePose vp{truth.position_ned_m, truth.attitude};
-    auto true_pose = [&](const geo::CameraMounting& nominal) {
+    auto true_pose = [&](const geo::CameraMounting& nominal, double t_s) {
+      const sim::TrueState s_t = t_s >= v.t_s ? truth : interpolate(v.history, t_s);
       geo::CameraMounting mount = v.errors->true_mounting(nominal);
-      mount.rotation_ptu_from_camera = v.errors->vibration(v.t_s) * mount.rotation_ptu_from_camera;
-      return geo::camera_pose(vp, truth.ptu, mount);
+      mount.rotation_ptu_from_camera = v.errors->vibration(t_s) * mount.rotation_ptu_from_camera;
+      return geo::camera_pose({s_t.position_ned_m, s_t.attitude}, s_t.ptu, mount);
     };
-    v.thermal = v.renderer->thermal(*v.thermal_cam, true_pose(v.thermal_mount));
-    v.colour = v.renderer->colour(*v.colour_cam, true_pose(v.colour_mount));
+    // Each image smears over its exposure: the microbolometer's time constant, the shutter time.
+    const sim::Exposure thermal_exposure{true_pose(v.thermal_mount, v.t_s - thermal_smear_s_)};
+    const sim::Exposure colour_exposure{true_pose(v.colour_mount, v.t_s - colour_exposure_s_)};
+    v.thermal = v.renderer->thermal(*v.thermal_cam, true_pose(v.thermal_mount, v.t_s),
+                                    thermal_smear_s_ > 0 ? &thermal_exposure : nullptr);
+    v.colour = v.renderer->colour(*v.colour_cam, true_pose(v.colour_mount, v.t_s),
+                                  colour_exposure_s_ > 0 ? &colour_exposure : nullptr);
     out.thermal = view_of(v.thermal);
     out.colour = view_of(v.colour);
     if (corrupt) out.thermal.height_px /= 2;  // a truncated frame, as a broken capture delivers
@@ -240,7 +245,12 @@ class SimPlatform {
                                              n.string("thermal_encoding", "gray8"), n.at("thermal_encoding"));
     if (n.has("render")) {
       const geo::Node r = n.object("render");
-      r.only({"colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px", "agc_clip_fraction"});
+      r.only({"colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px", "agc_clip_fraction", "halo_gain",
+              "halo_sigma_px", "thermal_smear_s", "colour_exposure_s"});
+      render_.halo_gain = r.number("halo_gain", 0, 2, render_.halo_gain);
+      render_.halo_sigma_px = r.number("halo_sigma_px", 0, 50, render_.halo_sigma_px);
+      thermal_smear_s_ = r.number("thermal_smear_s", 0, 0.1, thermal_smear_s_);
+      colour_exposure_s_ = r.number("colour_exposure_s", 0, 0.1, colour_exposure_s_);
       render_.agc_clip_fraction = r.number("agc_clip_fraction", 0, 0.2, render_.agc_clip_fraction);
       render_.colour_noise_sd = r.number("colour_noise_sd", 0, 50, render_.colour_noise_sd);
       render_.thermal_noise_sd_c = r.number("thermal_noise_sd_c", 0, 10, render_.thermal_noise_sd_c);
@@ -294,6 +304,10 @@ class SimPlatform {
   sim::World world_;
   std::uint32_t seed_ = 1;
   sim::RenderConfig render_;
+  // Smear over the exposure: off by default, like the halo (sim/render.hpp). Realistic values are
+  // about 0.012 s (a microbolometer's time constant) and 0.004 s (a shutter).
+  double thermal_smear_s_ = 0.0;
+  double colour_exposure_s_ = 0.0;
   std::vector<Fault> faults_;
   std::vector<sim::PedestrianCrop> crops_;
   std::unique_ptr<sim::Orthomosaic> ortho_;

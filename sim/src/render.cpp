@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "sar/geo/error.hpp"
+#include "sar/geo/projection.hpp"
 
 namespace sar::sim {
 namespace {
@@ -356,9 +357,31 @@ void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::C
   }
 }
 
-cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose) {
+void Renderer::smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose,
+                     const Exposure& exposure) const {
+  // The motion of the image centre's ground point between the start of the exposure and the frame:
+  // a line kernel along it (vibration and turns dominate; the whole frame moves nearly alike).
+  const Eigen::Vector2d centre(0.5 * (camera.width_px() - 1), 0.5 * (camera.height_px() - 1));
+  const geo::GroundHit hit = geo::locate_on_plane(camera, pose, centre, geo::Plane::level(ground_down_m_));
+  if (!hit) return;
+  const auto before = geo::project_to_pixel(camera, exposure.start, hit.point_ned_m);
+  if (!before) return;
+  const Eigen::Vector2d d = *before - centre;
+  const double length_px = d.norm();
+  if (length_px < 0.5 || length_px > 40.0) return;
+  const int size = 2 * static_cast<int>(std::ceil(length_px)) + 1;
+  cv::Mat kernel(size, size, CV_32F, cv::Scalar(0));
+  const cv::Point2d c(size / 2, size / 2);
+  cv::line(kernel, c, c + cv::Point2d(d.x(), d.y()), cv::Scalar(1.0), 1, cv::LINE_AA);
+  kernel /= cv::sum(kernel)[0];
+  // The kernel sits on one side of its centre: the frame shows the end of the exposure.
+  cv::filter2D(img, img, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+}
+
+cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
   cv::Mat img = sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {});
   draw_bodies(img, camera, pose);
+  if (exposure) smear(img, camera, pose, *exposure);
   if (config_.optics_blur_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
     cv::Mat noisy;
@@ -369,9 +392,18 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose)
   return img;
 }
 
-cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose) {
+cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
   cv::Mat t = sample(ortho_.temperature_c(), camera, pose, cv::BORDER_REPLICATE, {});
+  if (exposure) smear(t, camera, pose, *exposure);
   if (config_.optics_blur_px > 0) cv::GaussianBlur(t, t, cv::Size(0, 0), config_.optics_blur_px);
+  if (!config_.radiometric && config_.halo_gain > 0 && config_.halo_sigma_px > 0) {
+    // The wide blur at a quarter of the size: a halo is smooth, and full size costs ten times more.
+    cv::Mat small, wide;
+    cv::resize(t, small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+    cv::GaussianBlur(small, small, cv::Size(0, 0), config_.halo_sigma_px / 4.0);
+    cv::resize(small, wide, t.size(), 0, 0, cv::INTER_LINEAR);
+    cv::addWeighted(t, 1.0 + config_.halo_gain, wide, -config_.halo_gain, 0.0, t);
+  }
   if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, config_.thermal_noise_sd_c, t.size());
   cv::Mat out;
   if (config_.radiometric) {

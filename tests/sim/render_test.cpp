@@ -139,3 +139,65 @@ TEST(Render, CoverSetsColourAndTemperature) {
                                                 "b.json");
   EXPECT_THROW(sim::Orthomosaic(with_body, std::vector<sim::PedestrianCrop>{}), InputError);  // bodies need walker crops
 }
+
+TEST(Render, HotObjectsHaveAHaloIn8BitThermal) {
+  sim::World world = marker_world(55.69512, 13.44415);
+  world.distractors[0].temperature_c = 45.0;  // warm, so the gain keeps the grass in range
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+  sim::RenderConfig with, without;
+  with.thermal_noise_sd_c = without.thermal_noise_sd_c = 0.0;
+  with.halo_gain = 0.5;
+  without.halo_gain = 0.0;
+  sim::Renderer a(ortho, world, with, 1), b(ortho, world, without, 1);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const Eigen::Vector2d m = world.distractors[0].position_ne_m;
+  const geo::CameraPose pose = pose_of({m.x(), m.y(), -30.0}, 0, -90);
+  const auto centre = geo::project_to_pixel(pal, pose, {m.x(), m.y(), 0.0});
+  ASSERT_TRUE(centre);
+  // Mean grey of a ring around the marker against the ground farther out, each image in its own
+  // gain: the halo darkens the ring.
+  auto ring_minus_far = [&](const cv::Mat& img) {
+    cv::Mat ring(img.size(), CV_8U, cv::Scalar(0)), far(img.size(), CV_8U, cv::Scalar(0));
+    const cv::Point c(static_cast<int>(centre->x()), static_cast<int>(centre->y()));
+    cv::circle(ring, c, 22, cv::Scalar(255), cv::FILLED);
+    cv::circle(ring, c, 12, cv::Scalar(0), cv::FILLED);
+    cv::circle(far, c, 120, cv::Scalar(255), cv::FILLED);
+    cv::circle(far, c, 60, cv::Scalar(0), cv::FILLED);
+    return cv::mean(img, ring)[0] - cv::mean(img, far)[0];
+  };
+  const double halo = ring_minus_far(a.thermal(pal, pose)), plain = ring_minus_far(b.thermal(pal, pose));
+  // (The ground's own texture makes the ring differ from the far ground a little either way.)
+  EXPECT_LT(halo, plain - 3.0) << "grey levels: with halo " << halo << ", without " << plain;
+}
+
+TEST(Render, MotionDuringTheExposureSmearsAlongIt) {
+  const sim::World world = marker_world(55.69512, 13.44415);
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+  sim::RenderConfig quiet;
+  quiet.thermal_noise_sd_c = 0.0;
+  quiet.radiometric = true;
+  sim::Renderer r(ortho, world, quiet, 1);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const Eigen::Vector2d m = world.distractors[0].position_ne_m;
+  const geo::CameraPose pose = pose_of({m.x(), m.y(), -30.0}, 0, -90);
+  // 0.5 m further south at the start of the exposure: about 14 px at 30 m.
+  const sim::Exposure exposure{pose_of({m.x() - 0.5, m.y(), -30.0}, 0, -90)};
+  auto hot_extent = [](const cv::Mat& t) {
+    const cv::Mat hot = t > (40.0 + 273.15) * 100.0;
+    const cv::Rect box = cv::boundingRect(hot);
+    return std::pair<int, int>{box.width, box.height};
+  };
+  const auto still = hot_extent(r.thermal(pal, pose));
+  const auto moving = hot_extent(r.thermal(pal, pose, &exposure));
+  const auto ahead = geo::project_to_pixel(pal, pose, {m.x(), m.y(), 0.0});
+  const auto behind = geo::project_to_pixel(pal, exposure.start, {m.x(), m.y(), 0.0});
+  ASSERT_TRUE(ahead && behind);
+  const Eigen::Vector2d d = (*behind - *ahead).cwiseAbs();
+  ASSERT_GT(d.norm(), 10.0);
+  // The blob grows along the motion by about its length and hardly across it.
+  const bool along_x = d.x() > d.y();
+  const int grow_along = along_x ? moving.first - still.first : moving.second - still.second;
+  const int grow_across = along_x ? moving.second - still.second : moving.first - still.first;
+  EXPECT_GT(grow_along, 0.5 * d.norm());
+  EXPECT_LE(std::abs(grow_across), 2);
+}

@@ -66,6 +66,19 @@ struct RenderConfig {
   /// 50 m, so a lone body on grass sets the top of the range instead of saturating together with
   /// the warmest grass (at 0.5 % its contrast fell below the relative threshold).
   double agc_clip_fraction = 0.0002;
+  /// Thermal halo of the camera's edge enhancement: T + gain x (T - T blurred over halo_sigma_px),
+  /// a bright rim inside and a dark ring around every hot object (8-bit output only: radiometric
+  /// streams carry no edge enhancement). 0 (the default) turns it off: at 0.25 with the smear
+  /// below, the paper mission found 9 of 11 bodies instead of 11 (docs/world-format.md).
+  double halo_gain = 0.0;
+  double halo_sigma_px = 6.0;
+};
+
+/// Where the camera was when an exposure began: the image smears along the motion of the view
+/// between that pose and the frame's (thermal: the microbolometer's time constant, colour: the
+/// shutter time).
+struct Exposure {
+  geo::CameraPose start;  ///< the true camera pose at the start of the exposure
 };
 
 /// Renders frames; one instance per thread (it keeps scratch maps and an RNG).
@@ -74,15 +87,18 @@ class Renderer {
   Renderer(const Orthomosaic& ortho, const World& world, RenderConfig config = {}, std::uint32_t seed = 1);
 
   /// The colour image (CV_8UC3) of a camera at its true pose.
-  [[nodiscard]] cv::Mat colour(const geo::Camera& camera, const geo::CameraPose& pose);
+  [[nodiscard]] cv::Mat colour(const geo::Camera& camera, const geo::CameraPose& pose,
+                               const Exposure* exposure = nullptr);
   /// The thermal image: CV_8UC1 with automatic gain, or CV_16UC1 radiometric counts.
-  [[nodiscard]] cv::Mat thermal(const geo::Camera& camera, const geo::CameraPose& pose);
+  [[nodiscard]] cv::Mat thermal(const geo::Camera& camera, const geo::CameraPose& pose,
+                                const Exposure* exposure = nullptr);
 
  private:
   cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                  int border_type, const cv::Scalar& border);
   cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
   void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
+  void smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, const Exposure& exposure) const;
   const Orthomosaic& ortho_;
   double ground_down_m_;
   RenderConfig config_;
