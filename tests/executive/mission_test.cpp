@@ -204,6 +204,18 @@ TEST(MissionRun, BrokenPluginsAreRefusedNamingTheFile) {
     }
     EXPECT_FALSE(fs::exists(m.dir / "out")) << name;
   }
+  // A plugin file anyone may overwrite is refused.
+  const fs::path open_dir = m.dir / "open-plugins";
+  fs::create_directories(open_dir);
+  fs::copy_file(fs::path(SAR_TEST_PLUGIN_DIR) / "faulty_detector.so", open_dir / "faulty_detector.so");
+  fs::permissions(open_dir / "faulty_detector.so", fs::perms::others_write, fs::perm_options::add);
+  m.doc["plugin_dirs"] = {open_dir.string(), SAR_PLUGIN_DIR};
+  m.doc["detector"] = {{"plugin", "faulty_detector"}};
+  const CommandResult ww = m.run();
+  EXPECT_EQ(ww.exit_code, 2) << ww.output;
+  EXPECT_NE(ww.output.find("writable by every user"), std::string::npos) << ww.output;
+  EXPECT_FALSE(fs::exists(m.dir / "out"));
+
   m.doc["detector"] = {{"plugin", "body_detector"}};
   m.doc["plugin_dirs"] = {"relative/plugins"};
   const CommandResult rel = m.run();
@@ -241,4 +253,21 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("broken.json"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(m.dir / "out"));
+}
+
+TEST(Plugins, ExportOnlyTheEntrySymbol) {
+  for (const char* name : {"body_detector.so", "sim_platform.so"}) {
+    const std::string cmd = "nm -D --defined-only " + (fs::path(SAR_PLUGIN_DIR) / name).string() + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::vector<std::string> symbols;
+    char line[4096];
+    while (fgets(line, sizeof line, p)) {
+      std::string l(line);
+      const auto space = l.find_last_of(' ');
+      symbols.push_back(l.substr(space + 1, l.find_last_not_of("\n") - space));
+    }
+    ASSERT_EQ(pclose(p), 0) << cmd;
+    EXPECT_EQ(symbols, std::vector<std::string>{"sar_plugin_entry"}) << name;
+  }
 }
