@@ -97,7 +97,7 @@ struct VehicleRun : EventHandler {
   std::string id;
   int platform_index = -1;
   std::size_t scan_start = 0, scan_end = 0, route_points = 0;
-  Phase phase = Phase::Preflight;
+  std::atomic<Phase> phase{Phase::Preflight};  // read by the progress thread
   std::unique_ptr<DetectorInstance> detector;
   MissionLog* log = nullptr;
   // Counters (written by this vehicle's thread, read by the progress thread).
@@ -344,7 +344,7 @@ int run(const RunOptions& o) {
         confirmed += r->confirmed;
       }
       std::string phases;
-      for (const auto& r : runs) phases += " " + r->id + ":" + to_string(r->phase);
+      for (const auto& r : runs) phases += " " + r->id + ":" + to_string(r->phase.load());
       if (tty) {
         std::fprintf(stderr, "\r\033[K sim %6.1f s | %7ld frames | %3ld bodies confirmed |%s", t, frames, confirmed,
                      phases.c_str());
