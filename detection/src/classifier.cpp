@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <limits>
 #include <cstdlib>
 
 namespace sar::detection {
@@ -39,6 +40,10 @@ const std::vector<Parameter<ClassifierConfig>>& classifier_parameters() {
       {"use_fullbody", "bool", 0, 1, "run haarcascade_fullbody", nullptr, nullptr, &C::use_fullbody},
       {"use_upperbody", "bool", 0, 1, "run haarcascade_upperbody", nullptr, nullptr, &C::use_upperbody},
       {"use_lowerbody", "bool", 0, 1, "run haarcascade_lowerbody", nullptr, nullptr, &C::use_lowerbody},
+      {"hog_verify", "bool", 0, 1, "a cascade hit must also pass the HOG people detector", nullptr, nullptr,
+       &C::hog_verify},
+      {"hog_min_score", "1", -5.0, 10.0, "least HOG SVM margin of a person", &C::hog_min_score},
+      {"hog_body_px", "px", 64.0, 128.0, "expected body length in the resampled HOG window", &C::hog_body_px},
   };
   return table;
 }
@@ -54,6 +59,36 @@ BodyClassifier::BodyClassifier(const std::filesystem::path& dir, ClassifierConfi
       upper_(load(dir / "haarcascade_upperbody.xml")),
       lower_(load(dir / "haarcascade_lowerbody.xml")) {
   validate_parameters(classifier_parameters(), config_, "detection.classifier");
+  hog_.setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
+}
+
+double BodyClassifier::hog_score(const cv::Mat& colour, const Eigen::Vector2d& centre_px, double body_length_px,
+                                 double axis_rad) const {
+  // The body upright in a window a little larger than HOG's 64 x 128, so it can slide 4 px steps;
+  // both ends up, since the thermal ellipse cannot tell head from feet.
+  constexpr int kMargin = 16, kStride = 4;
+  const cv::Size out(hog_.winSize.width + kMargin, hog_.winSize.height + kMargin);
+  const double scale = config_.hog_body_px / std::max(body_length_px, 1.0);
+  cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(static_cast<float>(centre_px.x()), static_cast<float>(centre_px.y())),
+                                      (axis_rad - M_PI / 2) * 180.0 / M_PI, scale);
+  m.at<double>(0, 2) += 0.5 * out.width - centre_px.x();
+  m.at<double>(1, 2) += 0.5 * out.height - centre_px.y();
+  cv::Mat window, grey, flipped;
+  cv::warpAffine(colour, window, m, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  if (window.channels() == 3) {
+    cv::cvtColor(window, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = window;
+  }
+  cv::flip(grey, flipped, -1);
+  double best = -std::numeric_limits<double>::infinity();
+  for (const cv::Mat* img : {&grey, &flipped}) {
+    std::vector<cv::Point> at;
+    std::vector<double> margin;
+    hog_.detect(*img, at, margin, -std::numeric_limits<double>::infinity(), cv::Size(kStride, kStride));
+    for (const double w : margin) best = std::max(best, w);
+  }
+  return best;
 }
 
 cv::Mat BodyClassifier::upright_window(const cv::Mat& colour, const Eigen::Vector2d& centre_px, double body_length_px,
@@ -123,6 +158,11 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
     if (config_.use_upperbody && !result.upperbody && !(stop && result.body()))
       result.upperbody = scan(upper_, kUpperNative, kUpperShare, *img);
     if (stop && result.body()) break;
+  }
+  if (config_.hog_verify && result.cascade_fired()) {
+    result.hog_ran = true;
+    result.hog_score = hog_score(colour, centre_px, body_length_px, axis_rad);
+    result.hog_rejected = !(result.hog_score >= config_.hog_min_score);
   }
   return result;
 }

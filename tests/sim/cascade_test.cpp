@@ -94,3 +94,53 @@ TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
     EXPECT_LE(ground_fired, ground_windows / 100) << body_px << " px";
   }
 }
+
+// Animals of human temperature (the paper's distractors the colour classifier must reject): the
+// thermal stage finds them, the classifier should rarely call them bodies.
+TEST(CascadeOnRendered, AnimalsOfHumanTemperatureAreRarelyClassified) {
+  const auto video = sim::vtest_avi();
+  if (!video) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const geo::LocalFrame frame(kOrigin);
+  nlohmann::json animals = nlohmann::json::array();
+  for (int i = 0; i < 12; ++i) {
+    const geo::Geodetic g = frame.to_geodetic({7.0 * (i / 4) - 7.0, 7.0 * (i % 4) - 10.5, 0.0});
+    animals.push_back({{"lat", g.lat_deg}, {"lon", g.lon_deg}, {"heading_deg", 30 * i}, {"kind", "animal"},
+                       {"length_m", 1.0 + 0.05 * i}, {"width_m", 0.5}, {"temperature_c", 35}});
+  }
+  const sim::World world = sim::parse_world(
+      {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+       {"distractors", animals}},
+      "animal world");
+  const sim::Orthomosaic ortho(world, sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir()));
+  sim::Renderer renderer(ortho, world, {}, 7);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50.0)));
+  detection::DetectorConfig config;
+  config.classifier.min_neighbors = 0;
+  config.classifier.scale_factor = 1.1;
+  detection::Detector detector({pal, {}, pal, {}}, frame, geo::Plane::level(0.0), config);
+  const double f_px = pal.intrinsics().fx_px;
+  for (const double body_px : {30.0, 45.0, 60.0}) {
+    const double altitude_m = 1.75 * f_px / body_px;
+    int seen = 0, classified = 0;
+    for (int k = 0; k < 8; ++k) {
+      geo::VehiclePose v;
+      v.position_ned_m = {0.3 * k, -0.2 * k, -altitude_m};
+      v.attitude.yaw_rad = geo::deg_to_rad(45.0 * k);
+      const geo::PtuAngles ptu{0.0, -M_PI / 2};
+      const geo::CameraPose pose = geo::camera_pose(v, ptu, {});
+      detection::FramePair pair{renderer.thermal(pal, pose), renderer.colour(pal, pose), v, ptu, 0.04 * k};
+      const detection::FrameResult res = detector.process(pair);
+      ASSERT_TRUE(res) << res.reason;
+      for (const auto& a : world.distractors)
+        for (const auto& c : res.candidates)
+          if ((c.position_ned_m.head<2>() - a.position_ne_m).norm() < 1.0 && c.classification.ran) {
+            ++seen;
+            classified += c.classification.body();
+            break;
+          }
+    }
+    std::printf("animals at %.1f m: %d of %d candidate frames classified as bodies\n", altitude_m, classified, seen);
+    EXPECT_GT(seen, 40);
+    EXPECT_LE(classified, seen / 10) << body_px << " px";
+  }
+}

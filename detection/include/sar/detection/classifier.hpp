@@ -28,6 +28,12 @@ struct ClassifierConfig {
   bool use_fullbody = true;
   bool use_upperbody = true;
   bool use_lowerbody = true;
+  /// Beyond the paper: a window a cascade fired on must also look like a person to the
+  /// Dalal-Triggs HOG people detector. The Haar cascades fire on any elongated blob of the right
+  /// size about half the time (an animal lying in grass); HOG's gradient histograms do not.
+  bool hog_verify = true;
+  double hog_min_score = 1.4;  ///< least SVM margin of the best HOG window (the detector's own 0 is loose)
+  double hog_body_px = 100.0;  ///< expected body length after resampling (a 64 x 128 window's pedestrian)
 };
 
 [[nodiscard]] const std::vector<Parameter<ClassifierConfig>>& classifier_parameters();
@@ -37,8 +43,12 @@ struct Classification {
   /// Which cascades fired. With stop_at_first_hit, the ones after the first hit were not run.
   bool fullbody = false, upperbody = false, lowerbody = false;
   bool ran = false;      ///< false when the window left the colour image
+  bool hog_ran = false;  ///< the HOG check ran (a cascade fired and hog_verify is on)
+  double hog_score = 0;  ///< its best SVM margin, when it ran
+  bool hog_rejected = false;  ///< a cascade fired but HOG said no person
   cv::Rect window_px;    ///< bounding box in the colour image of the sampled window
-  [[nodiscard]] bool body() const { return fullbody || upperbody || lowerbody; }
+  [[nodiscard]] bool cascade_fired() const { return fullbody || upperbody || lowerbody; }
+  [[nodiscard]] bool body() const { return cascade_fired() && !hog_rejected; }
 };
 
 /// The three cascades. Loading is slow; classify() is const and thread-safe only per instance
@@ -68,8 +78,11 @@ class BodyClassifier {
   [[nodiscard]] std::vector<cv::Rect> full_frame_fullbody(const cv::Mat& colour);
 
  private:
+  [[nodiscard]] double hog_score(const cv::Mat& colour, const Eigen::Vector2d& centre_px, double body_length_px,
+                                 double axis_rad) const;
   ClassifierConfig config_;
   cv::CascadeClassifier full_, upper_, lower_;
+  cv::HOGDescriptor hog_;
 };
 
 }  // namespace sar::detection
