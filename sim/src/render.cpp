@@ -212,13 +212,71 @@ Eigen::Matrix3d Orthomosaic::raster_to_local() const {
 // ---------------------------------------------------------------------------------------------
 
 Renderer::Renderer(const Orthomosaic& ortho, const World& world, RenderConfig config, std::uint32_t seed)
-    : ortho_(ortho), ground_down_m_(-world.ground_height_m), config_(config), rng_(seed) {
-  if (world.terrain)
-    throw InputError("world: rendering a terrain grid is not supported yet (flat ground only)");
+    : ortho_(ortho), ground_down_m_(-world.ground_height_m), terrain_(world.terrain), config_(config), rng_(seed) {}
+
+double Renderer::ground_down_at(const Eigen::Vector2d& ne_m) const {
+  if (!terrain_) return ground_down_m_;
+  const double up = terrain_->height_up_m(ne_m.x(), ne_m.y());
+  return std::isfinite(up) ? -up : ground_down_m_;
+}
+
+cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
+                                 int border_type, const cv::Scalar& border) {
+  // Rays cast (geo/, lens included) through every kStep-th pixel, the raster position of each hit
+  // interpolated bilinearly in between: the view of smooth terrain is smooth over a few pixels,
+  // and a ray per pixel would cost 64 times more.
+  constexpr int kStep = 8;
+  const int w = camera.width_px(), h = camera.height_px();
+  const int nx = (w - 1 + kStep - 1) / kStep + 1, ny = (h - 1 + kStep - 1) / kStep + 1;
+  cv::Mat nodes(ny, nx, CV_64FC2);
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const geo::GroundHit hit = geo::locate_on_terrain(camera, pose, {i * kStep, j * kStep}, *terrain_);
+      cv::Vec2d& r = nodes.at<cv::Vec2d>(j, i);
+      if (!hit) {
+        r = {std::nan(""), std::nan("")};
+        continue;
+      }
+      const Eigen::Vector2d q = ortho_.to_raster(hit.point_ned_m.x(), hit.point_ned_m.y());
+      r = {q.x(), q.y()};
+      x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x());
+      y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
+    }
+  const cv::Rect all(0, 0, raster.cols, raster.rows);
+  cv::Rect roi(0, 0, 1, 1);
+  if (x0 <= x1)
+    roi = cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1.0, x0 - 4))),
+                             static_cast<int>(std::floor(std::max(-1.0, y0 - 4)))),
+                   cv::Point(static_cast<int>(std::ceil(std::min(1e9, x1 + 4))),
+                             static_cast<int>(std::ceil(std::min(1e9, y1 + 4))))) &
+          all;
+  if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
+  raster(roi).copyTo(window_);
+  cv::Mat map(h, w, CV_32FC2);
+  for (int y = 0; y < h; ++y) {
+    const int j = y / kStep;
+    const double fy = static_cast<double>(y - j * kStep) / kStep;
+    for (int x = 0; x < w; ++x) {
+      const int i = x / kStep;
+      const double fx = static_cast<double>(x - i * kStep) / kStep;
+      const cv::Vec2d a = nodes.at<cv::Vec2d>(j, i), b = nodes.at<cv::Vec2d>(j, i + 1),
+                      c = nodes.at<cv::Vec2d>(j + 1, i), d = nodes.at<cv::Vec2d>(j + 1, i + 1);
+      const cv::Vec2d v = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
+      // A lattice cell with a missed ray (beyond the grid) shows the border.
+      map.at<cv::Vec2f>(y, x) = std::isfinite(v[0]) ? cv::Vec2f(static_cast<float>(v[0] - roi.x),
+                                                                 static_cast<float>(v[1] - roi.y))
+                                                     : cv::Vec2f(-1e6f, -1e6f);
+    }
+  }
+  cv::Mat out;
+  cv::remap(window_, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
+  return out;
 }
 
 cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                          int border_type, const cv::Scalar& border) {
+  if (terrain_) return sample_terrain(raster, camera, pose, border_type, border);
   // Local ground (north, east, 1) -> optical ray: R^T [e1 e2 (d0 e3 - C)].
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
   Eigen::Matrix3d g;
@@ -311,15 +369,15 @@ cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
 
 void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const {
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
-  Eigen::Matrix3d g;  // local ground (north, east, 1) -> optical ray
+  Eigen::Matrix3d g;  // local ground (north, east, 1) -> optical ray, on the level plane at the body
   g.col(0) = rt.col(0);
   g.col(1) = rt.col(1);
-  g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_m_) - pose.position_ned_m);
   const geo::CameraIntrinsics& k = camera.intrinsics();
   Eigen::Matrix3d kmat;
   kmat << k.fx_px, 0, k.cx_px, 0, k.fy_px, k.cy_px, 0, 0, 1;
   const cv::Rect frame(0, 0, img.cols, img.rows);
   for (const auto& b : ortho_.body_sprites()) {
+    g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_at(b.position_ne_m)) - pose.position_ned_m);
     const Eigen::Vector3d c = g * Eigen::Vector3d(b.position_ne_m.x(), b.position_ne_m.y(), 1.0);
     if (c.z() <= 0) continue;  // behind the camera
     Eigen::Matrix3d h = kmat * g * b.crop_to_local;
@@ -362,7 +420,8 @@ void Renderer::smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraP
   // The motion of the image centre's ground point between the start of the exposure and the frame:
   // a line kernel along it (vibration and turns dominate; the whole frame moves nearly alike).
   const Eigen::Vector2d centre(0.5 * (camera.width_px() - 1), 0.5 * (camera.height_px() - 1));
-  const geo::GroundHit hit = geo::locate_on_plane(camera, pose, centre, geo::Plane::level(ground_down_m_));
+  const geo::GroundHit hit = terrain_ ? geo::locate_on_terrain(camera, pose, centre, *terrain_)
+                                      : geo::locate_on_plane(camera, pose, centre, geo::Plane::level(ground_down_m_));
   if (!hit) return;
   const auto before = geo::project_to_pixel(camera, exposure.start, hit.point_ned_m);
   if (!before) return;

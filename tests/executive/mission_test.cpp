@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <algorithm>
 #include <functional>
 
 namespace {
@@ -121,6 +122,27 @@ TEST(MissionRun, SmallSearchFindsTheBodiesAndWritesEveryOutput) {
   const CommandResult e = sar_run("eval mission " + (m.dir / "out").string() + " --json");
   ASSERT_EQ(e.exit_code, 0) << e.output;
   EXPECT_EQ(json::parse(e.output)["true_positives"], 2);
+}
+
+TEST(MissionRun, OnTerrainTheFlatGroundDetectorStillFindsTheBodies) {
+  // A height grid under the same search (a slope of 5 % to the east and a 2 m rise in the north),
+  // rendered by ray casting; the detector keeps the paper's flat-ground assumption, so the terrain
+  // is one more error source (PAPER-NOTES: the flat-ground assumption against true terrain).
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-terrain");
+  json world = json::parse(text_of(m.world));
+  json heights = json::array();
+  for (int r = 0; r < 27; ++r)
+    for (int c = 0; c < 27; ++c) heights.push_back(0.05 * 5.0 * c + 2.0 * std::max(0.0, std::min(1.0, (5.0 * r - 60.0) / 40.0)));
+  world["terrain"] = {{"type", "grid"}, {"south_west_north_m", -50.0}, {"south_west_east_m", -50.0},
+                      {"spacing_m", 5.0}, {"rows", 27}, {"cols", 27}, {"heights_m", heights}};
+  write(m.world, world);
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = m.report();
+  EXPECT_EQ(rep["true_positives"], 2) << rep.dump(1);
+  EXPECT_LE(rep["false_positives"].get<int>(), 1);
+  EXPECT_LT(rep["geolocation"]["max_m"].get<double>(), 4.0);
 }
 
 TEST(MissionRun, SensorFaultsSkipFramesAndCreateNothingFromInvalidStates) {

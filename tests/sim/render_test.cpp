@@ -14,17 +14,26 @@ namespace {
 
 const geo::Geodetic kOrigin{55.6950, 13.4440, 60.0};
 
-sim::World marker_world(double lat, double lon) {
-  return sim::parse_world(
-      {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
-       {"distractors",
-        {{{"lat", lat},
-          {"lon", lon},
-          {"kind", "fire"},
-          {"length_m", 0.6},
-          {"width_m", 0.6},
-          {"temperature_c", 300}}}}},
-      "marker.json");
+json marker_json(double lat, double lon) {
+  return {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+          {"distractors",
+           {{{"lat", lat},
+             {"lon", lon},
+             {"kind", "fire"},
+             {"length_m", 0.6},
+             {"width_m", 0.6},
+             {"temperature_c", 300}}}}};
+}
+
+sim::World marker_world(double lat, double lon) { return sim::parse_world(marker_json(lat, lon), "marker.json"); }
+
+// Rolling hills, 10 m posts over 400 x 400 m around the origin: slopes up to about 25 %.
+json hills() {
+  json heights = json::array();
+  for (int r = 0; r < 41; ++r)
+    for (int c = 0; c < 41; ++c) heights.push_back(6.0 * std::sin(0.35 * r) * std::cos(0.27 * c) + 0.1 * c);
+  return {{"type", "grid"}, {"south_west_north_m", -200.0}, {"south_west_east_m", -200.0}, {"spacing_m", 10.0},
+          {"rows", 41}, {"cols", 41}, {"heights_m", heights}};
 }
 
 // Centroid of the pixels selected by a mask.
@@ -50,15 +59,18 @@ geo::Camera distorted() {
 
 }  // namespace
 
-TEST(Render, MarkerAppearsWhereGeoProjectsIt) {
-  const sim::World world = marker_world(55.69512, 13.44415);
+namespace {
+
+// The marker's centroid in both cameras (nadir, oblique, the colour camera's own mounting, a
+// distorting lens far from the centre) against geo/'s projection of its true position.
+void expect_marker_where_geo_projects_it(const sim::World& world) {
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
   sim::RenderConfig quiet;
   quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
   quiet.radiometric = true;
   sim::Renderer renderer(ortho, world, quiet, 1);
   const Eigen::Vector2d marker_ne = world.distractors[0].position_ne_m;
-  const Eigen::Vector3d marker(marker_ne.x(), marker_ne.y(), 0.0);
+  const Eigen::Vector3d marker(marker_ne.x(), marker_ne.y(), -world.ground_up_m(marker_ne.x(), marker_ne.y()));
   geo::CameraMounting colour_mount;  // the colour camera sits 0.3 m aside, turned 2 deg
   colour_mount.camera_offset_ptu_m = {0.0, 0.3, 0.0};
   colour_mount.rotation_ptu_from_camera =
@@ -102,6 +114,48 @@ TEST(Render, MarkerAppearsWhereGeoProjectsIt) {
     ASSERT_GT(cv::countNonZero(orange), 4) << c.name;
     EXPECT_LE((centroid(orange) - *expected).norm(), 0.5) << c.name;
   }
+}
+
+}  // namespace
+
+TEST(Render, MarkerAppearsWhereGeoProjectsIt) { expect_marker_where_geo_projects_it(marker_world(55.69512, 13.44415)); }
+
+TEST(Render, MarkerOnTerrainAppearsWhereGeoProjectsIt) {
+  json w = marker_json(55.69512, 13.44415);
+  w["terrain"] = hills();
+  const sim::World world = sim::parse_world(w, "hills.json");
+  const Eigen::Vector2d m = world.distractors[0].position_ne_m;
+  ASSERT_GT(std::abs(world.ground_up_m(m.x(), m.y())), 1.0);  // the marker is off the origin's plane
+  expect_marker_where_geo_projects_it(world);
+}
+
+TEST(Render, TerrainMovesTheGroundAgainstTheFlatView) {
+  // The same marker seen from the same pose lands elsewhere in the frame when the ground under it
+  // rises: what the detector's flat-ground assumption gets wrong on real terrain.
+  json w = marker_json(55.69512, 13.44415);
+  const sim::World flat = sim::parse_world(w, "flat.json");
+  w["terrain"] = hills();
+  const sim::World hilly = sim::parse_world(w, "hills.json");
+  sim::RenderConfig quiet;
+  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
+  quiet.radiometric = true;
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const Eigen::Vector2d m = flat.distractors[0].position_ne_m;
+  const geo::CameraPose pose = pose_of({m.x() - 15.0, m.y() + 4.0, -40.0}, 0, -70);
+  Eigen::Vector2d at[2];
+  int k = 0;
+  for (const sim::World* world : {&flat, &hilly}) {
+    const sim::Orthomosaic ortho(*world, std::vector<sim::PedestrianCrop>{});
+    sim::Renderer renderer(ortho, *world, quiet, 1);
+    const cv::Mat hot = renderer.thermal(pal, pose) > (150.0 + 273.15) * 100.0;
+    ASSERT_GT(cv::countNonZero(hot), 4);
+    at[k++] = centroid(hot);
+  }
+  const double up = hilly.ground_up_m(m.x(), m.y());
+  const auto expected = geo::project_to_pixel(pal, pose, {m.x(), m.y(), -up});
+  ASSERT_TRUE(expected);
+  EXPECT_LE((at[1] - *expected).norm(), 0.5);
+  EXPECT_GT((at[1] - at[0]).norm(), 10.0) << "the hill moved the marker by " << (at[1] - at[0]).norm() << " px";
 }
 
 TEST(Render, SameSeedSameFramesOtherSeedOtherNoise) {

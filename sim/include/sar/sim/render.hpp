@@ -1,10 +1,12 @@
 // Rendering the world for the cameras: the ground painted once on a north-up orthomosaic (colour
 // and apparent temperature, <= 5 cm/px), then each frame sampled through the camera's true pose
-// and calibration (a homography on flat ground; a per-pixel map when the lens distorts).
+// and calibration (a homography on flat ground; a per-pixel map when the lens distorts; on a
+// terrain grid, rays cast through a lattice of pixels and interpolated between them).
 #pragma once
 
 #include <opencv2/core.hpp>
 
+#include <optional>
 #include <random>
 
 #include "sar/geo/camera.hpp"
@@ -96,11 +98,15 @@ class Renderer {
  private:
   cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                  int border_type, const cv::Scalar& border);
+  cv::Mat sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
+                         int border_type, const cv::Scalar& border);
+  [[nodiscard]] double ground_down_at(const Eigen::Vector2d& ne_m) const;
   cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
   void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
   void smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, const Exposure& exposure) const;
   const Orthomosaic& ortho_;
   double ground_down_m_;
+  std::optional<geo::TerrainGrid> terrain_;
   RenderConfig config_;
   std::mt19937 rng_;
   cv::Mat window_;                         // the part of the raster in view
