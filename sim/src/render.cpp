@@ -431,9 +431,10 @@ void Renderer::smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraP
   const int size = 2 * static_cast<int>(std::ceil(length_px)) + 1;
   cv::Mat kernel(size, size, CV_32F, cv::Scalar(0));
   const cv::Point2d c(size / 2, size / 2);
-  cv::line(kernel, c, c + cv::Point2d(d.x(), d.y()), cv::Scalar(1.0), 1, cv::LINE_AA);
+  // A point now at x was at x + u d (u from 1 to 0) during the exposure, so pixel x gathered what
+  // the final view shows at x - u d: filter2D correlates, so the taps lie on the -d side.
+  cv::line(kernel, c, c - cv::Point2d(d.x(), d.y()), cv::Scalar(1.0), 1, cv::LINE_AA);
   kernel /= cv::sum(kernel)[0];
-  // The kernel sits on one side of its centre: the frame shows the end of the exposure.
   cv::filter2D(img, img, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
 }
 

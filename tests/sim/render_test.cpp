@@ -254,4 +254,10 @@ TEST(Render, MotionDuringTheExposureSmearsAlongIt) {
   const int grow_across = along_x ? moving.second - still.second : moving.first - still.first;
   EXPECT_GT(grow_along, 0.5 * d.norm());
   EXPECT_LE(std::abs(grow_across), 2);
+  // The smeared blob lies between where the marker was at the start and where it is at the end
+  // of the exposure (its time average), not beyond the end.
+  const cv::Mat hot = r.thermal(pal, pose, &exposure) > (40.0 + 273.15) * 100.0;
+  const Eigen::Vector2d mid = 0.5 * (*ahead + *behind);
+  EXPECT_LE((centroid(hot) - mid).norm(), 1.5) << "centroid " << centroid(hot).transpose() << ", midway "
+                                               << mid.transpose();
 }
