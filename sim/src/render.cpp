@@ -117,6 +117,9 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
     cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{local}, cv::Scalar(255), cv::LINE_8, kShift);
     paint(c.cover, mask, roi);
   }
+  // Four channels (the fourth unused): OpenCV samples 4-channel pixels in a third less time than
+  // 3-channel ones, and every colour frame samples this raster.
+  bgr.push_back(cv::Mat(bgr[0].size(), CV_8U, cv::Scalar(255)));
   cv::merge(bgr, colour_);
 
   // Distractors: shapes of their colour and temperature.
@@ -179,6 +182,7 @@ void Orthomosaic::paint_bodies(const World& world, const std::vector<PedestrianC
     cv::warpAffine(crop.bgr, body, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     cv::warpAffine(crop.mask, mask, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+    cv::cvtColor(body, body, cv::COLOR_BGR2BGRA);
     body.copyTo(colour_(roi), mask);
     temperature_(roi).setTo(b.temperature_c, mask);
 
@@ -438,16 +442,35 @@ void Renderer::smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraP
   cv::filter2D(img, img, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
 }
 
+void Renderer::optics_blur(cv::Mat& img) const {
+  // The kernel reaches 2 sigma (rounded): OpenCV's automatic size for 8-bit images goes to 3 sigma,
+  // and at the optics' 0.7 px that is a 5-tap kernel whose outer taps hold 1 % of the weight.
+  if (config_.optics_blur_px <= 0) return;
+  const int k = 2 * std::max(1, static_cast<int>(std::lround(2.0 * config_.optics_blur_px))) + 1;
+  cv::GaussianBlur(img, img, cv::Size(k, k), config_.optics_blur_px);
+}
+
 cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
-  cv::Mat img = sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {});
+  cv::Mat img;
+  cv::cvtColor(sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {}), img, cv::COLOR_BGRA2BGR);
   draw_bodies(img, camera, pose);
   if (exposure) smear(img, camera, pose, *exposure);
-  if (config_.optics_blur_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), config_.optics_blur_px);
+  optics_blur(img);
   if (config_.colour_noise_sd > 0) {
-    cv::Mat noisy;
-    cv::add(img, noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size()), noisy, cv::noArray(),
-            CV_8U);
-    img = noisy;
+    // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
+    // each pixel): two saturating 8-bit operations give the same image as one 16-bit add, at a
+    // third of the cost.
+    (void)noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
+    if (noise_pos_bgr_.size() != noise_bank_bgr_.size()) {
+      cv::Mat neg;
+      noise_bank_bgr_.convertTo(noise_pos_bgr_, CV_8U);  // saturates: the negative part becomes 0
+      cv::subtract(cv::Scalar::all(0), noise_bank_bgr_, neg);
+      neg.convertTo(noise_neg_bgr_, CV_8U);
+    }
+    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
+    const cv::Rect at(ox(rng_), oy(rng_), img.cols, img.rows);
+    cv::add(img, noise_pos_bgr_(at), img);
+    cv::subtract(img, noise_neg_bgr_(at), img);
   }
   return img;
 }
@@ -455,7 +478,7 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose,
 cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
   cv::Mat t = sample(ortho_.temperature_c(), camera, pose, cv::BORDER_REPLICATE, {});
   if (exposure) smear(t, camera, pose, *exposure);
-  if (config_.optics_blur_px > 0) cv::GaussianBlur(t, t, cv::Size(0, 0), config_.optics_blur_px);
+  optics_blur(t);
   if (!config_.radiometric && config_.halo_gain > 0 && config_.halo_sigma_px > 0) {
     // The wide blur at a quarter of the size: a halo is smooth, and full size costs ten times more.
     cv::Mat small, wide;

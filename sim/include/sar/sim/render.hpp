@@ -33,7 +33,7 @@ class Orthomosaic {
   explicit Orthomosaic(const World& world, OrthoConfig config = {});
   void paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops);
 
-  [[nodiscard]] const cv::Mat& colour() const { return colour_; }              ///< CV_8UC3
+  [[nodiscard]] const cv::Mat& colour() const { return colour_; }              ///< CV_8UC4 (BGR + unused)
   [[nodiscard]] const cv::Mat& temperature_c() const { return temperature_; }  ///< CV_32FC1
   /// Raster coordinates (column, row) of a local point: north up, pixel centres at integers.
   [[nodiscard]] Eigen::Vector2d to_raster(double north_m, double east_m) const;
@@ -110,7 +110,9 @@ class Renderer {
   RenderConfig config_;
   std::mt19937 rng_;
   cv::Mat window_;                         // the part of the raster in view
+  void optics_blur(cv::Mat& img) const;
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
+  cv::Mat noise_pos_bgr_, noise_neg_bgr_;  // the colour bank's positive and negative parts, 8-bit
   struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
     geo::CameraIntrinsics k;
     cv::Mat xy;  // CV_32FC2
