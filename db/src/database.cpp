@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <chrono>
@@ -591,46 +592,69 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   std::vector<Database> sources;
   for (const auto& in : inputs) sources.push_back(Database::open_existing(in, {.read_only = true}));
   Database out = Database::open(output, sources.front().frame().origin());
-  struct Merged {
-    Location l;
-    double sum_n = 0, sum_e = 0;  // observation-weighted
+  // What one map saw of a cluster over one stretch of time. Two locations of the same map that
+  // were in view over the same stretch (a body split in two by the online merge as its mean
+  // drifted) shared their frames: their times overlap, so the longer one stands for both. Maps
+  // of different vehicles, or separate stretches, add up.
+  struct Stretch {
+    std::size_t source;
+    double first_s, last_s, t_frame_s, t_body_s;
   };
-  std::vector<Location> all;
-  for (const auto& src : sources)
-    for (Location l : src.locations()) {
+  struct Source {
+    Location l;
+    std::size_t index;
+  };
+  std::vector<Source> all;
+  for (std::size_t i = 0; i < sources.size(); ++i)
+    for (Location l : sources[i].locations()) {
       // Into the merged map's frame.
-      const Eigen::Vector3d ned = out.frame().to_ned(src.frame().to_geodetic({l.north_m, l.east_m, 0.0}));
+      const Eigen::Vector3d ned = out.frame().to_ned(sources[i].frame().to_geodetic({l.north_m, l.east_m, 0.0}));
       l.north_m = ned.x();
       l.east_m = ned.y();
-      all.push_back(l);
+      all.push_back({l, i});
     }
   // Best-observed first, so clusters grow around the strongest evidence.
-  std::stable_sort(all.begin(), all.end(), [](const Location& a, const Location& b) { return a.n_obs > b.n_obs; });
+  std::stable_sort(all.begin(), all.end(), [](const Source& a, const Source& b) { return a.l.n_obs > b.l.n_obs; });
   std::vector<Location> merged;
-  for (const Location& l : all) {
-    Location* into = nullptr;
+  std::vector<std::vector<Stretch>> stretches;
+  for (const auto& [l, source] : all) {
+    std::size_t into = merged.size();
     double best = radius_m;
-    for (auto& m : merged) {
-      const double d = std::hypot(m.north_m - l.north_m, m.east_m - l.east_m);
-      if (d <= best) best = d, into = &m;
+    for (std::size_t k = 0; k < merged.size(); ++k) {
+      const double d = std::hypot(merged[k].north_m - l.north_m, merged[k].east_m - l.east_m);
+      if (d <= best) best = d, into = k;
     }
-    if (!into) {
+    const Stretch mine{source, l.first_seen_s, l.last_seen_s, l.t_frame_s, l.t_body_s};
+    if (into == merged.size()) {
       merged.push_back(l);
+      stretches.push_back({mine});
       continue;
     }
+    Location& m = merged[into];
     // Pooled mean and scatter of two groups of observations (Chan et al.).
-    const double na = into->n_obs, nb = l.n_obs, n = na + nb;
-    const double dn = l.north_m - into->north_m, de = l.east_m - into->east_m;
-    into->m2_nn += l.m2_nn + dn * dn * na * nb / n;
-    into->m2_ee += l.m2_ee + de * de * na * nb / n;
-    into->m2_ne += l.m2_ne + dn * de * na * nb / n;
-    into->north_m += dn * nb / n;
-    into->east_m += de * nb / n;
-    into->n_obs = static_cast<int>(n);
-    into->t_frame_s += l.t_frame_s;
-    into->t_body_s += l.t_body_s;
-    into->first_seen_s = std::min(into->first_seen_s, l.first_seen_s);
-    into->last_seen_s = std::max(into->last_seen_s, l.last_seen_s);
+    const double na = m.n_obs, nb = l.n_obs, n = na + nb;
+    const double dn = l.north_m - m.north_m, de = l.east_m - m.east_m;
+    m.m2_nn += l.m2_nn + dn * dn * na * nb / n;
+    m.m2_ee += l.m2_ee + de * de * na * nb / n;
+    m.m2_ne += l.m2_ne + dn * de * na * nb / n;
+    m.north_m += dn * nb / n;
+    m.east_m += de * nb / n;
+    m.n_obs = static_cast<int>(n);
+    m.first_seen_s = std::min(m.first_seen_s, l.first_seen_s);
+    m.last_seen_s = std::max(m.last_seen_s, l.last_seen_s);
+    auto same = std::find_if(stretches[into].begin(), stretches[into].end(), [&](const Stretch& s) {
+      return s.source == source && s.first_s <= l.last_seen_s && l.first_seen_s <= s.last_s;
+    });
+    if (same == stretches[into].end()) {
+      stretches[into].push_back(mine);
+    } else {
+      same->first_s = std::min(same->first_s, mine.first_s);
+      same->last_s = std::max(same->last_s, mine.last_s);
+      same->t_frame_s = std::max(same->t_frame_s, mine.t_frame_s);
+      same->t_body_s = std::max(same->t_body_s, mine.t_body_s);
+    }
+    m.t_frame_s = m.t_body_s = 0.0;
+    for (const Stretch& s : stretches[into]) m.t_frame_s += s.t_frame_s, m.t_body_s += s.t_body_s;
   }
   Database::Transaction tx(out);
   for (Location& m : merged) {

@@ -198,6 +198,45 @@ TEST(Merge, TwoMapsWithOverlappingLocations) {
   EXPECT_THROW(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", 3.0, {}), InputError);  // no overwrite
 }
 
+TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
+  // The online merge can leave one body as two locations 2.5 m apart, both in view in the same
+  // frames: merging them must not count those frames twice (p_body would halve). The same map's
+  // locations seen at other times, and other maps' locations, add up.
+  const auto dir = sar::test::scratch_dir("db-merge-split");
+  auto seen = [](Location l, double first_s, double last_s) {
+    l.first_seen_s = first_s;
+    l.last_seen_s = last_s;
+    return l;
+  };
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(0, 0, 290, 9.3, 9.3), 97.5, 109.4));   // the body, classified throughout
+    a.insert_location(seen(at(0, 2.5, 99, 9.4, 0.04), 99.0, 110.4));  // its split-off part, same frames
+    a.insert_location(seen(at(50, 0, 100, 6.0, 5.0), 10.0, 16.0));    // a body seen on one pass...
+    a.insert_location(seen(at(50, 2.0, 80, 4.0, 1.0), 300.0, 304.0));  // ...and again on a later one
+    tx.commit();
+  }
+  {
+    Database b = Database::open(dir / "b.sqlite", kOrigin);
+    Database::Transaction tx(b);
+    b.insert_location(seen(at(50, 1.0, 50, 3.0, 2.0), 100.0, 103.0));  // the other vehicle saw it too
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", 3.0, ConfirmRule{}), 2);
+  Database m = Database::open_existing(dir / "merged.sqlite");
+  const auto body = m.nearest_location(0, 1, 3.0);
+  ASSERT_TRUE(body);
+  EXPECT_EQ(body->n_obs, 389);
+  EXPECT_NEAR(body->t_frame_s, 9.4, 1e-9);  // the longer of the two, not 18.7
+  EXPECT_NEAR(body->t_body_s, 9.3, 1e-9);
+  EXPECT_EQ(body->status, "confirmed");
+  const auto twice = m.nearest_location(50, 1, 3.0);
+  ASSERT_TRUE(twice);
+  EXPECT_NEAR(twice->t_frame_s, 6.0 + 4.0 + 3.0, 1e-9);  // two passes of a, one of b
+  EXPECT_NEAR(twice->t_body_s, 5.0 + 1.0 + 2.0, 1e-9);
+}
+
 TEST(Export, GeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("db-export");
   Database db = Database::open(dir / "map.sqlite", kOrigin);

@@ -27,6 +27,7 @@ struct BenchDbOptions {
   bool json = false;
   int frames = 2000;
   int max_exponent = 6;
+  int page_size_bytes = db::OpenOptions{}.page_size_bytes;
   std::string dir;
 };
 
@@ -45,7 +46,9 @@ Result measure(std::int64_t n, const BenchDbOptions& o, Motion motion) {
   const auto dir = o.dir.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(o.dir);
   const auto file = dir / ("sar-bench-db-" + std::to_string(n) + ".sqlite");
   for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(file.string() + suffix);
-  db::Database map = db::Database::open(file, {55.7, 13.4, 60.0});
+  db::OpenOptions options;
+  options.page_size_bytes = o.page_size_bytes;
+  db::Database map = db::Database::open(file, {55.7, 13.4, 60.0}, options);
   const double side_m = std::sqrt(n * kArea_m2_per_location);
   std::mt19937 rng(static_cast<unsigned>(n));
   std::uniform_real_distribution<double> pos(0.0, side_m);
@@ -159,6 +162,7 @@ int run(const BenchDbOptions& o) {
   const auto& med = j["us_per_frame_median"];
   j["median_ratio_largest_to_smallest"] = med.back().get<double>() / med.front().get<double>();
   j["frames_per_size"] = o.frames;
+  j["page_size_bytes"] = o.page_size_bytes;
   if (o.json) std::cout << j.dump(2) << "\n";
   else std::cout << "median at the largest / at 10^3: " << j["median_ratio_largest_to_smallest"].get<double>() << "\n";
   return 0;
@@ -172,6 +176,8 @@ void add_bench_db_command(CLI::App& bench, Action& action) {
   c->add_flag("--json", o->json, "print JSON");
   c->add_option("--frames", o->frames, "frames measured per size");
   c->add_option("--max-exponent", o->max_exponent, "largest size 10^N (3..6)")->check(CLI::Range(3, 6));
+  c->add_option("--page-size", o->page_size_bytes, "SQLite page size of the new maps, bytes")
+      ->check(CLI::IsMember({512, 1024, 2048, 4096, 8192, 16384, 32768, 65536}));
   c->add_option("--dir", o->dir, "folder for the temporary maps (default: the system's temp folder)");
   c->callback([&action, o] { action = [o] { return run(*o); }; });
 }

@@ -184,8 +184,11 @@ class Database {
 };
 
 /// Merges several vehicles' maps into `output` (created with the first input's origin): locations
-/// within radius_m are one body; t_frame and t_body summed, positions and covariances combined by
-/// observation count, status re-derived. Excluded regions are copied. @return locations written.
+/// within radius_m are one body; t_frame and t_body summed over the maps and over separate
+/// stretches of time, but two locations of one map in view over the same stretch (a body the
+/// online merge split in two) count their shared frames once (the longer times stand); positions
+/// and covariances combined by observation count, status re-derived. Excluded regions are copied.
+/// @return locations written.
 int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& output,
                double radius_m, const ConfirmRule& rule);
 
