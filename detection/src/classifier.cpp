@@ -80,12 +80,16 @@ double BodyClassifier::hog_score(const cv::Mat& colour, const Eigen::Vector2d& c
   } else {
     grey = window;
   }
-  cv::flip(grey, flipped, -1);
   double best = -std::numeric_limits<double>::infinity();
-  for (const cv::Mat* img : {&grey, &flipped}) {
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      if (best >= config_.hog_min_score) break;  // upright passed: a person, whichever end is up
+      cv::flip(grey, flipped, -1);
+    }
     std::vector<cv::Point> at;
     std::vector<double> margin;
-    hog_.detect(*img, at, margin, -std::numeric_limits<double>::infinity(), cv::Size(kStride, kStride));
+    hog_.detect(pass == 0 ? grey : flipped, at, margin, -std::numeric_limits<double>::infinity(),
+                cv::Size(kStride, kStride));
     for (const double w : margin) best = std::max(best, w);
   }
   return best;

@@ -44,7 +44,7 @@ struct Classification {
   bool fullbody = false, upperbody = false, lowerbody = false;
   bool ran = false;      ///< false when the window left the colour image
   bool hog_ran = false;  ///< the HOG check ran (a cascade fired and hog_verify is on)
-  double hog_score = 0;  ///< its best SVM margin, when it ran
+  double hog_score = 0;  ///< its best SVM margin, when it ran (upright only when that passed)
   bool hog_rejected = false;  ///< a cascade fired but HOG said no person
   cv::Rect window_px;    ///< bounding box in the colour image of the sampled window
   [[nodiscard]] bool cascade_fired() const { return fullbody || upperbody || lowerbody; }
