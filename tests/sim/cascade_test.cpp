@@ -29,6 +29,20 @@ sim::World body_world() {
                           "cascade world");
 }
 
+// Frame k of a nadir pass: yaw and position change every frame.
+geo::VehiclePose vehicle_at(int k, double altitude_m) {
+  geo::VehiclePose v;
+  v.position_ned_m = {0.3 * k, -0.2 * k, -altitude_m};
+  v.attitude.yaw_rad = geo::deg_to_rad(45.0 * k);
+  return v;
+}
+const geo::PtuAngles kDown{0.0, -M_PI / 2};
+geo::CameraPose nadir_pose(int k, double altitude_m) { return geo::camera_pose(vehicle_at(k, altitude_m), kDown, {}); }
+detection::FramePair render_pair(sim::Renderer& renderer, const geo::Camera& pal, int k, double altitude_m) {
+  const geo::CameraPose pose = nadir_pose(k, altitude_m);
+  return {renderer.thermal(pal, pose), renderer.colour(pal, pose), vehicle_at(k, altitude_m), kDown, 0.04 * k};
+}
+
 }  // namespace
 
 TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
@@ -51,13 +65,9 @@ TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
   for (const double body_px : {30.0, 45.0, 60.0}) {
     const double altitude_m = 1.75 * f_px / body_px;
     int bodies = 0, classified = 0, ground_windows = 0, ground_fired = 0;
-    for (int k = 0; k < 8; ++k) {  // yaw and position change every frame
-      geo::VehiclePose v;
-      v.position_ned_m = {0.3 * k, -0.2 * k, -altitude_m};
-      v.attitude.yaw_rad = geo::deg_to_rad(45.0 * k);
-      const geo::PtuAngles ptu{0.0, -M_PI / 2};
-      const geo::CameraPose pose = geo::camera_pose(v, ptu, {});
-      detection::FramePair pair{renderer.thermal(pal, pose), renderer.colour(pal, pose), v, ptu, 0.04 * k};
+    for (int k = 0; k < 8; ++k) {
+      const geo::CameraPose pose = nadir_pose(k, altitude_m);
+      const detection::FramePair pair = render_pair(renderer, pal, k, altitude_m);
       const detection::FrameResult res = detector.process(pair);
       ASSERT_TRUE(res) << res.reason;
       for (const auto& b : world.bodies) {
@@ -123,12 +133,7 @@ TEST(CascadeOnRendered, AnimalsOfHumanTemperatureAreRarelyClassified) {
     const double altitude_m = 1.75 * f_px / body_px;
     int seen = 0, classified = 0;
     for (int k = 0; k < 8; ++k) {
-      geo::VehiclePose v;
-      v.position_ned_m = {0.3 * k, -0.2 * k, -altitude_m};
-      v.attitude.yaw_rad = geo::deg_to_rad(45.0 * k);
-      const geo::PtuAngles ptu{0.0, -M_PI / 2};
-      const geo::CameraPose pose = geo::camera_pose(v, ptu, {});
-      detection::FramePair pair{renderer.thermal(pal, pose), renderer.colour(pal, pose), v, ptu, 0.04 * k};
+      const detection::FramePair pair = render_pair(renderer, pal, k, altitude_m);
       const detection::FrameResult res = detector.process(pair);
       ASSERT_TRUE(res) << res.reason;
       for (const auto& a : world.distractors)
