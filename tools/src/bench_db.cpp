@@ -28,6 +28,7 @@ struct BenchDbOptions {
   int frames = 2000;
   int max_exponent = 6;
   int page_size_bytes = db::OpenOptions{}.page_size_bytes;
+  int cache_mib = db::OpenOptions{}.cache_mib;
   std::string dir;
 };
 
@@ -48,6 +49,7 @@ Result measure(std::int64_t n, const BenchDbOptions& o, Motion motion) {
   for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(file.string() + suffix);
   db::OpenOptions options;
   options.page_size_bytes = o.page_size_bytes;
+  options.cache_mib = o.cache_mib;
   db::Database map = db::Database::open(file, {55.7, 13.4, 60.0}, options);
   const double side_m = std::sqrt(n * kArea_m2_per_location);
   std::mt19937 rng(static_cast<unsigned>(n));
@@ -163,6 +165,7 @@ int run(const BenchDbOptions& o) {
   j["median_ratio_largest_to_smallest"] = med.back().get<double>() / med.front().get<double>();
   j["frames_per_size"] = o.frames;
   j["page_size_bytes"] = o.page_size_bytes;
+  j["cache_mib"] = o.cache_mib;
   if (o.json) std::cout << j.dump(2) << "\n";
   else std::cout << "median at the largest / at 10^3: " << j["median_ratio_largest_to_smallest"].get<double>() << "\n";
   return 0;
@@ -178,6 +181,8 @@ void add_bench_db_command(CLI::App& bench, Action& action) {
   c->add_option("--max-exponent", o->max_exponent, "largest size 10^N (3..6)")->check(CLI::Range(3, 6));
   c->add_option("--page-size", o->page_size_bytes, "SQLite page size of the new maps, bytes")
       ->check(CLI::IsMember({512, 1024, 2048, 4096, 8192, 16384, 32768, 65536}));
+  c->add_option("--cache-mib", o->cache_mib, "SQLite page cache of the map's connection, MiB")
+      ->check(CLI::Range(1, 4096));
   c->add_option("--dir", o->dir, "folder for the temporary maps (default: the system's temp folder)");
   c->callback([&action, o] { action = [o] { return run(*o); }; });
 }

@@ -35,7 +35,13 @@ struct OpenOptions {
   /// inside a frame's commit, so no frame pays for copying the WAL into the database (p99).
   bool background_checkpoint = true;
   int checkpoint_interval_ms = 500;
-  int cache_mib = 64;  ///< page cache of the connection
+  /// Page cache of the connection. Small on purpose: when a B-tree split reorders its new pages,
+  /// SQLite renumbers one through the pending-byte page (page 2^30 / page size + 1), which leaves
+  /// the cache's highest key far beyond the file; the next commit's truncate then walks every
+  /// bucket of the cache's hash table. With 64 MiB that walk cost 1-4 ms in one frame of ~50
+  /// (p99 1.4-3.2 ms at 10^6 locations); with 4 MiB it is tens of us, and the pages that no
+  /// longer fit come from the OS page cache (`sar bench db --cache-mib`).
+  int cache_mib = 4;
   int page_size_bytes = 1024;  ///< for new files only
   int busy_timeout_ms = 5000;  ///< how long a reader or writer waits for the other's lock
   bool read_only = false;
