@@ -329,10 +329,36 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
     Eigen::Matrix3d kmat;
     kmat << k.fx_px, 0, k.cx_px, 0, k.fy_px, k.cy_px, 0, 0, 1;
     const Eigen::Matrix3d h = kmat * raster_to_normalised;
-    cv::Mat hm(3, 3, CV_64F);
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
-    cv::warpPerspective(window_, out, hm, size, cv::INTER_LINEAR, border_type, border);
+    // The homography's raster position at every kStep-th pixel, bilinearly resized to every pixel,
+    // then a remap: warpPerspective divides per pixel, which cost as much as the sampling itself.
+    // Over 8 px the projective map is linear to 1e-3 px (its curvature is (tilt / f)^2).
+    // Lattice node i sits at pixel (i - 1 + 0.5) kStep - 0.5, where cv::resize's pixel-centre
+    // convention puts it, so the resized map's pixel q is image pixel q - kStep.
+    constexpr int kStep = 8;
+    const int nx = (size.width + kStep - 1) / kStep + 2, ny = (size.height + kStep - 1) / kStep + 2;
+    const Eigen::Matrix3d image_to_window = h.inverse();
+    lattice_.create(ny, nx, CV_32FC2);
+    bool in_front = true;
+    for (int j = 0; j < ny && in_front; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Eigen::Vector3d q =
+            image_to_window * Eigen::Vector3d((i - 0.5) * kStep - 0.5, (j - 0.5) * kStep - 0.5, 1.0);
+        if (q.z() <= 0) {  // the horizon in view: the lattice would interpolate across it
+          in_front = false;
+          break;
+        }
+        lattice_.at<cv::Vec2f>(j, i) = {static_cast<float>(q.x() / q.z()), static_cast<float>(q.y() / q.z())};
+      }
+    if (!in_front) {
+      cv::Mat hm(3, 3, CV_64F);
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
+      cv::warpPerspective(window_, out, hm, size, cv::INTER_LINEAR, border_type, border);
+      return out;
+    }
+    cv::resize(lattice_, lattice_map_, cv::Size(nx * kStep, ny * kStep), 0, 0, cv::INTER_LINEAR);
+    cv::remap(window_, out, lattice_map_(cv::Rect(kStep, kStep, size.width, size.height)), cv::noArray(),
+              cv::INTER_LINEAR, border_type, border);
     return out;
   }
   // A distorting lens: each pixel's undistorted direction (computed once per camera), then the
