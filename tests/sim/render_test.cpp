@@ -61,8 +61,9 @@ geo::Camera distorted() {
 
 namespace {
 
-// The marker's centroid in both cameras (nadir, oblique, the colour camera's own mounting, a
-// distorting lens far from the centre) against geo/'s projection of its true position.
+// The marker's centroid in both cameras (nadir, oblique, the colour camera's own mounting, the
+// horizon in view, a distorting lens far from the centre) against geo/'s projection of its true
+// position.
 void expect_marker_where_geo_projects_it(const sim::World& world) {
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
   sim::RenderConfig quiet;
@@ -86,6 +87,9 @@ void expect_marker_where_geo_projects_it(const sim::World& world) {
       {"thermal nadir", pal, pose_of(above, 30, -90)},
       {"thermal oblique", pal, pose_of(above - Eigen::Vector3d(25, 0, 0), 0, -60)},
       {"colour, own mounting", pal, pose_of(above, 30, -90, colour_mount)},
+      // Tilted 15 deg down, the horizon in the top of the view (the renderer's exact-homography
+      // path), the marker 86 m ahead.
+      {"horizon in view", pal, pose_of(marker + Eigen::Vector3d(-86, 0, -40), 0, -15)},
   };
   // The distorting lens with the marker far from the image centre (where distortion is largest).
   std::vector<Case> all = cases;
