@@ -224,26 +224,58 @@ double Renderer::ground_down_at(const Eigen::Vector2d& ne_m) const {
   return std::isfinite(up) ? -up : ground_down_m_;
 }
 
+namespace {
+
+// A view's raster positions are computed on a lattice every kLatticeStep pixels and resized to every
+// pixel (cv::resize, bilinear), then sampled with cv::remap. Node (i, j) sits at the image pixel
+// ((i - 0.5) kLatticeStep - 0.5, (j - 0.5) kLatticeStep - 0.5), where resize's pixel-centre
+// convention puts it, so the resized map's pixel q is image pixel q - kLatticeStep; the ring of
+// nodes outside the image keeps resize from clamping at the edges.
+constexpr int kLatticeStep = 8;
+
+cv::Size lattice_size(const cv::Size& image) {
+  return {(image.width + kLatticeStep - 1) / kLatticeStep + 2, (image.height + kLatticeStep - 1) / kLatticeStep + 2};
+}
+
+Eigen::Vector2d lattice_pixel(int i, int j) {
+  return {(i - 0.5) * kLatticeStep - 0.5, (j - 0.5) * kLatticeStep - 0.5};
+}
+
+// The per-pixel map of `image` size, a view into `scratch`. With `missed_rays`, pixels next to a
+// NaN node (a ray that missed) get a position far outside the raster, so they show the border.
+cv::Mat per_pixel_map(const cv::Mat& lattice, const cv::Size& image, cv::Mat& scratch, bool missed_rays) {
+  cv::resize(lattice, scratch, cv::Size(lattice.cols * kLatticeStep, lattice.rows * kLatticeStep), 0, 0,
+             cv::INTER_LINEAR);
+  if (missed_rays) {
+    cv::Mat values = scratch.reshape(1);
+    cv::patchNaNs(values, -1e6);
+  }
+  return scratch(cv::Rect(kLatticeStep, kLatticeStep, image.width, image.height));
+}
+
+}  // namespace
+
 cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                                  int border_type, const cv::Scalar& border) {
-  // Rays cast (geo/, lens included) through every kStep-th pixel, the raster position of each hit
+  // Rays cast (geo/, lens included) through the lattice's pixels, the raster position of each hit
   // interpolated bilinearly in between: the view of smooth terrain is smooth over a few pixels,
   // and a ray per pixel would cost 64 times more.
-  constexpr int kStep = 8;
-  const int w = camera.width_px(), h = camera.height_px();
-  const int nx = (w - 1 + kStep - 1) / kStep + 1, ny = (h - 1 + kStep - 1) / kStep + 1;
-  cv::Mat nodes(ny, nx, CV_64FC2);
+  const cv::Size size(camera.width_px(), camera.height_px());
+  const cv::Size n = lattice_size(size);
+  lattice_.create(n, CV_32FC2);
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      const geo::GroundHit hit = geo::locate_on_terrain(camera, pose, {i * kStep, j * kStep}, *terrain_);
-      cv::Vec2d& r = nodes.at<cv::Vec2d>(j, i);
+  bool missed = false;
+  for (int j = 0; j < n.height; ++j)
+    for (int i = 0; i < n.width; ++i) {
+      const geo::GroundHit hit = geo::locate_on_terrain(camera, pose, lattice_pixel(i, j), *terrain_);
+      cv::Vec2f& r = lattice_.at<cv::Vec2f>(j, i);
       if (!hit) {
-        r = {std::nan(""), std::nan("")};
+        r = {std::nanf(""), std::nanf("")};
+        missed = true;
         continue;
       }
       const Eigen::Vector2d q = ortho_.to_raster(hit.point_ned_m.x(), hit.point_ned_m.y());
-      r = {q.x(), q.y()};
+      r = {static_cast<float>(q.x()), static_cast<float>(q.y())};
       x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x());
       y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
     }
@@ -257,22 +289,8 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camer
           all;
   if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
   raster(roi).copyTo(window_);
-  cv::Mat map(h, w, CV_32FC2);
-  for (int y = 0; y < h; ++y) {
-    const int j = y / kStep;
-    const double fy = static_cast<double>(y - j * kStep) / kStep;
-    for (int x = 0; x < w; ++x) {
-      const int i = x / kStep;
-      const double fx = static_cast<double>(x - i * kStep) / kStep;
-      const cv::Vec2d a = nodes.at<cv::Vec2d>(j, i), b = nodes.at<cv::Vec2d>(j, i + 1),
-                      c = nodes.at<cv::Vec2d>(j + 1, i), d = nodes.at<cv::Vec2d>(j + 1, i + 1);
-      const cv::Vec2d v = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
-      // A lattice cell with a missed ray (beyond the grid) shows the border.
-      map.at<cv::Vec2f>(y, x) = std::isfinite(v[0]) ? cv::Vec2f(static_cast<float>(v[0] - roi.x),
-                                                                 static_cast<float>(v[1] - roi.y))
-                                                     : cv::Vec2f(-1e6f, -1e6f);
-    }
-  }
+  cv::subtract(lattice_, cv::Scalar(roi.x, roi.y), lattice_);  // raster -> window; NaN stays NaN
+  const cv::Mat map = per_pixel_map(lattice_, size, lattice_map_, missed);
   cv::Mat out;
   cv::remap(window_, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
   return out;
@@ -329,20 +347,16 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
     Eigen::Matrix3d kmat;
     kmat << k.fx_px, 0, k.cx_px, 0, k.fy_px, k.cy_px, 0, 0, 1;
     const Eigen::Matrix3d h = kmat * raster_to_normalised;
-    // The homography's raster position at every kStep-th pixel, bilinearly resized to every pixel,
-    // then a remap: warpPerspective divides per pixel, which cost as much as the sampling itself.
-    // Over 8 px the projective map is linear to 1e-3 px (its curvature is (tilt / f)^2).
-    // Lattice node i sits at pixel (i - 1 + 0.5) kStep - 0.5, where cv::resize's pixel-centre
-    // convention puts it, so the resized map's pixel q is image pixel q - kStep.
-    constexpr int kStep = 8;
-    const int nx = (size.width + kStep - 1) / kStep + 2, ny = (size.height + kStep - 1) / kStep + 2;
+    // The homography on the lattice, then a remap: warpPerspective divides per pixel, which cost
+    // as much as the sampling itself. Over 8 px the projective map is linear to 1e-3 px (its
+    // curvature is (tilt / f)^2).
+    const cv::Size n = lattice_size(size);
     const Eigen::Matrix3d image_to_window = h.inverse();
-    lattice_.create(ny, nx, CV_32FC2);
+    lattice_.create(n, CV_32FC2);
     bool in_front = true;
-    for (int j = 0; j < ny && in_front; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const Eigen::Vector3d q =
-            image_to_window * Eigen::Vector3d((i - 0.5) * kStep - 0.5, (j - 0.5) * kStep - 0.5, 1.0);
+    for (int j = 0; j < n.height && in_front; ++j)
+      for (int i = 0; i < n.width; ++i) {
+        const Eigen::Vector3d q = image_to_window * lattice_pixel(i, j).homogeneous();
         if (q.z() <= 0) {  // the horizon in view: the lattice would interpolate across it
           in_front = false;
           break;
@@ -356,9 +370,8 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
       cv::warpPerspective(window_, out, hm, size, cv::INTER_LINEAR, border_type, border);
       return out;
     }
-    cv::resize(lattice_, lattice_map_, cv::Size(nx * kStep, ny * kStep), 0, 0, cv::INTER_LINEAR);
-    cv::remap(window_, out, lattice_map_(cv::Rect(kStep, kStep, size.width, size.height)), cv::noArray(),
-              cv::INTER_LINEAR, border_type, border);
+    cv::remap(window_, out, per_pixel_map(lattice_, size, lattice_map_, false), cv::noArray(), cv::INTER_LINEAR, border_type,
+              border);
     return out;
   }
   // A distorting lens: each pixel's undistorted direction (computed once per camera), then the
