@@ -110,7 +110,7 @@ class Renderer {
   RenderConfig config_;
   std::mt19937 rng_;
   cv::Mat window_;                         // the part of the raster in view
-  cv::Mat lattice_, lattice_map_;          // flat view: raster position every few pixels, and per pixel
+  cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
   void optics_blur(cv::Mat& img) const;
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
   cv::Mat noise_pos_bgr_, noise_neg_bgr_;  // the colour bank's positive and negative parts, 8-bit
