@@ -141,18 +141,11 @@ void ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, c
   r.major_m = *major;
   r.minor_m = *minor;
   r.area_m2 = r.area_px * *gsd * *gsd;
-  // The blur widens each axis by blur_px pixels, measured on the ground along that axis: in an
-  // oblique view a pixel along the line of sight covers 1 / sin(depression) times more ground
-  // than one across it, so one isotropic ground sampling distance would undercount it there.
-  auto blur_along_m = [&](const Eigen::Vector2d& dir) {
-    const auto d = view.ground_distance_m(r.centre_px - 0.5 * config_.blur_px * dir,
-                                          r.centre_px + 0.5 * config_.blur_px * dir);
-    return d ? *d : config_.blur_px * *gsd;
-  };
+  const double blur_m = config_.blur_px * *gsd;
   const double depression = std::asin(std::clamp(view.ray_down_component(r.centre_px), 1e-3, 1.0));
   const double standing_m = config_.standing_height_m / std::tan(depression);
-  const double max_major_m = config_.max_major_m + standing_m + blur_along_m(major_dir);
-  const double max_minor_m = config_.max_minor_m + blur_along_m(minor_dir);
+  const double max_major_m = config_.max_major_m + standing_m + blur_m;
+  const double max_minor_m = config_.max_minor_m + blur_m;
   const double max_area_m2 =
       config_.max_area_m2 * (max_major_m / config_.max_major_m) * (max_minor_m / std::max(config_.max_minor_m, 1e-9));
   if (r.area_m2 < config_.min_area_m2 || r.major_m < config_.min_major_m) {
