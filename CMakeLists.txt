@@ -36,7 +36,7 @@ target_include_directories(GeographicLib::GeographicLib INTERFACE ${GeographicLi
 target_link_libraries(GeographicLib::GeographicLib INTERFACE ${GeographicLib_LIBRARIES})
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs objdetect videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs ml objdetect videoio)
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -1,5 +1,7 @@
 // Thermal stage: warm regions -> ellipses -> shape and metric filters.
+#include <sar/detection/region_model.hpp>
 #include <sar/detection/thermal.hpp>
+#include <sar/geo/error.hpp>
 
 #include <opencv2/imgproc.hpp>
 
@@ -59,6 +61,7 @@ const char* to_string(RejectReason reason) {
     case RejectReason::too_big_m: return "too_big_m";
     case RejectReason::no_ground: return "no_ground";
     case RejectReason::not_isolated: return "not_isolated";
+    case RejectReason::not_person_like: return "not_person_like";
   }
   return "?";
 }
@@ -66,6 +69,12 @@ const char* to_string(RejectReason reason) {
 ThermalDetector::ThermalDetector(ThermalConfig config, ThermalEncoding encoding)
     : config_(config), encoding_(encoding) {
   validate_parameters(thermal_parameters(), config_, "detection.thermal");
+}
+
+void ThermalDetector::set_region_model(std::shared_ptr<const RegionModel> model) {
+  if (model && encoding_ != ThermalEncoding::gray8)
+    throw InputError("detection.thermal: a region model needs 8-bit input (its features are relative grey levels)");
+  model_ = std::move(model);
 }
 
 namespace {
@@ -254,6 +263,12 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
   ThermalResult result;
   if (encoding_ == ThermalEncoding::gray8) {
     result.regions = peak_regions_gray8(thermal, view, result.threshold);
+    // Every 4th row is plenty for two numbers, and a quarter of the cost.
+    const cv::Mat rows(thermal.rows / 4, thermal.cols, CV_8UC1, const_cast<uchar*>(thermal.data), thermal.step * 4);
+    cv::Scalar mean, sd;
+    cv::meanStdDev(rows, mean, sd);
+    result.frame_mean = mean[0];
+    result.frame_sd = sd[0];
   } else {
     const double lo = (config_.body_min_c - config_.radiometric_offset_c) / config_.radiometric_scale_c_per_count;
     const double hi = (config_.body_max_c - config_.radiometric_offset_c) / config_.radiometric_scale_c_per_count;
@@ -273,7 +288,14 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
           region_mask, box, max_count * config_.radiometric_scale_c_per_count + config_.radiometric_offset_c));
     }
   }
-  for (ThermalRegion& r : result.regions) classify_region(r, thermal.size(), view);
+  for (ThermalRegion& r : result.regions) {
+    classify_region(r, thermal.size(), view);
+    if (model_ && r.rejected == RejectReason::none) {
+      r.model_scored = true;
+      r.model_score = model_->score(region_features(thermal, r, view, result));
+      if (r.model_score < model_->threshold()) r.rejected = RejectReason::not_person_like;
+    }
+  }
   std::stable_partition(result.regions.begin(), result.regions.end(),
                         [](const ThermalRegion& r) { return r.rejected == RejectReason::none; });
   result.kept = static_cast<int>(std::count_if(result.regions.begin(), result.regions.end(),

@@ -9,10 +9,13 @@
 #include <opencv2/core.hpp>
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace sar::detection {
+
+class RegionModel;
 
 /// How thermal pixels relate to temperature.
 enum class ThermalEncoding {
@@ -65,6 +68,7 @@ enum class RejectReason {
   too_big_m,
   no_ground,  ///< its pixels do not meet the ground (sky), so no metric size
   not_isolated,  ///< warm surroundings: an edge of a warm roof or road, not a body on cooler ground
+  not_person_like,  ///< passed the filters, but the region model scored it below its threshold
 };
 [[nodiscard]] const char* to_string(RejectReason reason);
 
@@ -80,6 +84,8 @@ struct ThermalRegion {
   bool truncated = false;  ///< reaches the edge of its search window: part of something bigger
   double ring_warm_fraction = 0;  ///< share of a surrounding ring as warm as the region's edge (8-bit)
   double area_m2 = 0, major_m = 0, minor_m = 0;
+  bool model_scored = false;  ///< a region model looked at it (it passed every filter first)
+  double model_score = 0;     ///< that model's margin (region_model.hpp)
   RejectReason rejected = RejectReason::none;
 };
 
@@ -88,6 +94,7 @@ struct ThermalResult {
   std::vector<ThermalRegion> regions;  ///< kept ones first, in no particular order otherwise
   int kept = 0;
   double threshold = 0;  ///< seed threshold used (grey levels or degrees C)
+  double frame_mean = 0, frame_sd = 0;  ///< 8-bit input: the frame's grey level statistics (every 4th row)
 };
 
 /// Thermal stage. Stateless apart from its configuration: thread-safe per instance.
@@ -99,6 +106,10 @@ class ThermalDetector {
   [[nodiscard]] ThermalResult detect(const cv::Mat& thermal, const View& view) const;
   [[nodiscard]] const ThermalConfig& config() const { return config_; }
   [[nodiscard]] ThermalEncoding encoding() const { return encoding_; }
+  /// A learned person check run on the regions that pass the filters (8-bit input only; a
+  /// radiometric detector refuses one). Shared: a model is immutable and thread-safe.
+  void set_region_model(std::shared_ptr<const RegionModel> model);
+  [[nodiscard]] const RegionModel* region_model() const { return model_.get(); }
 
  private:
   std::vector<ThermalRegion> peak_regions_gray8(const cv::Mat& image, const View& view, double& seed) const;
@@ -106,6 +117,7 @@ class ThermalDetector {
   int background_window_px(const View& view) const;
   ThermalConfig config_;
   ThermalEncoding encoding_;
+  std::shared_ptr<const RegionModel> model_;
 };
 
 }  // namespace sar::detection

@@ -1,0 +1,61 @@
+// A learned check of thermal regions (8-bit input): is this warm region a person? The hand filters
+// (thermal.hpp) cut by size, shape and isolation; on real footage people, bicycles, roof vents and
+// warm patches of ground overlap in every one of those numbers, so a boosted classifier trained
+// on labelled real imagery (HIT-UAV, `sar train thermal`) looks at the region's appearance on the
+// ground: its thermal patch at a fixed metric scale, plus the numbers the filters already measured.
+#pragma once
+
+#include <sar/detection/thermal.hpp>
+#include <sar/detection/view.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+namespace cv::ml {
+class Boost;
+}
+
+namespace sar::detection {
+
+/// The features of one region: one row of CV_32F. Depends only on the image, the region and the
+/// view, so a model trained at one altitude and field of view applies at others.
+/// @param image the 8-bit thermal frame the region came from
+/// @param frame what the thermal stage measured on the whole frame (seed threshold, statistics)
+[[nodiscard]] cv::Mat region_features(const cv::Mat& image, const ThermalRegion& region, const View& view,
+                                      const ThermalResult& frame);
+/// Length of region_features' row.
+[[nodiscard]] int region_feature_count();
+
+/// Gentle AdaBoost over shallow trees (OpenCV ml), with the decision threshold chosen at training.
+/// Immutable once trained or loaded: score() is const and safe to call from many threads.
+class RegionModel {
+ public:
+  struct TrainOptions {
+    int weak_count = 300;  ///< trees
+    int max_depth = 3;
+    /// The threshold keeps this share of the training persons (the rest of the budget is the
+    /// candidate stage's own misses).
+    double keep_person_fraction = 0.97;
+  };
+  /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
+  static RegionModel train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options);
+  /// Reads a model written by save() (OpenCV FileStorage, .yml or .yml.gz); sar::InputError naming
+  /// the file when it is missing, unreadable, or was trained on other features.
+  static RegionModel load(const std::filesystem::path& file);
+  void save(const std::filesystem::path& file) const;
+
+  /// The boosted margin: higher is more person-like.
+  [[nodiscard]] double score(const cv::Mat& features) const;
+  /// score() at or above this: a person.
+  [[nodiscard]] double threshold() const { return threshold_; }
+  void set_threshold(double t) { threshold_ = t; }
+
+ private:
+  cv::Ptr<cv::ml::Boost> boost_;
+  double threshold_ = 0;
+};
+
+}  // namespace sar::detection

@@ -1,0 +1,161 @@
+// Features of a thermal region and the boosted person check over them.
+#include <sar/detection/region_model.hpp>
+#include <sar/geo/error.hpp>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ml.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace sar::detection {
+namespace {
+
+// Two patches centred on the region at fixed ground sizes: the wide one holds the surroundings
+// (a bicycle's frame, a car's outline, a road edge), the narrow one the body itself.
+constexpr double kWideSideM = 4.0, kNarrowSideM = 1.6;
+constexpr int kWidePx = 8, kNarrowPx = 6;
+constexpr int kScalarCount = 15;
+
+// The ground around the region, side_m on a side, as out_px x out_px floats, as the camera saw it.
+// (Turning it so the major axis is vertical made the held-out figures slightly worse.)
+cv::Mat ground_patch(const cv::Mat& image, const ThermalRegion& r, double side_m, int out_px) {
+  const double side_px = std::max(2.0, side_m / std::max(r.gsd_m_per_px, 1e-3));
+  const int n = static_cast<int>(std::ceil(std::min(side_px, 400.0)));
+  cv::Mat patch, small;
+  cv::getRectSubPix(image, cv::Size(n, n), cv::Point2f(static_cast<float>(r.centre_px.x()), static_cast<float>(r.centre_px.y())),
+                    patch, CV_32F);
+  cv::resize(patch, small, cv::Size(out_px, out_px), 0, 0, n > out_px ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return small;
+}
+
+// The patch in units of the region's own contrast over the patch's background (its border's
+// median), so automatic gain and day or night do not change it.
+void append_patch(const cv::Mat& image, const ThermalRegion& r, double side_m, int out_px, double background,
+                  double contrast, float*& out) {
+  const cv::Mat small = ground_patch(image, r, side_m, out_px);
+  for (int y = 0; y < out_px; ++y)
+    for (int x = 0; x < out_px; ++x)
+      *out++ = static_cast<float>(std::clamp((small.at<float>(y, x) - background) / contrast, -2.0, 3.0));
+}
+
+double border_median(const cv::Mat& image, const ThermalRegion& r, double side_m) {
+  const cv::Mat small = ground_patch(image, r, side_m, kWidePx);
+  std::vector<float> ring;
+  for (int i = 0; i < kWidePx; ++i) {
+    ring.push_back(small.at<float>(0, i));
+    ring.push_back(small.at<float>(kWidePx - 1, i));
+    if (i > 0 && i < kWidePx - 1) {
+      ring.push_back(small.at<float>(i, 0));
+      ring.push_back(small.at<float>(i, kWidePx - 1));
+    }
+  }
+  std::nth_element(ring.begin(), ring.begin() + ring.size() / 2, ring.end());
+  return ring[ring.size() / 2];
+}
+
+}  // namespace
+
+int region_feature_count() { return kScalarCount + kWidePx * kWidePx + kNarrowPx * kNarrowPx; }
+
+cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View& view, const ThermalResult& frame) {
+  cv::Mat row(1, region_feature_count(), CV_32F);
+  float* out = row.ptr<float>();
+  const double depression_deg =
+      std::asin(std::clamp(view.ray_down_component(r.centre_px), -1.0, 1.0)) * 180.0 / M_PI;
+  const double background = border_median(image, r, kWideSideM);
+  const double contrast = std::max(r.peak_contrast, 1.0);
+  const double seed_contrast = frame.threshold;
+  const double scalars[kScalarCount] = {std::log(std::max(r.area_m2, 1e-3)),
+                                        r.major_m,
+                                        r.minor_m,
+                                        r.major_px > 0 ? r.minor_px / r.major_px : 0.0,
+                                        std::log(std::max(r.area_px, 1)),
+                                        r.peak_contrast / std::max(seed_contrast, 1.0),
+                                        r.peak_contrast,
+                                        r.ring_warm_fraction,
+                                        r.truncated ? 1.0 : 0.0,
+                                        r.gsd_m_per_px,
+                                        depression_deg,
+                                        // The frame as a whole: day or night, clutter, gain.
+                                        frame.frame_mean,
+                                        frame.frame_sd,
+                                        seed_contrast,
+                                        (background - frame.frame_mean) / std::max(frame.frame_sd, 1.0)};
+  for (const double s : scalars) *out++ = static_cast<float>(s);
+  append_patch(image, r, kWideSideM, kWidePx, background, contrast, out);
+  append_patch(image, r, kNarrowSideM, kNarrowPx, background, contrast, out);
+  return row;
+}
+
+RegionModel RegionModel::train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options) {
+  if (features.rows != static_cast<int>(person.size()) || features.cols != region_feature_count() ||
+      features.type() != CV_32F)
+    throw InputError("region model: features and labels do not match");
+  const auto positives = std::count(person.begin(), person.end(), 1);
+  if (positives == 0 || positives == static_cast<long>(person.size()))
+    throw InputError("region model: training needs both persons and non-persons");
+  RegionModel m;
+  m.boost_ = cv::ml::Boost::create();
+  m.boost_->setBoostType(cv::ml::Boost::GENTLE);
+  m.boost_->setWeakCount(options.weak_count);
+  m.boost_->setMaxDepth(options.max_depth);
+  m.boost_->setWeightTrimRate(0.0);  // trimming skips samples, and the rare persons are what matters
+  m.boost_->setUseSurrogates(false);
+  cv::Mat labels(static_cast<int>(person.size()), 1, CV_32S);
+  for (std::size_t i = 0; i < person.size(); ++i) labels.at<int>(static_cast<int>(i)) = person[i] ? 1 : 0;
+  m.boost_->train(cv::ml::TrainData::create(features, cv::ml::ROW_SAMPLE, labels));
+  // The threshold: the score below which only (1 - keep) of the training persons fall.
+  std::vector<double> scores;
+  for (int i = 0; i < features.rows; ++i)
+    if (person[static_cast<std::size_t>(i)]) scores.push_back(m.score(features.row(i)));
+  std::sort(scores.begin(), scores.end());
+  const auto k = static_cast<std::size_t>((1.0 - options.keep_person_fraction) * static_cast<double>(scores.size()));
+  m.threshold_ = scores[std::min(k, scores.size() - 1)];
+  return m;
+}
+
+double RegionModel::score(const cv::Mat& features) const {
+  // PREDICT_SUM with RAW_OUTPUT: the sum of the trees' responses, a margin (positive = person);
+  // either flag alone returns a 0/1 label.
+  return boost_->predict(features, cv::noArray(), static_cast<int>(cv::ml::DTrees::PREDICT_SUM) | static_cast<int>(cv::ml::StatModel::RAW_OUTPUT));
+}
+
+void RegionModel::save(const std::filesystem::path& file) const {
+  cv::FileStorage fs(file.string(), cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw InputError(file.string() + ": cannot write the region model");
+  fs << "sar_region_model" << "{";
+  fs << "feature_count" << region_feature_count();
+  fs << "threshold" << threshold_;
+  fs << "boost" << "{";
+  boost_->write(fs);
+  fs << "}" << "}";
+}
+
+RegionModel RegionModel::load(const std::filesystem::path& file) {
+  if (!std::filesystem::exists(file)) throw InputError(file.string() + ": region model not found");
+  cv::FileStorage fs;
+  try {
+    fs.open(file.string(), cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw InputError(file.string() + ": not an OpenCV FileStorage file (" + e.msg + ")");
+  }
+  if (!fs.isOpened()) throw InputError(file.string() + ": cannot read the region model");
+  const cv::FileNode root = fs["sar_region_model"];
+  if (root.empty()) throw InputError(file.string() + ": no sar_region_model in it");
+  if (static_cast<int>(root["feature_count"]) != region_feature_count())
+    throw InputError(file.string() + ": trained on " + std::to_string(static_cast<int>(root["feature_count"])) +
+                     " features, this build computes " + std::to_string(region_feature_count()));
+  RegionModel m;
+  m.threshold_ = static_cast<double>(root["threshold"]);
+  m.boost_ = cv::ml::Boost::create();
+  try {
+    m.boost_->read(root["boost"]);
+  } catch (const cv::Exception& e) {
+    throw InputError(file.string() + ": boost: " + e.msg);
+  }
+  if (!m.boost_->isTrained()) throw InputError(file.string() + ": boost: no trained trees");
+  return m;
+}
+
+}  // namespace sar::detection

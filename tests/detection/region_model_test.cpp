@@ -1,0 +1,151 @@
+#include <sar/detection/region_model.hpp>
+#include <sar/detection/thermal.hpp>
+#include <sar/geo/error.hpp>
+
+#include "synthetic.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace sar::detection {
+namespace {
+
+using sar::test::GroundEllipse;
+
+const geo::Camera kSmall(geo::CameraIntrinsics::from_hfov(320, 256, geo::deg_to_rad(50)));
+
+// Loose filters, as a model expects: both kinds of object below pass them.
+ThermalConfig loose() {
+  ThermalConfig c;
+  c.max_ring_warm_fraction = 1.0;
+  c.min_axis_ratio = 0.1;
+  return c;
+}
+
+struct Labelled {
+  cv::Mat features;
+  std::vector<int> person;
+  int persons = 0, rings = 0;  // objects placed
+  int persons_kept = 0, rings_kept = 0;  // objects the filters kept
+};
+
+// Scenes of lying persons (uniform warm ellipses) and warm rings of the same outer size with a
+// cold core (a tyre, a manhole rim): size, shape and isolation cannot tell them apart, the patch can.
+Labelled scenes(int count, unsigned seed, const ThermalDetector& detector) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), alt(28.0, 45.0), heading(0.0, M_PI);
+  Labelled out;
+  std::vector<cv::Mat> rows;
+  for (int s = 0; s < count; ++s) {
+    geo::VehiclePose v;
+    const double altitude_m = alt(rng);
+    v.position_ned_m = {0, 0, -altitude_m};
+    const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
+    const double half_m = 0.55 * altitude_m * std::tan(geo::deg_to_rad(25)) * 256.0 / 320.0;
+    std::vector<GroundEllipse> scene;
+    std::vector<std::pair<Eigen::Vector2d, int>> truth;
+    for (int k = 0; k < 4; ++k) {  // a 2 x 2 grid of cells, jittered: objects never touch
+      const double n = (k / 2 ? 0.5 : -0.5) * half_m + 0.2 * half_m * u(rng);
+      const double e = (k % 2 ? 0.5 : -0.5) * half_m * 1.25 + 0.2 * half_m * u(rng);
+      const bool person = (k + s) % 2 == 0;
+      if (person) {
+        scene.push_back({n, e, 1.8, 0.55, heading(rng), 34.0});
+        ++out.persons;
+      } else {
+        scene.push_back({n, e, 1.4, 1.1, heading(rng), 34.0});
+        scene.push_back({n, e, 0.8, 0.6, scene.back().heading_rad, 15.0});  // the cold core
+        ++out.rings;
+      }
+      truth.push_back({{n, e}, person ? 1 : 0});
+    }
+    const cv::Mat grey = sar::test::to_gray8(sar::test::render_thermal_ck(view, scene), 2.0, seed * 1000 + s);
+    const ThermalResult r = detector.detect(grey, view);
+    for (int i = 0; i < static_cast<int>(r.regions.size()); ++i) {
+      const ThermalRegion& region = r.regions[i];
+      if (region.rejected != RejectReason::none && !region.model_scored) continue;
+      const auto hit = view.locate(region.centre_px);
+      for (const auto& [at, person] : truth)
+        if (hit && (hit.point_ned_m.head<2>() - at).norm() < 0.6) {
+          rows.push_back(region_features(grey, region, view, r));
+          out.person.push_back(person);
+          if (region.rejected == RejectReason::none) ++(person ? out.persons_kept : out.rings_kept);
+        }
+    }
+  }
+  cv::vconcat(rows, out.features);
+  return out;
+}
+
+TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
+  const ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  const Labelled train = scenes(24, 1, filters);
+  ASSERT_EQ(train.features.cols, region_feature_count());
+  // The filters alone keep nearly every ring: this is the model's work, not theirs.
+  EXPECT_GE(train.rings_kept, 0.8 * train.rings);
+  EXPECT_GE(train.persons_kept, 0.9 * train.persons);
+  for (int r = 0; r < train.features.rows; ++r)
+    for (int c = 0; c < train.features.cols; ++c) ASSERT_TRUE(std::isfinite(train.features.at<float>(r, c)));
+
+  RegionModel::TrainOptions options;
+  options.weak_count = 30;
+  options.keep_person_fraction = 0.95;
+  auto model = std::make_shared<const RegionModel>(RegionModel::train(train.features, train.person, options));
+
+  ThermalDetector checked(loose(), ThermalEncoding::gray8);
+  checked.set_region_model(model);
+  const Labelled test = scenes(16, 2, checked);  // other scenes, other altitudes and headings
+  EXPECT_GE(test.persons_kept, 0.85 * test.persons) << test.persons_kept << " of " << test.persons;
+  EXPECT_LE(test.rings_kept, 0.1 * test.rings) << test.rings_kept << " of " << test.rings;
+}
+
+TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
+  const ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  const Labelled train = scenes(8, 3, filters);
+  RegionModel::TrainOptions options;
+  options.weak_count = 10;
+  const RegionModel model = RegionModel::train(train.features, train.person, options);
+  // The threshold keeps the requested share of the training persons.
+  int kept = 0, persons = 0;
+  for (int r = 0; r < train.features.rows; ++r)
+    if (train.person[r]) {
+      ++persons;
+      kept += model.score(train.features.row(r)) >= model.threshold();
+    }
+  EXPECT_GE(kept, 0.97 * persons - 1);
+
+  const auto dir = std::filesystem::temp_directory_path() / ("sar-region-model-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  model.save(dir / "m.yml.gz");
+  const RegionModel back = RegionModel::load(dir / "m.yml.gz");
+  EXPECT_DOUBLE_EQ(back.threshold(), model.threshold());
+  for (int r = 0; r < train.features.rows; ++r)
+    EXPECT_NEAR(back.score(train.features.row(r)), model.score(train.features.row(r)), 1e-5);
+
+  auto message = [](const std::filesystem::path& f) {
+    try {
+      (void)RegionModel::load(f);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(dir / "missing.yml").find("missing.yml: region model not found"), std::string::npos);
+  std::ofstream(dir / "garbage.yml") << "this is not YAML: [\n";
+  EXPECT_NE(message(dir / "garbage.yml").find("garbage.yml"), std::string::npos);
+  {
+    cv::FileStorage fs((dir / "other.yml").string(), cv::FileStorage::WRITE);
+    fs << "sar_region_model" << "{" << "feature_count" << 3 << "threshold" << 0.0 << "}";
+  }
+  EXPECT_NE(message(dir / "other.yml").find("trained on 3 features"), std::string::npos) << message(dir / "other.yml");
+  std::filesystem::remove_all(dir);
+
+  EXPECT_THROW((void)RegionModel::train(train.features, std::vector<int>(train.person.size(), 1), options), InputError);
+  ThermalDetector radiometric({}, ThermalEncoding::radiometric16);
+  EXPECT_THROW(radiometric.set_region_model(std::make_shared<const RegionModel>(model)), InputError);
+}
+
+}  // namespace
+}  // namespace sar::detection
