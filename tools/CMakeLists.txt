@@ -9,6 +9,7 @@ add_library(sar_tools
   src/mission_eval.cpp
   src/plan_scenarios.cpp
   src/thermal_eval.cpp
+  src/thermal_train.cpp
 )
 add_library(sar::tools ALIAS sar_tools)
 target_include_directories(sar_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   sar::executive::add_plan_commands(app, action);
   sar::executive::add_mission_commands(app, action);
   sar::tools::add_eval_commands(app, action);
+  sar::tools::add_train_commands(app, action);
   sar::tools::add_bench_commands(app, action);
   try {
     app.parse(argc, argv);

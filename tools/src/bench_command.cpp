@@ -169,7 +169,8 @@ void add_bench_commands(CLI::App& app, Action& action) {
   CLI::App* detect = bench->add_subcommand("detect", "Detection pipeline vs full-frame Haar and HOG");
   detect->add_flag("--json", o->json, "print JSON only");
   detect->add_option("--config", o->config_file, "JSON {thermal: {...}, classifier: {...}} (docs/detection-config.md)");
-  detect->add_option("--repetitions", o->repetitions, "repetitions per benchmark (median reported)");
+  detect->add_option("--repetitions", o->repetitions, "repetitions per benchmark (median reported)")
+      ->check(CLI::Range(2, 1000));  // one repetition has no median
   detect->add_option("--min-time", o->min_time_s, "least seconds per repetition");
   detect->callback([&action, o] { action = [o] { return run(*o); }; });
   add_bench_db_command(*bench, action);

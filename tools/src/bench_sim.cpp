@@ -118,7 +118,8 @@ void add_bench_sim_command(CLI::App& bench, Action& action) {
   auto o = std::make_shared<BenchSimOptions>();
   CLI::App* cmd = bench.add_subcommand("sim", "Simulator: PAL thermal + colour pairs rendered per second");
   cmd->add_flag("--json", o->json, "print JSON only");
-  cmd->add_option("--repetitions", o->repetitions, "repetitions per benchmark (median reported)");
+  cmd->add_option("--repetitions", o->repetitions, "repetitions per benchmark (median reported)")
+      ->check(CLI::Range(2, 1000));  // one repetition has no median
   cmd->callback([&action, o] { action = [o] { return run(*o); }; });
 }
 

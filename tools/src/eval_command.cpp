@@ -12,7 +12,7 @@ namespace sar::tools {
 namespace {
 
 struct EvalThermalOptions {
-  std::string images, annotations, config_file;
+  std::string images, annotations, config_file, model_file;
   double hfov_deg = 32.0;
   bool json = false;
 };
@@ -30,6 +30,8 @@ int run(const EvalThermalOptions& o) {
     const nlohmann::json j = read_json_file(o.config_file);
     detection::apply_parameters(detection::thermal_parameters(), j, o.config_file + ":thermal", options.config);
   }
+  if (!o.model_file.empty())
+    options.model = std::make_shared<const detection::RegionModel>(detection::RegionModel::load(o.model_file));
   const ThermalEvalReport r = evaluate_thermal(o.images, o.annotations, options);
   if (o.json) {
     std::cout << r.to_json().dump(2) << "\n";
@@ -65,6 +67,7 @@ void add_eval_commands(CLI::App& app, Action& action) {
   thermal->add_option("--annotations", o->annotations, "folder of Pascal VOC annotations")->required();
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys (docs/detection-config.md)");
+  thermal->add_option("--model", o->model_file, "region model from `sar train thermal` (with the --config it was trained on)");
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });
   add_eval_mission_command(*eval, action);

@@ -5,7 +5,6 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
-#include <cstdlib>
 #include <iostream>
 #include <fstream>
 #include <regex>
@@ -73,8 +72,8 @@ nlohmann::json ThermalEvalReport::to_json() const {
   return j;
 }
 
-ThermalEvalReport evaluate_thermal(const std::filesystem::path& images, const std::filesystem::path& annotations,
-                                   const ThermalEvalOptions& options) {
+LabelledRegions collect_regions(const std::filesystem::path& images, const std::filesystem::path& annotations,
+                                const ThermalEvalOptions& options) {
   if (!std::filesystem::is_directory(images)) throw InputError(images.string() + ": not a folder of images");
   if (!std::filesystem::is_directory(annotations))
     throw InputError(annotations.string() + ": not a folder of annotations");
@@ -83,9 +82,10 @@ ThermalEvalReport evaluate_thermal(const std::filesystem::path& images, const st
     if (e.path().extension() == ".jpg" || e.path().extension() == ".png") files.push_back(e.path());
   std::sort(files.begin(), files.end());
 
-  const detection::ThermalDetector detector(options.config, detection::ThermalEncoding::gray8);
-  ThermalEvalReport report;
-  double total_ms = 0;
+  detection::ThermalDetector detector(options.config, detection::ThermalEncoding::gray8);
+  detector.set_region_model(options.model);
+  LabelledRegions set;
+  std::vector<cv::Mat> rows;
   for (const auto& file : files) {
     const auto xml = annotations / (file.stem().string() + ".xml");
     if (!std::filesystem::exists(xml)) continue;
@@ -101,64 +101,88 @@ ThermalEvalReport evaluate_thermal(const std::filesystem::path& images, const st
 
     const auto t0 = std::chrono::steady_clock::now();
     const detection::ThermalResult found = detector.detect(image, view);
-    total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    set.detect_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
     const std::vector<VocBox> boxes = read_voc(xml);
     auto inside = [&](const VocBox& b, const Eigen::Vector2d& p) {
       return p.x() >= b.xmin - options.margin_px && p.x() <= b.xmax + options.margin_px &&
              p.y() >= b.ymin - options.margin_px && p.y() <= b.ymax + options.margin_px;
     };
-    EvalCounts counts;
-    counts.images = 1;
-    for (const auto& b : boxes) {
-      if (b.name != "Person") continue;
-      ++counts.persons;
-      bool hit = false;
-      std::string why = "no_region";
-      for (std::size_t i = 0; i < found.regions.size(); ++i)
-        if (inside(b, found.regions[i].centre_px)) {
-          if (static_cast<int>(i) < found.kept) hit = true;
-          else why = detection::to_string(found.regions[i].rejected);
-          if (std::getenv("SAR_EVAL_DEBUG")) {
-            const auto& r = found.regions[i];
-            std::cerr << file.stem().string() << " box " << (b.xmax - b.xmin) << "x" << (b.ymax - b.ymin) << " region "
-                      << r.major_px << "x" << r.minor_px << " px " << r.major_m << "x" << r.minor_m << " m area "
-                      << r.area_m2 << " gsd " << r.gsd_m_per_px << " " << detection::to_string(r.rejected) << "\n";
-          }
-        }
-      counts.found += hit;
-      if (!hit) ++report.missed_because[why];
-    }
-    counts.candidates = found.kept;
-    for (int i = 0; i < found.kept; ++i) {
-      bool on_person = false, dont_care = false;
-      std::string other = "background";
+    LabelledRegions::Image record{file.stem().string(), name, 0};
+    std::vector<const VocBox*> persons;
+    for (const auto& b : boxes)
+      if (b.name == "Person") persons.push_back(&b);
+    record.persons = static_cast<int>(persons.size());
+    const int index = static_cast<int>(set.images.size());
+    set.images.push_back(record);
+    for (const detection::ThermalRegion& r : found.regions) {
+      LabelledRegions::Region out{index, r, {}, false, "background"};
+      for (std::size_t k = 0; k < persons.size(); ++k)
+        if (inside(*persons[k], r.centre_px)) out.persons.push_back(static_cast<int>(k));
       for (const auto& b : boxes) {
-        if (!inside(b, found.regions[i].centre_px)) continue;
-        on_person |= b.name == "Person";
-        dont_care |= b.name == "DontCare";
-        if (b.name != "Person") other = b.name;
+        if (b.name == "Person" || !inside(b, r.centre_px)) continue;
+        out.dont_care |= b.name == "DontCare";
+        out.other = b.name;
       }
-      if (!on_person) ++report.false_on[other];
-      if (!on_person && !dont_care) ++counts.false_candidates;  // DontCare is by definition neither
-      if (std::getenv("SAR_EVAL_DEBUG")) {
-        const auto& r = found.regions[i];
-        std::cerr << "KEPT " << (on_person ? 1 : 0) << " " << name.night << " " << r.major_m << " " << r.minor_m << " "
-                  << r.area_m2 << " " << r.peak_contrast << " " << found.threshold << " " << r.area_px << " "
-                  << r.major_px << " " << r.minor_px << " " << r.ring_warm_fraction << "\n";
-      }
-    }
-    for (EvalCounts* group : {&report.all, name.night ? &report.night : &report.day,
-                              &report.by_angle_deg[static_cast<int>(name.camera_angle_deg)]}) {
-      group->images += counts.images;
-      group->persons += counts.persons;
-      group->found += counts.found;
-      group->candidates += counts.candidates;
-      group->false_candidates += counts.false_candidates;
+      // Features of what passed the filters (a model's verdict or not): what a model sees.
+      const bool filtered_in = r.rejected == detection::RejectReason::none || r.model_scored;
+      set.feature_row.push_back(options.features && filtered_in ? static_cast<int>(rows.size()) : -1);
+      if (options.features && filtered_in) rows.push_back(detection::region_features(image, r, view, found));
+      set.regions.push_back(std::move(out));
     }
   }
-  report.ms_per_image = report.all.images ? total_ms / report.all.images : 0.0;
+  if (!rows.empty()) cv::vconcat(rows, set.features);
+  return set;
+}
+
+ThermalEvalReport report_regions(const LabelledRegions& set,
+                                 const std::function<detection::RejectReason(std::size_t)>& verdict) {
+  ThermalEvalReport report;
+  std::vector<EvalCounts> per_image(set.images.size());
+  std::vector<std::vector<std::string>> why(set.images.size());
+  std::vector<std::vector<bool>> found(set.images.size());
+  for (std::size_t i = 0; i < set.images.size(); ++i) {
+    per_image[i].images = 1;
+    per_image[i].persons = set.images[i].persons;
+    why[i].assign(static_cast<std::size_t>(set.images[i].persons), "no_region");
+    found[i].assign(static_cast<std::size_t>(set.images[i].persons), false);
+  }
+  for (std::size_t k = 0; k < set.regions.size(); ++k) {
+    const auto& g = set.regions[k];
+    const auto image = static_cast<std::size_t>(g.image);
+    const detection::RejectReason v = verdict(k);
+    for (const int p : g.persons) {
+      if (v == detection::RejectReason::none) found[image][static_cast<std::size_t>(p)] = true;
+      else why[image][static_cast<std::size_t>(p)] = detection::to_string(v);
+    }
+    if (v != detection::RejectReason::none) continue;
+    ++per_image[image].candidates;
+    if (g.persons.empty()) ++report.false_on[g.dont_care ? "DontCare" : g.other];
+    if (g.persons.empty() && !g.dont_care) ++per_image[image].false_candidates;  // DontCare is neither
+  }
+  for (std::size_t i = 0; i < set.images.size(); ++i) {
+    for (std::size_t p = 0; p < found[i].size(); ++p) {
+      per_image[i].found += found[i][p];
+      if (!found[i][p]) ++report.missed_because[why[i][p]];
+    }
+    const HitUavName& name = set.images[i].name;
+    for (EvalCounts* group : {&report.all, name.night ? &report.night : &report.day,
+                              &report.by_angle_deg[static_cast<int>(name.camera_angle_deg)]}) {
+      group->images += per_image[i].images;
+      group->persons += per_image[i].persons;
+      group->found += per_image[i].found;
+      group->candidates += per_image[i].candidates;
+      group->false_candidates += per_image[i].false_candidates;
+    }
+  }
+  report.ms_per_image = report.all.images ? set.detect_ms / report.all.images : 0.0;
   return report;
+}
+
+ThermalEvalReport evaluate_thermal(const std::filesystem::path& images, const std::filesystem::path& annotations,
+                                   const ThermalEvalOptions& options) {
+  const LabelledRegions set = collect_regions(images, annotations, options);
+  return report_regions(set, [&](std::size_t k) { return set.regions[k].region.rejected; });
 }
 
 }  // namespace sar::tools

@@ -17,5 +17,6 @@ using Action = std::function<int()>;
 
 void add_eval_commands(CLI::App& app, Action& action);
 void add_bench_commands(CLI::App& app, Action& action);
+void add_train_commands(CLI::App& app, Action& action);
 
 }  // namespace sar::tools

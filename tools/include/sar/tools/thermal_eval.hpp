@@ -2,11 +2,14 @@
 // (HIT-UAV: altitude and camera angle in the file names, the field of view as a parameter).
 #pragma once
 
+#include <sar/detection/region_model.hpp>
 #include <sar/detection/thermal.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <map>
 #include <string>
 #include <vector>
@@ -42,8 +45,8 @@ struct ThermalEvalReport {
   EvalCounts all, day, night;
   std::map<int, EvalCounts> by_angle_deg;
   double ms_per_image = 0;
-  std::map<std::string, int> missed_because;
-  std::map<std::string, int> false_on;  ///< candidates on no Person box, by the class of box they fell in  ///< missed persons by the reject reason of a region on them
+  std::map<std::string, int> missed_because;  ///< missed persons by the reject reason of a region on them
+  std::map<std::string, int> false_on;  ///< candidates on no Person box, by the class of box they fell in
   [[nodiscard]] nlohmann::json to_json() const;
 };
 
@@ -51,9 +54,43 @@ struct ThermalEvalOptions {
   double hfov_deg = 32.0;  ///< thermal camera horizontal field of view
   double margin_px = 2.0;  ///< a candidate centre within this of a Person box finds it
   detection::ThermalConfig config;
+  std::shared_ptr<const detection::RegionModel> model;  ///< optional learned person check
+  bool features = false;  ///< compute region_features for the regions that pass the filters
+};
+
+/// Every region the thermal stage found on a labelled image set, with what it fell on: the input
+/// of both the evaluation and the training of a region model.
+struct LabelledRegions {
+  struct Image {
+    std::string stem;
+    HitUavName name;
+    int persons = 0;
+  };
+  struct Region {
+    int image = 0;
+    detection::ThermalRegion region;
+    std::vector<int> persons;  ///< indices (within its image) of the Person boxes it lies in
+    bool dont_care = false;    ///< lies in a DontCare box (neither right nor wrong)
+    std::string other = "background";  ///< class of a non-Person box it lies in
+  };
+  std::vector<Image> images;
+  std::vector<Region> regions;
+  cv::Mat features;  ///< with options.features: one row per region that passed the filters, else empty
+  std::vector<int> feature_row;  ///< per region: its row in features, or -1
+  double detect_ms = 0;  ///< thermal stage time over all images
 };
 
 /// Runs the thermal stage over every image with an annotation.
+[[nodiscard]] LabelledRegions collect_regions(const std::filesystem::path& images,
+                                              const std::filesystem::path& annotations,
+                                              const ThermalEvalOptions& options);
+
+/// Recall and false candidates when the regions for which `verdict` returns RejectReason::none are
+/// the candidates; the others' verdicts explain the misses.
+[[nodiscard]] ThermalEvalReport report_regions(
+    const LabelledRegions& set, const std::function<detection::RejectReason(std::size_t)>& verdict);
+
+/// collect_regions + report_regions with the detector's own verdicts.
 [[nodiscard]] ThermalEvalReport evaluate_thermal(const std::filesystem::path& images,
                                                  const std::filesystem::path& annotations,
                                                  const ThermalEvalOptions& options);

@@ -1,0 +1,166 @@
+// `sar train thermal`: fits the region model (detection/region_model.hpp) on labelled drone thermal
+// images and reports what it does on images it was not trained on (folds of whole flights).
+#include <sar/geo/error.hpp>
+#include <sar/tools/commands.hpp>
+#include <sar/tools/thermal_eval.hpp>
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+
+namespace sar::tools {
+namespace {
+
+struct TrainThermalOptions {
+  std::string images, annotations, config_file, out;
+  double hfov_deg = 32.0;
+  int folds = 5;
+  detection::RegionModel::TrainOptions train;
+  bool json = false;
+};
+
+// Frames of one day-or-night x altitude x angle combination come from one flight and look alike:
+// a fold holds whole combinations, so no test frame has a near-twin among the training frames.
+std::string flight_of(const HitUavName& n) {
+  return std::to_string(n.night) + "_" + std::to_string(static_cast<int>(n.altitude_m)) + "_" +
+         std::to_string(static_cast<int>(n.camera_angle_deg));
+}
+
+struct Rows {
+  cv::Mat features;
+  std::vector<int> person;
+};
+
+// The training rows among `regions` (DontCare ones are neither: left out).
+Rows training_rows(const LabelledRegions& set, const std::function<bool(const LabelledRegions::Region&)>& use) {
+  Rows rows;
+  std::vector<int> index;
+  for (std::size_t k = 0; k < set.regions.size(); ++k) {
+    const auto& g = set.regions[k];
+    if (set.feature_row[k] < 0 || !use(g) || (g.persons.empty() && g.dont_care)) continue;
+    index.push_back(set.feature_row[k]);
+    rows.person.push_back(g.persons.empty() ? 0 : 1);
+  }
+  rows.features.create(static_cast<int>(index.size()), set.features.cols, CV_32F);
+  for (std::size_t i = 0; i < index.size(); ++i) set.features.row(index[i]).copyTo(rows.features.row(static_cast<int>(i)));
+  return rows;
+}
+
+int run(const TrainThermalOptions& o) {
+  if (o.folds == 1) throw InputError("--folds: 0 (no held-out figures) or at least 2");
+  ThermalEvalOptions options;
+  options.hfov_deg = o.hfov_deg;
+  options.features = true;
+  if (!o.config_file.empty())
+    detection::apply_parameters(detection::thermal_parameters(), read_json_file(o.config_file),
+                                o.config_file + ":thermal", options.config);
+  const LabelledRegions set = collect_regions(o.images, o.annotations, options);
+  if (set.features.empty()) throw InputError(o.images + ": no region passed the filters; nothing to train on");
+
+  std::map<std::string, int> fold_of;
+  for (const auto& image : set.images) fold_of.emplace(flight_of(image.name), 0);
+  int next = 0;
+  for (auto& [flight, fold] : fold_of) fold = o.folds ? next++ % o.folds : 0;
+  auto fold = [&](const LabelledRegions::Region& g) { return fold_of.at(flight_of(set.images[g.image].name)); };
+
+  // Per fold: the model, its held-out scores, and the thresholds that keep each share of its
+  // training persons (the chosen share, and a sweep to show the trade-off).
+  const std::vector<double> sweep = {0.9, 0.95, 0.97, 0.98, 0.99, 0.995};
+  std::vector<double> score(set.regions.size(), 0.0);
+  std::vector<std::vector<double>> thresholds(static_cast<std::size_t>(o.folds));
+  std::vector<double> chosen(static_cast<std::size_t>(o.folds));
+  for (int f = 0; f < o.folds; ++f) {  // no folds: only the filters' figures and the model
+    const Rows rows = training_rows(set, [&](const auto& g) { return fold(g) != f; });
+    const detection::RegionModel model = detection::RegionModel::train(rows.features, rows.person, o.train);
+    chosen[static_cast<std::size_t>(f)] = model.threshold();
+    std::vector<double> persons;
+    for (int i = 0; i < rows.features.rows; ++i)
+      if (rows.person[static_cast<std::size_t>(i)]) persons.push_back(model.score(rows.features.row(i)));
+    std::sort(persons.begin(), persons.end());
+    for (const double keep : sweep)
+      thresholds[static_cast<std::size_t>(f)].push_back(
+          persons[std::min(persons.size() - 1, static_cast<std::size_t>((1.0 - keep) * static_cast<double>(persons.size())))]);
+    for (std::size_t k = 0; k < set.regions.size(); ++k)
+      if (set.feature_row[k] >= 0 && fold(set.regions[k]) == f)
+        score[k] = model.score(set.features.row(set.feature_row[k]));
+  }
+  auto held_out_at = [&](const std::function<double(int)>& threshold_of_fold) {
+    return report_regions(set, [&](std::size_t k) {
+      if (set.feature_row[k] < 0) return set.regions[k].region.rejected;
+      return score[k] >= threshold_of_fold(fold(set.regions[k])) ? detection::RejectReason::none
+                                                                 : detection::RejectReason::not_person_like;
+    });
+  };
+  const ThermalEvalReport filters = report_regions(set, [&](std::size_t k) { return set.regions[k].region.rejected; });
+  const ThermalEvalReport held_out =
+      o.folds ? held_out_at([&](int f) { return chosen[static_cast<std::size_t>(f)]; }) : ThermalEvalReport{};
+  nlohmann::json trade_off = nlohmann::json::array();
+  for (std::size_t i = 0; i < sweep.size() && o.folds > 0; ++i) {
+    const ThermalEvalReport r = held_out_at([&](int f) { return thresholds[static_cast<std::size_t>(f)][i]; });
+    trade_off.push_back({{"keep_person_fraction", sweep[i]},
+                         {"recall", r.all.recall()},
+                         {"recall_day", r.day.recall()},
+                         {"recall_night", r.night.recall()},
+                         {"false_per_image", r.all.false_per_image()}});
+  }
+
+  const Rows all = training_rows(set, [](const auto&) { return true; });
+  const detection::RegionModel model = detection::RegionModel::train(all.features, all.person, o.train);
+  model.save(o.out);
+
+  nlohmann::json j;
+  j["model"] = o.out;
+  j["threshold"] = model.threshold();
+  j["training_regions"] = all.features.rows;
+  j["training_persons"] = std::count(all.person.begin(), all.person.end(), 1);
+  j["folds"] = o.folds;
+  j["flights"] = fold_of.size();
+  j["filters_only"] = filters.to_json();
+  if (o.folds > 0) j["held_out"] = held_out.to_json();
+  j["held_out_trade_off"] = trade_off;
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << std::fixed << std::setprecision(3) << "filters only:        recall " << filters.all.recall() << " (day "
+            << filters.day.recall() << ", night " << filters.night.recall() << "), " << std::setprecision(1)
+            << filters.all.false_per_image() << " false/img\n";
+  if (o.folds > 0)
+    std::cout << std::setprecision(3) << "with model, held out: recall " << held_out.all.recall() << " (day "
+              << held_out.day.recall() << ", night " << held_out.night.recall() << "), " << std::setprecision(1)
+              << held_out.all.false_per_image() << " false/img (" << o.folds << " folds of whole flights)\n"
+              << "held out, threshold keeping a share of the training persons:\n";
+  for (const auto& t : trade_off)
+    std::cout << "  keep " << std::setprecision(3) << t["keep_person_fraction"].get<double>() << ": recall "
+              << t["recall"].get<double>() << " (day " << t["recall_day"].get<double>() << ", night "
+              << t["recall_night"].get<double>() << "), " << std::setprecision(1) << t["false_per_image"].get<double>()
+              << " false/img\n";
+  std::cout << "model written to " << o.out << " (trained on all " << all.features.rows << " regions)\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_train_commands(CLI::App& app, Action& action) {
+  CLI::App* train = app.add_subcommand("train", "Fit a learned stage on labelled data");
+  train->require_subcommand(1);
+  auto o = std::make_shared<TrainThermalOptions>();
+  CLI::App* thermal = train->add_subcommand("thermal", "The thermal region model on labelled drone thermal images (HIT-UAV)");
+  thermal->add_option("--images", o->images, "folder of 8-bit thermal images")->required();
+  thermal->add_option("--annotations", o->annotations, "folder of Pascal VOC annotations")->required();
+  thermal->add_option("--out", o->out, "model file to write (.yml or .yml.gz)")->required();
+  thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
+  thermal->add_option("--config", o->config_file, "JSON object of thermal keys: the candidate filters the model follows");
+  thermal->add_option("--folds", o->folds, "cross-validation folds (whole flights per fold; 0 = none)")
+      ->check(CLI::Range(0, 50));
+  thermal->add_option("--trees", o->train.weak_count, "boosted trees")->check(CLI::Range(1, 5000));
+  thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
+  thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
+      ->check(CLI::Range(0.5, 1.0));
+  thermal->add_flag("--json", o->json, "print JSON");
+  thermal->callback([&action, o] { action = [o] { return run(*o); }; });
+}
+
+}  // namespace sar::tools
