@@ -1,6 +1,7 @@
 // Mission files: every key checked, every error with the file and its key path.
 #include "mission.hpp"
 
+#include <sar/detection/region_model.hpp>
 #include <sar/geo/camera.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
@@ -153,6 +154,16 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   if (m.has("detection")) {
     out.detection = m.json()["detection"];
     if (!out.detection.is_object()) throw InputError(m.at("detection") + ": expected an object");
+    // The plugin reads the model; checked here so a bad one stops the mission before anything moves.
+    if (const Node d = m.object("detection"); d.has("thermal_model")) {
+      const fs::path model = existing_file(d, "thermal_model", base_dir);
+      try {
+        (void)detection::RegionModel::load(model);
+      } catch (const InputError& e) {
+        throw InputError(d.at("thermal_model") + ": " + e.what());
+      }
+      out.detection["thermal_model"] = model.string();
+    }
   }
   if (m.has("saliency")) {
     out.saliency = m.json()["saliency"];

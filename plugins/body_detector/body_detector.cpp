@@ -2,6 +2,7 @@
 // vehicle's onboard database (db/). One instance per vehicle; config keys in docs/plugins.md.
 #include <sar/db/database.hpp>
 #include <sar/detection/detector.hpp>
+#include <sar/detection/region_model.hpp>
 #include <sar/detection/saliency.hpp>
 #include <sar/detection/view.hpp>
 #include <sar/geo/json_node.hpp>
@@ -98,7 +99,7 @@ class BodyDetector {
   void configure(const geo::Node& n) {
     n.only({"vehicle_id", "mission", "database", "origin", "ground_down_m", "thermal_camera", "colour_camera",
             "colour_offset_m", "excluded_regions", "thermal", "classifier", "encoding", "body_length_m", "saliency",
-            "cascade_dir", "footprint_margin_m"});
+            "cascade_dir", "footprint_margin_m", "thermal_model"});
     footprint_margin_m_ = n.number("footprint_margin_m", 0.0, 50.0, 0.0);
     const geo::Node o = n.object("origin");
     o.only({"lat", "lon", "alt_m"});
@@ -129,6 +130,14 @@ class BodyDetector {
     const std::string cascades = n.string("cascade_dir", detection::BodyClassifier::default_cascade_dir().string());
     const geo::LocalFrame frame(origin);
     detector_ = std::make_unique<detection::Detector>(rig, frame, ground_, dc, cascades);
+    if (n.has("thermal_model")) {
+      try {
+        detector_->set_region_model(
+            std::make_shared<const detection::RegionModel>(detection::RegionModel::load(n.string("thermal_model"))));
+      } catch (const InputError& e) {
+        throw InputError(n.at("thermal_model") + ": " + e.what());
+      }
+    }
     db_ = std::make_unique<db::Database>(db::Database::open(n.string("database"), origin));
     for (const auto& file : n.array("excluded_regions")) {
       if (!file.is_string()) throw InputError(n.at("excluded_regions") + ": expected file names");

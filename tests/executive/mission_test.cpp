@@ -1,6 +1,7 @@
 // `sar mission run` end to end on a small simulated search: outputs and figures, determinism,
 // sensor faults, detector faults, broken plugins and malformed missions.
 #include <sar/db/database.hpp>
+#include <sar/detection/region_model.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/sim/pedestrians.hpp>
 
@@ -122,6 +123,29 @@ TEST(MissionRun, SmallSearchFindsTheBodiesAndWritesEveryOutput) {
   const CommandResult e = sar_run("eval mission " + (m.dir / "out").string() + " --json");
   ASSERT_EQ(e.exit_code, 0) << e.output;
   EXPECT_EQ(json::parse(e.output)["true_positives"], 2);
+}
+
+// The learned thermal check (data/models, trained on real HIT-UAV footage) in a mission: loaded by
+// the detector plugin from the mission's detection.thermal_model, behind the filters it was trained with.
+TEST(MissionRun, TheThermalModelOfTheMissionIsUsedByTheDetector) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-thermal-model");
+  const fs::path models = fs::path(SAR_SOURCE_DIR) / "data" / "models";
+  m.doc["detection"]["thermal_model"] = (models / "hit-uav-person.yml.gz").string();
+  m.doc["detection"]["thermal"] = json::parse(text_of(models / "hit-uav-thermal.json"));
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Measured: both bodies, no false positive (a model of real footage keeps rendered bodies).
+  EXPECT_EQ(m.report()["true_positives"], 2) << m.report().dump(1);
+  EXPECT_LE(m.report()["false_positives"].get<int>(), 1);
+  // The same model with a threshold nothing reaches: no candidate survives, so no body is found.
+  sar::detection::RegionModel strict = sar::detection::RegionModel::load(models / "hit-uav-person.yml.gz");
+  strict.set_threshold(1e9);
+  strict.save(m.dir / "strict.yml.gz");
+  m.doc["detection"]["thermal_model"] = "strict.yml.gz";  // relative to the mission file
+  ASSERT_EQ(m.run("strict").exit_code, 0);
+  EXPECT_EQ(m.report("strict")["true_positives"], 0);
+  EXPECT_EQ(m.report("strict")["false_positives"], 0);
 }
 
 TEST(MissionRun, OnTerrainTheFlatGroundDetectorStillFindsTheBodies) {
@@ -261,6 +285,8 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["platform"]["config"]["faults"] = {{{"kind", "meteor"}}}; }, "faults[0].kind"},
       {[](json& d) { d["detection"]["thermal"]["contrast"] = 3; }, "thermal.contrast: unknown key"},
       {[](json& d) { d["saliency"]["p_body_threshold"] = 2.0; }, "saliency.p_body_threshold"},
+      {[](json& d) { d["detection"]["thermal_model"] = "no-model.yml.gz"; }, "detection.thermal_model"},
+      {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "detection.thermal_model: "},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

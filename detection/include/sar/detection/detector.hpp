@@ -82,6 +82,8 @@ class Detector {
   [[nodiscard]] FrameResult process(const FramePair& pair);
 
   [[nodiscard]] const CameraRig& rig() const { return rig_; }
+  /// A learned person check for the thermal stage (ThermalDetector::set_region_model).
+  void set_region_model(std::shared_ptr<const RegionModel> model) { thermal_.set_region_model(std::move(model)); }
 
  private:
   CameraRig rig_;
