@@ -496,6 +496,77 @@ int run(const RunOptions& o) {
   return 0;
 }
 
+struct SeedsOptions {
+  std::string mission, out;
+  long first = 1, count = 10;
+  bool json = false;
+};
+
+// The same mission over several seeds of its platform (new noise, new GPS bias per flight, new
+// gusts): one output directory per seed and the table the rescue team would ask for first,
+// "does it find everyone every time?".
+int run_seeds(const SeedsOptions& o) {
+  const fs::path out = fs::absolute(o.out);
+  if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
+    throw InputError(out.string() + ": exists and is not an empty directory (outputs of an earlier run?)");
+  nlohmann::json rows = nlohmann::json::array();
+  if (!o.json)
+    std::printf("%5s %7s %4s %7s %14s %7s %7s %7s %7s %7s\n", "seed", "found", "FP", "missed", "confirmed >5 m", "mean m",
+                "p95 m", "bias m", "spread", "wall s");
+  int every = 0, found = 0, truth = 0, fps = 0;
+  for (long k = o.first; k < o.first + o.count; ++k) {
+    RunOptions r;
+    r.mission = o.mission;
+    r.out = (out / ("seed-" + std::to_string(k))).string();
+    r.quiet = true;
+    r.seed = k;
+    if (run(r) != 0) throw RuntimeFault("seed " + std::to_string(k) + ": mission failed");
+    std::ifstream in(fs::path(r.out) / "report.json");
+    const nlohmann::json rep = nlohmann::json::parse(in);
+    if (!rep.contains("true_positives"))
+      throw InputError(o.mission + ": the platform knows no truth, so there is nothing to tabulate");
+    const auto& g = rep["geolocation"];
+    auto num = [](const nlohmann::json& v) { return v.is_null() ? NAN : v.get<double>(); };
+    nlohmann::json row = {{"seed", k},
+                          {"bodies_truth", rep["bodies_truth"]},
+                          {"true_positives", rep["true_positives"]},
+                          {"false_positives", rep["false_positives"]},
+                          {"missed", rep["missed"]},
+                          {"missed_confirmed_nearby", rep.value("missed_confirmed_nearby", 0)},
+                          {"mean_m", g["mean_m"]},
+                          {"p95_m", g["p95_m"]},
+                          {"bias_m", g.value("bias_m", nlohmann::json())},
+                          {"spread_m", g["spread_m"]},
+                          {"wall_s", rep["wall_s"]},
+                          {"out", r.out}};
+    rows.push_back(row);
+    const int tp = rep["true_positives"].get<int>(), n = rep["bodies_truth"].get<int>();
+    every += tp == n;
+    found += tp;
+    truth += n;
+    fps += rep["false_positives"].get<int>();
+    if (!o.json)
+      std::printf("%5ld %4d/%-2d %4d %7d %14d %7.2f %7.2f %7.2f %7.2f %7.1f\n", k, tp, n,
+                  rep["false_positives"].get<int>(), rep["missed"].get<int>(), row["missed_confirmed_nearby"].get<int>(),
+                  num(g["mean_m"]), num(g["p95_m"]), num(row["bias_m"]), num(g["spread_m"]), rep["wall_s"].get<double>());
+    std::fflush(stdout);
+  }
+  const nlohmann::json summary = {{"runs", o.count},
+                                  {"runs_every_body_found", every},
+                                  {"bodies_found", found},
+                                  {"bodies_truth", truth},
+                                  {"false_positives_per_run", static_cast<double>(fps) / static_cast<double>(o.count)},
+                                  {"seeds", rows}};
+  write_json(out / "seeds.json", summary);
+  if (o.json) {
+    std::cout << summary.dump(2) << "\n";
+  } else {
+    std::printf("every body found in %d of %ld runs; %d of %d bodies; %.2f false positives per run\n", every, o.count, found,
+                truth, summary["false_positives_per_run"].get<double>());
+  }
+  return 0;
+}
+
 }  // namespace
 
 void add_mission_commands(CLI::App& app, Action& action) {
@@ -512,6 +583,14 @@ void add_mission_commands(CLI::App& app, Action& action) {
       ->check(CLI::Range(0L, 4294967295L));
   run_cmd->add_flag("--beside-paper", o->beside_paper, "print the figures beside the paper's flight test");
   run_cmd->callback([&action, o] { action = [o] { return run(*o); }; });
+  auto so = std::make_shared<SeedsOptions>();
+  CLI::App* seeds_cmd = mission->add_subcommand("seeds", "Run a mission over several platform seeds and tabulate the results");
+  seeds_cmd->add_option("MISSION", so->mission, "mission file (JSON)")->required();
+  seeds_cmd->add_option("--out", so->out, "output directory (new or empty): seed-K/ per run and seeds.json")->required();
+  seeds_cmd->add_option("--first", so->first, "first seed")->check(CLI::Range(0L, 4294967295L));
+  seeds_cmd->add_option("--count", so->count, "number of seeds")->check(CLI::Range(1L, 1000L));
+  seeds_cmd->add_flag("--json", so->json, "print seeds.json at the end");
+  seeds_cmd->callback([&action, so] { action = [so] { return run_seeds(*so); }; });
 }
 
 }  // namespace sar::executive

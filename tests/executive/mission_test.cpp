@@ -4,6 +4,7 @@
 #include <sar/detection/region_model.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/sim/pedestrians.hpp>
+#include <sar/tools/mission_eval.hpp>
 
 #include "run_sar.hpp"
 #include "test_data.hpp"
@@ -123,6 +124,66 @@ TEST(MissionRun, SmallSearchFindsTheBodiesAndWritesEveryOutput) {
   const CommandResult e = sar_run("eval mission " + (m.dir / "out").string() + " --json");
   ASSERT_EQ(e.exit_code, 0) << e.output;
   EXPECT_EQ(json::parse(e.output)["true_positives"], 2);
+}
+
+// Several seeds of one mission: a run per seed, each seed's own noise, and the table of them.
+TEST(MissionSeeds, RunsEverySeedAndTabulatesTheirFigures) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-seeds");
+  write(m.mission, m.doc);
+  const fs::path out = m.dir / "seeds";
+  const CommandResult r = sar_run("mission seeds " + m.mission.string() + " --out " + out.string() + " --first 4 --count 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("every body found in"), std::string::npos) << r.output;
+  const json table = json::parse(text_of(out / "seeds.json"));
+  ASSERT_EQ(table["seeds"].size(), 2u);
+  int found = 0;
+  for (int i = 0; i < 2; ++i) {
+    const json& row = table["seeds"][i];
+    EXPECT_EQ(row["seed"], 4 + i);
+    const json rep = json::parse(text_of(out / ("seed-" + std::to_string(4 + i)) / "report.json"));
+    EXPECT_EQ(row["true_positives"], rep["true_positives"]);
+    EXPECT_EQ(row["false_positives"], rep["false_positives"]);
+    EXPECT_EQ(row["mean_m"], rep["geolocation"]["mean_m"]);
+    found += rep["true_positives"].get<int>();
+  }
+  EXPECT_EQ(table["bodies_found"], found);
+  EXPECT_EQ(table["bodies_truth"], 4);
+  // Another seed is other noise: the two runs place their bodies differently.
+  EXPECT_NE(table["seeds"][0]["mean_m"], table["seeds"][1]["mean_m"]);
+  // An output directory in use is refused before anything runs.
+  EXPECT_EQ(sar_run("mission seeds " + m.mission.string() + " --out " + out.string()).exit_code, 2);
+}
+
+// A body missed by the match radius says how far the nearest confirmed location was, and a false
+// positive which body it was nearest: a position error is told apart from a detection failure.
+TEST(MissionEval, UnmatchedPointsNameTheirNearestCounterpart) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-eval-nearest");
+  ASSERT_EQ(m.run().exit_code, 0);
+  const json wide = sar::tools::evaluate_mission(m.dir / "out", 5.0);
+  ASSERT_EQ(wide["true_positives"], 2) << wide.dump(1);
+  double smallest_m = 1e9;
+  for (const auto& b : wide["bodies"]) smallest_m = std::min(smallest_m, b["error_m"].get<double>());
+  // A radius below every error: nothing matches, each body's nearest location is its own estimate.
+  const double radius_m = 0.5 * smallest_m;
+  const json narrow = sar::tools::evaluate_mission(m.dir / "out", radius_m);
+  EXPECT_EQ(narrow["true_positives"], 0);
+  EXPECT_EQ(narrow["missed"], 2);
+  int within_two_radii = 0;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const json& b = narrow["bodies"][i];
+    EXPECT_FALSE(b["found"].get<bool>());
+    EXPECT_NEAR(b["nearest_location_m"].get<double>(), wide["bodies"][i]["error_m"].get<double>(), 1e-9);
+    within_two_radii += b["nearest_location_m"].get<double>() <= 2 * radius_m;
+  }
+  EXPECT_EQ(narrow["missed_confirmed_nearby"], within_two_radii);
+  EXPECT_GE(within_two_radii, 1);  // the closest one is at exactly two radii
+  ASSERT_GE(narrow["false_positive_locations"].size(), 2u);
+  for (const auto& f : narrow["false_positive_locations"]) {
+    EXPECT_TRUE(f["nearest_body"].is_string());
+    EXPECT_GT(f["nearest_body_m"].get<double>(), radius_m);
+  }
 }
 
 // The learned thermal check (data/models, trained on real HIT-UAV footage) in a mission: loaded by

@@ -49,6 +49,7 @@ struct Measured {
   double classified_fraction = 0;
   double found_fraction = 0;
   int candidates = 0;
+  double thermal_ms = 0, classification_ms = 0;  // the detector's own per-stage timings, mean of a few calls
 };
 
 int run(const BenchDetectOptions& o) {
@@ -102,6 +103,12 @@ int run(const BenchDetectOptions& o) {
     m.found_fraction = n ? found / n : 1.0;
     m.candidates = static_cast<int>(r.candidates.size());
     m.classified_fraction = n ? classified / n : 1.0;
+    constexpr int kTimedCalls = 50;  // where the time goes; the medians below are the figures
+    for (int i = 0; i < kTimedCalls; ++i) {
+      const detection::FrameResult t = c.detector->process(c.scene.pair);
+      m.thermal_ms += t.timings.thermal_ms / kTimedCalls;
+      m.classification_ms += t.timings.classification_ms / kTimedCalls;
+    }
     configure(benchmark::RegisterBenchmark(c.name.c_str(), [&c](benchmark::State& state) {
       for (auto _ : state) benchmark::DoNotOptimize(c.detector->process(c.scene.pair));
     }));
@@ -137,6 +144,8 @@ int run(const BenchDetectOptions& o) {
     j["pal"]["found_fraction_by_bodies"][std::to_string(bodies)] = measured[name].found_fraction;
     j["pal"]["classified_fraction_by_bodies"][std::to_string(bodies)] = measured[name].classified_fraction;
     j["pal"]["candidates_by_bodies"][std::to_string(bodies)] = measured[name].candidates;
+    j["pal"]["thermal_ms_by_bodies"][std::to_string(bodies)] = measured[name].thermal_ms;
+    j["pal"]["classification_ms_by_bodies"][std::to_string(bodies)] = measured[name].classification_ms;
   }
   j["pal"]["pipeline_hz"] = hz("pal_pipeline_3");
   j["pal"]["fullframe_haar_hz"] = hz("pal_fullframe_haar");
@@ -147,6 +156,8 @@ int run(const BenchDetectOptions& o) {
   j["hires"]["found_fraction"] = measured["hires_pipeline_3"].found_fraction;
   j["hires"]["classified_fraction"] = measured["hires_pipeline_3"].classified_fraction;
   j["hires"]["candidates"] = measured["hires_pipeline_3"].candidates;
+  j["hires"]["thermal_ms"] = measured["hires_pipeline_3"].thermal_ms;
+  j["hires"]["classification_ms"] = measured["hires_pipeline_3"].classification_ms;
   if (o.json) {
     std::cout << j.dump(2) << "\n";
   } else {

@@ -12,11 +12,15 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 namespace sar::tools {
 namespace {
 
 namespace fs = std::filesystem;
+
+// A missed body with a confirmed location within this many match radii: found, but placed too far.
+constexpr double kDetectedRadiusFactor = 2.0;
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -248,14 +252,28 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   const auto confirmed = map.locations("confirmed");
   for (const auto& l : confirmed) est.push_back({std::to_string(l.id), l.north_m, l.east_m});
   const auto matches = match_bodies(truth, est, match_radius_m);
-  int tp = 0, fp = 0, missed = 0;
+  // The nearest other side of every unmatched point: a miss with a confirmed location just beyond
+  // the radius is a position error, not a detection failure, and the report should say which.
+  auto nearest = [](const TruthPoint& a, const std::vector<TruthPoint>& others) {
+    std::pair<double, int> best{std::numeric_limits<double>::infinity(), -1};
+    for (std::size_t i = 0; i < others.size(); ++i)
+      best = std::min(best, {std::hypot(others[i].north_m - a.north_m, others[i].east_m - a.east_m), static_cast<int>(i)});
+    return best;
+  };
+  int tp = 0, fp = 0, missed = 0, missed_detected = 0;
   nlohmann::json bodies = nlohmann::json::array(), false_positives = nlohmann::json::array();
   for (const auto& m : matches) {
     if (m.truth >= 0 && m.estimate >= 0) ++tp;
     if (m.truth < 0) {
       ++fp;
       const auto& l = confirmed[static_cast<std::size_t>(m.estimate)];
-      false_positives.push_back({{"location", l.id}, {"north_m", l.north_m}, {"east_m", l.east_m}, {"p_body", l.p_body()}});
+      nlohmann::json f = {{"location", l.id}, {"north_m", l.north_m}, {"east_m", l.east_m}, {"p_body", l.p_body()},
+                          {"nearest_body", nullptr}, {"nearest_body_m", nullptr}};
+      if (const auto [d, i] = nearest(est[static_cast<std::size_t>(m.estimate)], truth); i >= 0) {
+        f["nearest_body"] = truth[static_cast<std::size_t>(i)].id;
+        f["nearest_body_m"] = d;
+      }
+      false_positives.push_back(f);
     }
     if (m.truth >= 0) {
       const auto& t = truth[static_cast<std::size_t>(m.truth)];
@@ -270,6 +288,9 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
         b["t_frame_s"] = l.t_frame_s;
       } else {
         ++missed;
+        const auto [d, i] = nearest(t, est);
+        b["nearest_location_m"] = i >= 0 ? nlohmann::json(d) : nlohmann::json(nullptr);
+        if (i >= 0 && d <= kDetectedRadiusFactor * match_radius_m) ++missed_detected;
       }
       bodies.push_back(b);
     }
@@ -282,6 +303,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
           {"true_positives", tp},
           {"false_positives", fp},
           {"missed", missed},
+          {"missed_confirmed_nearby", missed_detected},
           {"geolocation", geolocation_stats(matches)},
           {"bodies", bodies},
           {"false_positive_locations", false_positives}};
