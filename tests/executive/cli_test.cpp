@@ -172,3 +172,41 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-uav1.plan"));
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-routes.geojson"));
 }
+
+// `sar train thermal` on a few real flights: the folds and the final model are fitted side by side,
+// and how many at once changes nothing in the figures or the model.
+TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
+  SAR_REQUIRE_SHARED_DATA("hit-uav");
+  namespace fs = std::filesystem;
+  const fs::path hit = sar::test::shared_data_dir() / "hit-uav";
+  const fs::path dir = sar::test::scratch_dir("train-thermal");
+  fs::create_directories(dir / "images");
+  fs::create_directories(dir / "annotations");
+  int linked = 0;
+  for (const auto& e : fs::directory_iterator(hit / "images")) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("0_70_", 0) != 0 && name.rfind("1_70_", 0) != 0) continue;  // the 70 m flights, day and night
+    fs::create_symlink(e.path(), dir / "images" / name);
+    const std::string xml = e.path().stem().string() + ".xml";
+    if (fs::exists(hit / "annotations" / xml)) fs::create_symlink(hit / "annotations" / xml, dir / "annotations" / xml);
+    ++linked;
+  }
+  ASSERT_GT(linked, 30);
+  const std::string common = "train thermal --images " + (dir / "images").string() + " --annotations " +
+                             (dir / "annotations").string() + " --config " + SAR_SOURCE_DIR +
+                             "/data/models/hit-uav-thermal.json --trees 10 --folds 3 --json";
+  const CommandResult one = sar_run(common + " --threads 1 --out " + (dir / "one.yml.gz").string());
+  const CommandResult two = sar_run(common + " --threads 3 --out " + (dir / "two.yml.gz").string());
+  ASSERT_EQ(one.exit_code, 0) << one.output;
+  ASSERT_EQ(two.exit_code, 0) << two.output;
+  nlohmann::json a = nlohmann::json::parse(one.output), b = nlohmann::json::parse(two.output);
+  EXPECT_EQ(a["flights"], 14);
+  EXPECT_GT(a["held_out"]["recall"].get<double>(), 0.5) << a.dump(1);
+  // Everything but the file name and the timings (ms_per_image) must agree.
+  for (nlohmann::json* j : {&a, &b}) {
+    j->erase("model");
+    for (const char* part : {"filters_only", "held_out"}) (*j)[part].erase("ms_per_image");
+  }
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(sar::test::read_text(dir / "one.yml.gz"), sar::test::read_text(dir / "two.yml.gz"));
+}

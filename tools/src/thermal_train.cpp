@@ -5,10 +5,14 @@
 #include <sar/tools/thermal_eval.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <iomanip>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
+#include <thread>
 
 namespace sar::tools {
 namespace {
@@ -17,6 +21,7 @@ struct TrainThermalOptions {
   std::string images, annotations, config_file, out;
   double hfov_deg = 32.0;
   int folds = 5;
+  int threads = 0;  // 0: one per core
   detection::RegionModel::TrainOptions train;
   bool json = false;
 };
@@ -71,7 +76,15 @@ int run(const TrainThermalOptions& o) {
   std::vector<double> score(set.regions.size(), 0.0);
   std::vector<std::vector<double>> thresholds(static_cast<std::size_t>(o.folds));
   std::vector<double> chosen(static_cast<std::size_t>(o.folds));
-  for (int f = 0; f < o.folds; ++f) {  // no folds: only the filters' figures and the model
+  // OpenCV's Boost trains on one core: the folds and the final model (job o.folds) are fitted
+  // side by side, each job writing only its own fold's entries.
+  const Rows all = training_rows(set, [](const auto&) { return true; });
+  std::optional<detection::RegionModel> final_model;
+  auto fit = [&](int f) {
+    if (f == o.folds) {
+      final_model = detection::RegionModel::train(all.features, all.person, o.train);
+      return;
+    }
     const Rows rows = training_rows(set, [&](const auto& g) { return fold(g) != f; });
     const detection::RegionModel model = detection::RegionModel::train(rows.features, rows.person, o.train);
     chosen[static_cast<std::size_t>(f)] = model.threshold();
@@ -85,7 +98,24 @@ int run(const TrainThermalOptions& o) {
     for (std::size_t k = 0; k < set.regions.size(); ++k)
       if (set.feature_row[k] >= 0 && fold(set.regions[k]) == f)
         score[k] = model.score(set.features.row(set.feature_row[k]));
-  }
+  };
+  std::atomic<int> next_job{0};
+  std::vector<std::exception_ptr> failures(static_cast<std::size_t>(o.folds) + 1);
+  auto worker = [&] {
+    for (int f = next_job++; f <= o.folds; f = next_job++) try {
+        fit(f);
+      } catch (...) {
+        failures[static_cast<std::size_t>(f)] = std::current_exception();
+      }
+  };
+  const int threads = std::clamp(o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()), 1,
+                                 o.folds + 1);
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (const auto& e : failures)
+    if (e) std::rethrow_exception(e);
   auto held_out_at = [&](const std::function<double(int)>& threshold_of_fold) {
     return report_regions(set, [&](std::size_t k) {
       if (set.feature_row[k] < 0) return set.regions[k].region.rejected;
@@ -106,8 +136,7 @@ int run(const TrainThermalOptions& o) {
                          {"false_per_image", r.all.false_per_image()}});
   }
 
-  const Rows all = training_rows(set, [](const auto&) { return true; });
-  const detection::RegionModel model = detection::RegionModel::train(all.features, all.person, o.train);
+  const detection::RegionModel& model = *final_model;
   model.save(o.out);
 
   nlohmann::json j;
@@ -159,6 +188,7 @@ void add_train_commands(CLI::App& app, Action& action) {
   thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
   thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
       ->check(CLI::Range(0.5, 1.0));
+  thermal->add_option("--threads", o->threads, "models fitted side by side (0: one per core)")->check(CLI::Range(0, 64));
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });
 }
