@@ -173,25 +173,62 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-routes.geojson"));
 }
 
-// `sar train thermal` on a few real flights: the folds and the final model are fitted side by side,
-// and how many at once changes nothing in the figures or the model.
-TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
-  SAR_REQUIRE_SHARED_DATA("hit-uav");
+namespace {
+
+// The HIT-UAV frames of the 70 m flights (day and night, every camera angle), linked into `dir`.
+int link_hit_uav_70m(const std::filesystem::path& dir) {
   namespace fs = std::filesystem;
   const fs::path hit = sar::test::shared_data_dir() / "hit-uav";
-  const fs::path dir = sar::test::scratch_dir("train-thermal");
   fs::create_directories(dir / "images");
   fs::create_directories(dir / "annotations");
   int linked = 0;
   for (const auto& e : fs::directory_iterator(hit / "images")) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("0_70_", 0) != 0 && name.rfind("1_70_", 0) != 0) continue;  // the 70 m flights, day and night
+    if (name.rfind("0_70_", 0) != 0 && name.rfind("1_70_", 0) != 0) continue;
     fs::create_symlink(e.path(), dir / "images" / name);
     const std::string xml = e.path().stem().string() + ".xml";
     if (fs::exists(hit / "annotations" / xml)) fs::create_symlink(hit / "annotations" / xml, dir / "annotations" / xml);
     ++linked;
   }
-  ASSERT_GT(linked, 30);
+  return linked;
+}
+
+}  // namespace
+
+// `sar eval thermal` measures the shipped detector (filters and region model) unless told otherwise.
+TEST(EvalThermal, ByDefaultTheShippedFiltersAndModel) {
+  SAR_REQUIRE_SHARED_DATA("hit-uav");
+  const std::filesystem::path dir = sar::test::scratch_dir("eval-thermal");
+  ASSERT_GT(link_hit_uav_70m(dir), 30);
+  const std::string common =
+      "eval thermal --json --images " + (dir / "images").string() + " --annotations " + (dir / "annotations").string();
+  const std::string models = std::string(SAR_SOURCE_DIR) + "/data/models/";
+  const CommandResult shipped = sar_run(common);
+  const CommandResult explicit_ = sar_run(common + " --config " + models + "hit-uav-thermal.json --model " + models +
+                                          "hit-uav-person.yml.gz");
+  const CommandResult filters = sar_run(common + " --filters-only");
+  ASSERT_EQ(shipped.exit_code, 0) << shipped.output;
+  ASSERT_EQ(explicit_.exit_code, 0) << explicit_.output;
+  ASSERT_EQ(filters.exit_code, 0) << filters.output;
+  const auto a = nlohmann::json::parse(shipped.output), b = nlohmann::json::parse(explicit_.output),
+             f = nlohmann::json::parse(filters.output);
+  EXPECT_NE(a["model"].get<std::string>().find("hit-uav-person.yml.gz"), std::string::npos);
+  EXPECT_EQ(a["recall"], b["recall"]);
+  EXPECT_EQ(a["false_per_image"], b["false_per_image"]);
+  EXPECT_TRUE(f["model"].is_null());
+  EXPECT_EQ(f["config"], "defaults");
+  // The model's point: fewer false candidates than the default filters, and no fewer people found.
+  EXPECT_LT(a["false_per_image"].get<double>(), 0.6 * f["false_per_image"].get<double>()) << a.dump(1) << f.dump(1);
+  EXPECT_GE(a["recall"].get<double>(), f["recall"].get<double>());
+  EXPECT_EQ(sar_run(common + " --filters-only --config x.json").exit_code, 2);  // one or the other
+}
+
+// `sar train thermal` on a few real flights: the folds and the final model are fitted side by side,
+// and how many at once changes nothing in the figures or the model.
+TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
+  SAR_REQUIRE_SHARED_DATA("hit-uav");
+  const std::filesystem::path dir = sar::test::scratch_dir("train-thermal");
+  ASSERT_GT(link_hit_uav_70m(dir), 30);
   const std::string common = "train thermal --images " + (dir / "images").string() + " --annotations " +
                              (dir / "annotations").string() + " --config " + SAR_SOURCE_DIR +
                              "/data/models/hit-uav-thermal.json --trees 10 --folds 3 --json";

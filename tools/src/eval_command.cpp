@@ -14,8 +14,14 @@ namespace {
 struct EvalThermalOptions {
   std::string images, annotations, config_file, model_file;
   double hfov_deg = 32.0;
-  bool json = false;
+  bool json = false, filters_only = false;
 };
+
+// The project's detector for 8-bit drone thermal footage, trained on HIT-UAV (data/models/README
+// in docs/detection-config.md): what `sar eval thermal` measures unless told otherwise.
+const std::filesystem::path kShippedModels = std::filesystem::path(SAR_SOURCE_DIR) / "data" / "models";
+const std::filesystem::path kShippedConfig = kShippedModels / "hit-uav-thermal.json";
+const std::filesystem::path kShippedModel = kShippedModels / "hit-uav-person.yml.gz";
 
 void print_row(const char* label, const EvalCounts& c) {
   std::cout << std::left << std::setw(10) << label << std::right << std::setw(7) << c.images << std::setw(9)
@@ -26,17 +32,26 @@ void print_row(const char* label, const EvalCounts& c) {
 int run(const EvalThermalOptions& o) {
   ThermalEvalOptions options;
   options.hfov_deg = o.hfov_deg;
-  if (!o.config_file.empty()) {
-    const nlohmann::json j = read_json_file(o.config_file);
-    detection::apply_parameters(detection::thermal_parameters(), j, o.config_file + ":thermal", options.config);
+  // Nothing chosen: the shipped filters and model. --config alone: those filters, no model.
+  const bool shipped = !o.filters_only && o.config_file.empty() && o.model_file.empty();
+  const std::string config_file = shipped ? kShippedConfig.string() : o.config_file;
+  const std::string model_file = shipped ? kShippedModel.string() : o.model_file;
+  if (!config_file.empty()) {
+    const nlohmann::json j = read_json_file(config_file);
+    detection::apply_parameters(detection::thermal_parameters(), j, config_file + ":thermal", options.config);
   }
-  if (!o.model_file.empty())
-    options.model = std::make_shared<const detection::RegionModel>(detection::RegionModel::load(o.model_file));
+  if (!model_file.empty())
+    options.model = std::make_shared<const detection::RegionModel>(detection::RegionModel::load(model_file));
   const ThermalEvalReport r = evaluate_thermal(o.images, o.annotations, options);
   if (o.json) {
-    std::cout << r.to_json().dump(2) << "\n";
+    nlohmann::json j = r.to_json();
+    j["config"] = config_file.empty() ? nlohmann::json("defaults") : nlohmann::json(config_file);
+    j["model"] = model_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(model_file);
+    std::cout << j.dump(2) << "\n";
     return 0;
   }
+  std::cout << "filters: " << (config_file.empty() ? "defaults" : config_file)
+            << "; region model: " << (model_file.empty() ? "none" : model_file) << "\n";
   std::cout << "group      images  persons   recall  false/img  cand./img\n";
   print_row("all", r.all);
   print_row("day", r.day);
@@ -66,8 +81,13 @@ void add_eval_commands(CLI::App& app, Action& action) {
   thermal->add_option("--images", o->images, "folder of 8-bit thermal images")->required();
   thermal->add_option("--annotations", o->annotations, "folder of Pascal VOC annotations")->required();
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
-  thermal->add_option("--config", o->config_file, "JSON object of thermal keys (docs/detection-config.md)");
-  thermal->add_option("--model", o->model_file, "region model from `sar train thermal` (with the --config it was trained on)");
+  auto* config = thermal->add_option("--config", o->config_file,
+                                     "JSON object of thermal keys (docs/detection-config.md); alone: no region model");
+  auto* model = thermal->add_option(
+      "--model", o->model_file, "region model from `sar train thermal` (with the --config it was trained on)");
+  thermal->add_flag("--filters-only", o->filters_only, "the default filters and no region model")
+      ->excludes(config)
+      ->excludes(model);
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });
   add_eval_mission_command(*eval, action);
