@@ -91,6 +91,7 @@ TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
 
   RegionModel::TrainOptions options;
   options.weak_count = 30;
+  options.max_depth = 3;
   options.keep_person_fraction = 0.95;
   auto model = std::make_shared<const RegionModel>(RegionModel::train(train.features, train.person, options));
 
@@ -106,6 +107,7 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   const Labelled train = scenes(8, 3, filters);
   RegionModel::TrainOptions options;
   options.weak_count = 10;
+  options.max_depth = 3;
   const RegionModel model = RegionModel::train(train.features, train.person, options);
   // The threshold keeps the requested share of the training persons.
   int kept = 0, persons = 0;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <exception>
 #include <iomanip>
 #include <iostream>
@@ -22,6 +23,7 @@ struct TrainThermalOptions {
   double hfov_deg = 32.0;
   int folds = 5;
   int threads = 0;  // 0: one per core
+  double negative_share = 1.0;  // of the non-person regions, the share trained on (every k-th)
   detection::RegionModel::TrainOptions train;
   bool json = false;
 };
@@ -39,12 +41,18 @@ struct Rows {
 };
 
 // The training rows among `regions` (DontCare ones are neither: left out).
-Rows training_rows(const LabelledRegions& set, const std::function<bool(const LabelledRegions::Region&)>& use) {
+Rows training_rows(const LabelledRegions& set, const std::function<bool(const LabelledRegions::Region&)>& use,
+                   double negative_share) {
   Rows rows;
+  // Non-persons outnumber persons about 20 to 1 and Boost trains in time linear in the rows:
+  // every k-th of them (in file order, so alike on every run) when asked for fewer.
+  const auto every = static_cast<std::size_t>(std::max(1.0, std::round(1.0 / negative_share)));
+  std::size_t negatives = 0;
   std::vector<int> index;
   for (std::size_t k = 0; k < set.regions.size(); ++k) {
     const auto& g = set.regions[k];
     if (set.feature_row[k] < 0 || !use(g) || (g.persons.empty() && g.dont_care)) continue;
+    if (g.persons.empty() && negatives++ % every != 0) continue;
     index.push_back(set.feature_row[k]);
     rows.person.push_back(g.persons.empty() ? 0 : 1);
   }
@@ -78,14 +86,14 @@ int run(const TrainThermalOptions& o) {
   std::vector<double> chosen(static_cast<std::size_t>(o.folds));
   // OpenCV's Boost trains on one core: the folds and the final model (job o.folds) are fitted
   // side by side, each job writing only its own fold's entries.
-  const Rows all = training_rows(set, [](const auto&) { return true; });
+  const Rows all = training_rows(set, [](const auto&) { return true; }, o.negative_share);
   std::optional<detection::RegionModel> final_model;
   auto fit = [&](int f) {
     if (f == o.folds) {
       final_model = detection::RegionModel::train(all.features, all.person, o.train);
       return;
     }
-    const Rows rows = training_rows(set, [&](const auto& g) { return fold(g) != f; });
+    const Rows rows = training_rows(set, [&](const auto& g) { return fold(g) != f; }, o.negative_share);
     const detection::RegionModel model = detection::RegionModel::train(rows.features, rows.person, o.train);
     chosen[static_cast<std::size_t>(f)] = model.threshold();
     std::vector<double> persons;
@@ -143,6 +151,7 @@ int run(const TrainThermalOptions& o) {
   j["model"] = o.out;
   j["threshold"] = model.threshold();
   j["training_regions"] = all.features.rows;
+  j["negative_share"] = o.negative_share;
   j["training_persons"] = std::count(all.person.begin(), all.person.end(), 1);
   j["folds"] = o.folds;
   j["flights"] = fold_of.size();
@@ -188,6 +197,9 @@ void add_train_commands(CLI::App& app, Action& action) {
   thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
   thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
       ->check(CLI::Range(0.5, 1.0));
+  thermal->add_option("--negative-share", o->negative_share,
+                      "share of the non-person regions trained on (every k-th; held-out figures use all)")
+      ->check(CLI::Range(0.01, 1.0));
   thermal->add_option("--threads", o->threads, "models fitted side by side (0: one per core)")->check(CLI::Range(0, 64));
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });

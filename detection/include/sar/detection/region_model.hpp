@@ -34,11 +34,13 @@ namespace sar::detection {
 class RegionModel {
  public:
   struct TrainOptions {
-    int weak_count = 300;  ///< trees
-    int max_depth = 3;
+    // The shipped model's settings (data/models/hit-uav-person.yml.gz): deeper trees overfit the
+    // flights they saw, and 100 held-out figures better than 50 (docs/detection-config.md).
+    int weak_count = 100;  ///< trees
+    int max_depth = 2;
     /// The threshold keeps this share of the training persons (the rest of the budget is the
     /// candidate stage's own misses).
-    double keep_person_fraction = 0.97;
+    double keep_person_fraction = 0.95;
   };
   /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
   static RegionModel train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options);
