@@ -40,6 +40,9 @@ const std::vector<Parameter<ClassifierConfig>>& classifier_parameters() {
       {"use_fullbody", "bool", 0, 1, "run haarcascade_fullbody", nullptr, nullptr, &C::use_fullbody},
       {"use_upperbody", "bool", 0, 1, "run haarcascade_upperbody", nullptr, nullptr, &C::use_upperbody},
       {"use_lowerbody", "bool", 0, 1, "run haarcascade_lowerbody", nullptr, nullptr, &C::use_lowerbody},
+      {"upper_rows_share", "1", 0.3, 1.0, "window rows from the top the upper-body cascade scans", &C::upper_rows_share},
+      {"lower_rows_share", "1", 0.3, 1.0, "window rows from the bottom the lower-body cascade scans",
+       &C::lower_rows_share},
       {"hog_verify", "bool", 0, 1, "a cascade hit must also pass the HOG people detector", nullptr, nullptr,
        &C::hog_verify},
       {"hog_min_score", "1", -5.0, 10.0, "least HOG SVM margin of a person", &C::hog_min_score},
@@ -134,7 +137,12 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
   if ((result.window_px & cv::Rect(0, 0, colour.cols, colour.rows)).area() == 0) return result;
   result.ran = true;
   const double target_len_px = config_.body_to_native * kFullNative.height;
-  auto scan = [&](cv::CascadeClassifier& cascade, const cv::Size& native, double share, const cv::Mat& img) {
+  auto scan = [&](cv::CascadeClassifier& cascade, const cv::Size& native, double share, const cv::Mat& whole,
+                  double rows_from_top, double rows_from_bottom) {
+    // The band of rows this cascade's part of the body can be in.
+    const int first = static_cast<int>(std::floor((1.0 - rows_from_bottom) * whole.rows));
+    const int last = static_cast<int>(std::ceil(rows_from_top * whole.rows));
+    const cv::Mat img = whole.rowRange(first, std::max(first + 1, std::min(last, whole.rows)));
     // The object's expected size in the window, and the few scales around it worth scanning.
     const double expected = target_len_px * share / native.height;
     const double lo = std::max(1.0, expected / std::sqrt(config_.scale_span));
@@ -156,11 +164,11 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
     // that fires decides, which is where a body costs least.
     const bool stop = config_.stop_at_first_hit;
     if (config_.use_fullbody && !result.fullbody && !(stop && result.body()))
-      result.fullbody = scan(full_, kFullNative, kFullShare, *img);
+      result.fullbody = scan(full_, kFullNative, kFullShare, *img, 1.0, 1.0);
     if (config_.use_lowerbody && !result.lowerbody && !(stop && result.body()))
-      result.lowerbody = scan(lower_, kLowerNative, kLowerShare, *img);
+      result.lowerbody = scan(lower_, kLowerNative, kLowerShare, *img, 1.0, config_.lower_rows_share);
     if (config_.use_upperbody && !result.upperbody && !(stop && result.body()))
-      result.upperbody = scan(upper_, kUpperNative, kUpperShare, *img);
+      result.upperbody = scan(upper_, kUpperNative, kUpperShare, *img, config_.upper_rows_share, 1.0);
     if (stop && result.body()) break;
   }
   if (config_.hog_verify && result.cascade_fired()) {

@@ -93,5 +93,52 @@ TEST(BodyClassifier, MissingCascadeFolderIsNamed) {
   }
 }
 
+// The part cascades scan only their end of the upright window: on real walkers the upper-body
+// cascade keeps its hits with the band (the head is at the top of the window), and a walker shifted
+// down so that its upper body lies in the bottom third is no longer scanned there.
+TEST_F(Cascades, PartCascadesScanTheirEndOfTheWindow) {
+  const auto crops = sar::sim::pedestrian_crops(*video_, 0, 400, 60);
+  ClassifierConfig only_upper;
+  only_upper.min_neighbors = 0;  // data/missions/paper.json's settings: more part hits to count
+  only_upper.scale_factor = 1.1;
+  only_upper.use_fullbody = only_upper.use_lowerbody = false;
+  only_upper.try_both_ends = false;
+  only_upper.hog_verify = false;
+  ClassifierConfig whole = only_upper;
+  whole.upper_rows_share = 1.0;
+  BodyClassifier banded(BodyClassifier::default_cascade_dir(), only_upper);
+  BodyClassifier unbanded(BodyClassifier::default_cascade_dir(), whole);
+  int centred_banded = 0, centred_whole = 0, shifted_banded = 0, shifted_whole = 0;
+  for (const auto& crop : crops) {
+    const double length_px = 0.75 * crop.bgr.rows;
+    cv::Mat canvas(3 * crop.bgr.rows, 3 * crop.bgr.cols, CV_8UC3, cv::Scalar(70, 110, 90));
+    crop.bgr.copyTo(canvas(cv::Rect(crop.bgr.cols, crop.bgr.rows, crop.bgr.cols, crop.bgr.rows)));
+    const Eigen::Vector2d centre(1.5 * crop.bgr.cols, 1.5 * crop.bgr.rows);
+    centred_banded += banded.classify(canvas, centre, length_px, M_PI / 2).upperbody;
+    centred_whole += unbanded.classify(canvas, centre, length_px, M_PI / 2).upperbody;
+    // The window centred half a body above the walker: its head at the window's middle row.
+    const Eigen::Vector2d above = centre - Eigen::Vector2d(0, 0.5 * length_px);
+    shifted_banded += banded.classify(canvas, above, length_px, M_PI / 2).upperbody;
+    shifted_whole += unbanded.classify(canvas, above, length_px, M_PI / 2).upperbody;
+  }
+  std::printf("upper body on %zu walkers: centred %d banded / %d whole window; head at mid-window %d / %d\n",
+              crops.size(), centred_banded, centred_whole, shifted_banded, shifted_whole);
+  EXPECT_GE(centred_whole, 10);
+  EXPECT_GE(centred_banded, centred_whole * 9 / 10);
+  EXPECT_GE(shifted_whole, 5);
+  EXPECT_LE(shifted_banded, shifted_whole / 2);
+}
+
+TEST(BodyClassifier, RowBandsOutOfRangeNameTheKey) {
+  ClassifierConfig c;
+  c.lower_rows_share = 0.1;
+  try {
+    BodyClassifier b(BodyClassifier::default_cascade_dir(), c);
+    FAIL() << "accepted lower_rows_share 0.1";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("detection.classifier.lower_rows_share"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace sar::detection

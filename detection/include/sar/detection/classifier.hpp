@@ -28,6 +28,11 @@ struct ClassifierConfig {
   bool use_fullbody = true;
   bool use_upperbody = true;
   bool use_lowerbody = true;
+  /// The part cascades scan only their end of the upright window: the upper body the top rows,
+  /// the lower body the bottom rows (the flipped pass brings the other end up). Half the positions,
+  /// and no upper-body hit on a pair of legs.
+  double upper_rows_share = 0.7;  ///< window rows, from the top, the upper-body cascade scans
+  double lower_rows_share = 0.75;  ///< window rows, from the bottom, the lower-body cascade scans
   /// Beyond the paper: a window a cascade fired on must also look like a person to the
   /// Dalal-Triggs HOG people detector. The Haar cascades fire on any elongated blob of the right
   /// size about half the time (an animal lying in grass); HOG's gradient histograms do not.
