@@ -193,8 +193,16 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
   cv::Mat smooth, strong;
   cv::GaussianBlur(residual, smooth, {5, 5}, 1.0);
   cv::compare(smooth, seed, strong, cv::CMP_GE);
-  std::vector<cv::Point> seeds;
-  cv::findNonZero(strong, seeds);
+  // Most of a frame holds no seed, and findNonZero reads pixel by pixel where countNonZero is
+  // vectorised: list the seeds only in the bands of rows that have some (whole-frame raster order).
+  constexpr int kBandRows = 16;
+  std::vector<cv::Point> seeds, band_seeds;
+  for (int y0 = 0; y0 < strong.rows; y0 += kBandRows) {
+    const cv::Mat band = strong.rowRange(y0, std::min(strong.rows, y0 + kBandRows));
+    if (cv::countNonZero(band) == 0) continue;
+    cv::findNonZero(band, band_seeds);
+    for (const cv::Point& p : band_seeds) seeds.emplace_back(p.x, p.y + y0);
+  }
   std::sort(seeds.begin(), seeds.end(), [&](const cv::Point& a, const cv::Point& b) {
     return smooth.at<uchar>(a) > smooth.at<uchar>(b);
   });
