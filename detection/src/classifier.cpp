@@ -66,9 +66,10 @@ BodyClassifier::BodyClassifier(const std::filesystem::path& dir, ClassifierConfi
 }
 
 double BodyClassifier::hog_score(const cv::Mat& colour, const Eigen::Vector2d& centre_px, double body_length_px,
-                                 double axis_rad) const {
+                                 double axis_rad, bool flipped_first) const {
   // The body upright in a window a little larger than HOG's 64 x 128, so it can slide 4 px steps;
-  // both ends up, since the thermal ellipse cannot tell head from feet.
+  // both ends up, since the thermal ellipse cannot tell head from feet. The end the cascade fired
+  // on first: it is usually the head-up one, and then the other end is not needed.
   constexpr int kMargin = 16, kStride = 4;
   const cv::Size out(hog_.winSize.width + kMargin, hog_.winSize.height + kMargin);
   const double scale = config_.hog_body_px / std::max(body_length_px, 1.0);
@@ -84,14 +85,12 @@ double BodyClassifier::hog_score(const cv::Mat& colour, const Eigen::Vector2d& c
     grey = window;
   }
   double best = -std::numeric_limits<double>::infinity();
+  cv::flip(grey, flipped, -1);
   for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      if (best >= config_.hog_min_score) break;  // upright passed: a person, whichever end is up
-      cv::flip(grey, flipped, -1);
-    }
+    if (pass == 1 && best >= config_.hog_min_score) break;  // the first end passed: a person
     std::vector<cv::Point> at;
     std::vector<double> margin;
-    hog_.detect(pass == 0 ? grey : flipped, at, margin, -std::numeric_limits<double>::infinity(),
+    hog_.detect((pass == 0) != flipped_first ? grey : flipped, at, margin, -std::numeric_limits<double>::infinity(),
                 cv::Size(kStride, kStride));
     for (const double w : margin) best = std::max(best, w);
   }
@@ -154,9 +153,11 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
     return !hits.empty();
   };
   cv::Mat flipped;
+  bool fired_flipped = false;  // the first cascade hit came from the flipped pass
   for (int pass = 0; pass < (config_.try_both_ends ? 2 : 1); ++pass) {
     const cv::Mat* img = &window;
     if (pass == 1) {
+      fired_flipped = !result.cascade_fired();
       cv::flip(window, flipped, -1);
       img = &flipped;
     }
@@ -173,7 +174,7 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
   }
   if (config_.hog_verify && result.cascade_fired()) {
     result.hog_ran = true;
-    result.hog_score = hog_score(colour, centre_px, body_length_px, axis_rad);
+    result.hog_score = hog_score(colour, centre_px, body_length_px, axis_rad, fired_flipped);
     result.hog_rejected = !(result.hog_score >= config_.hog_min_score);
   }
   return result;

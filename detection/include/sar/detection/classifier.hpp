@@ -49,7 +49,7 @@ struct Classification {
   bool fullbody = false, upperbody = false, lowerbody = false;
   bool ran = false;      ///< false when the window left the colour image
   bool hog_ran = false;  ///< the HOG check ran (a cascade fired and hog_verify is on)
-  double hog_score = 0;  ///< its best SVM margin, when it ran (upright only when that passed)
+  double hog_score = 0;  ///< its best SVM margin, when it ran (of the end the cascades fired on alone, when that passed)
   bool hog_rejected = false;  ///< a cascade fired but HOG said no person
   cv::Rect window_px;    ///< bounding box in the colour image of the sampled window
   [[nodiscard]] bool cascade_fired() const { return fullbody || upperbody || lowerbody; }
@@ -84,7 +84,7 @@ class BodyClassifier {
 
  private:
   [[nodiscard]] double hog_score(const cv::Mat& colour, const Eigen::Vector2d& centre_px, double body_length_px,
-                                 double axis_rad) const;
+                                 double axis_rad, bool flipped_first) const;
   ClassifierConfig config_;
   cv::CascadeClassifier full_, upper_, lower_;
   cv::HOGDescriptor hog_;
