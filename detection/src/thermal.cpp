@@ -271,12 +271,14 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
   ThermalResult result;
   if (encoding_ == ThermalEncoding::gray8) {
     result.regions = peak_regions_gray8(thermal, view, result.threshold);
-    // Every 4th row is plenty for two numbers, and a quarter of the cost.
-    const cv::Mat rows(thermal.rows / 4, thermal.cols, CV_8UC1, const_cast<uchar*>(thermal.data), thermal.step * 4);
-    cv::Scalar mean, sd;
-    cv::meanStdDev(rows, mean, sd);
-    result.frame_mean = mean[0];
-    result.frame_sd = sd[0];
+    if (model_ || frame_statistics_) {
+      // Every 4th row is plenty for two numbers, and a quarter of the cost.
+      const cv::Mat rows(thermal.rows / 4, thermal.cols, CV_8UC1, const_cast<uchar*>(thermal.data), thermal.step * 4);
+      cv::Scalar mean, sd;
+      cv::meanStdDev(rows, mean, sd);
+      result.frame_mean = mean[0];
+      result.frame_sd = sd[0];
+    }
   } else {
     const double lo = (config_.body_min_c - config_.radiometric_offset_c) / config_.radiometric_scale_c_per_count;
     const double hi = (config_.body_max_c - config_.radiometric_offset_c) / config_.radiometric_scale_c_per_count;

@@ -80,7 +80,8 @@ Labelled scenes(int count, unsigned seed, const ThermalDetector& detector) {
 }
 
 TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
-  const ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  filters.set_frame_statistics(true);  // training features, as a detector with a model computes them
   const Labelled train = scenes(24, 1, filters);
   ASSERT_EQ(train.features.cols, region_feature_count());
   // The filters alone keep nearly every ring: this is the model's work, not theirs.
@@ -103,7 +104,8 @@ TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
 }
 
 TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
-  const ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  filters.set_frame_statistics(true);  // training features, as a detector with a model computes them
   const Labelled train = scenes(8, 3, filters);
   RegionModel::TrainOptions options;
   options.weak_count = 10;

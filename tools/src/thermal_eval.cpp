@@ -83,6 +83,7 @@ LabelledRegions collect_regions(const std::filesystem::path& images, const std::
   std::sort(files.begin(), files.end());
 
   detection::ThermalDetector detector(options.config, detection::ThermalEncoding::gray8);
+  detector.set_frame_statistics(options.features);  // the model's features need them
   detector.set_region_model(options.model);
   LabelledRegions set;
   std::vector<cv::Mat> rows;

@@ -94,7 +94,9 @@ struct ThermalResult {
   std::vector<ThermalRegion> regions;  ///< kept ones first, in no particular order otherwise
   int kept = 0;
   double threshold = 0;  ///< seed threshold used (grey levels or degrees C)
-  double frame_mean = 0, frame_sd = 0;  ///< 8-bit input: the frame's grey level statistics (every 4th row)
+  /// 8-bit input with a region model (or set_frame_statistics): the frame's grey level statistics
+  /// (every 4th row); 0 otherwise.
+  double frame_mean = 0, frame_sd = 0;
 };
 
 /// Thermal stage. Stateless apart from its configuration: thread-safe per instance.
@@ -110,6 +112,9 @@ class ThermalDetector {
   /// radiometric detector refuses one). Shared: a model is immutable and thread-safe.
   void set_region_model(std::shared_ptr<const RegionModel> model);
   [[nodiscard]] const RegionModel* region_model() const { return model_.get(); }
+  /// ThermalResult::frame_mean / frame_sd are computed for a region model; this asks for them
+  /// without one too (training features).
+  void set_frame_statistics(bool on) { frame_statistics_ = on; }
 
  private:
   std::vector<ThermalRegion> peak_regions_gray8(const cv::Mat& image, const View& view, double& seed) const;
@@ -118,6 +123,7 @@ class ThermalDetector {
   ThermalConfig config_;
   ThermalEncoding encoding_;
   std::shared_ptr<const RegionModel> model_;
+  bool frame_statistics_ = false;
 };
 
 }  // namespace sar::detection
