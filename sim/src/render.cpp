@@ -288,12 +288,55 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camer
                              static_cast<int>(std::ceil(std::min(1e9, y1 + 4))))) &
           all;
   if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
-  raster(roi).copyTo(window_);
-  cv::subtract(lattice_, cv::Scalar(roi.x, roi.y), lattice_);  // raster -> window; NaN stays NaN
+  // The direction of the image's rows in the raster, at the centre.
+  const cv::Vec2f& c0 = lattice_.at<cv::Vec2f>(n.height / 2, n.width / 2);
+  const cv::Vec2f& c1 = lattice_.at<cv::Vec2f>(n.height / 2, n.width / 2 + 1);
+  const bool transpose = std::abs(c1[1] - c0[1]) > std::abs(c1[0] - c0[0]);  // false when NaN
+  const WindowView w = window(raster, roi, transpose);
+  const Eigen::Matrix3d from_raster = w.to_raster.inverse();
+  for (int j = 0; j < n.height; ++j)
+    for (int i = 0; i < n.width; ++i) {  // raster -> window; NaN stays NaN
+      cv::Vec2f& r = lattice_.at<cv::Vec2f>(j, i);
+      const Eigen::Vector3d q = from_raster * Eigen::Vector3d(r[0], r[1], 1.0);
+      r = {static_cast<float>(q.x()), static_cast<float>(q.y())};
+    }
   const cv::Mat map = per_pixel_map(lattice_, size, lattice_map_, missed);
   cv::Mat out;
-  cv::remap(window_, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
+  cv::remap(w.pixels, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
   return out;
+}
+
+Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& needed, bool transpose) {
+  const cv::Rect all(0, 0, raster.cols, raster.rows);
+  if (needed == all) return {raster, Eigen::Matrix3d::Identity()};  // a view to the horizon: no copy
+  Window* w = &windows_[0];
+  for (auto& c : windows_) {
+    if (c.raster == raster.data) {
+      w = &c;
+      break;
+    }
+    if (c.used < w->used) w = &c;
+  }
+  w->used = ++windows_used_;
+  if (w->raster != raster.data || w->transposed != transpose || (needed & w->roi) != needed) {
+    // A quarter of the view's extent on each side: a second or more of flight before the next copy.
+    const int margin = std::max(needed.width, needed.height) / 4;
+    w->raster = raster.data;
+    w->transposed = transpose;
+    w->roi = cv::Rect(needed.x - margin, needed.y - margin, needed.width + 2 * margin, needed.height + 2 * margin) & all;
+    if (transpose)
+      cv::transpose(raster(w->roi), w->pixels);
+    else
+      raster(w->roi).copyTo(w->pixels);
+  }
+  // The frame is the one a copy of `needed` alone gives: `needed` holds every position the view
+  // samples, and where it was clipped at the raster's edge the window shares that edge.
+  Eigen::Matrix3d to_raster;
+  if (transpose)
+    to_raster << 0, 1, w->roi.x, 1, 0, w->roi.y, 0, 0, 1;
+  else
+    to_raster << 1, 0, w->roi.x, 0, 1, w->roi.y, 0, 0, 1;
+  return {w->pixels, to_raster};
 }
 
 cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
@@ -308,7 +351,7 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local();
   const geo::CameraIntrinsics& k = camera.intrinsics();
   const cv::Size size(k.width_px, k.height_px);
-  // Sample from the part of the raster the view covers, copied out first: a rotated view walks
+  // Sample from the part of the raster the view covers, copied out (window()): a rotated view walks
   // across raster rows, and a few megabytes in cache are read many times faster than a huge raster.
   const Eigen::Matrix3d normalised_to_raster = raster_to_normalised.inverse();
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
@@ -337,11 +380,19 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
           all;
   }
   if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
-  raster(roi).copyTo(window_);
-  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();  // window (col, row) -> raster (col, row)
-  shift(0, 2) = roi.x;
-  shift(1, 2) = roi.y;
-  raster_to_normalised = raster_to_normalised * shift;
+  bool transpose = false;  // do the image's rows run along the raster's columns (at the centre)?
+  {
+    const Eigen::Vector2d c(0.5 * (k.width_px - 1), 0.5 * (k.height_px - 1));
+    const Eigen::Vector2d n0 = camera.undistort_to_normalized(c), n1 = camera.undistort_to_normalized(c + Eigen::Vector2d(1, 0));
+    const Eigen::Vector3d r0 = normalised_to_raster * n0.homogeneous(), r1 = normalised_to_raster * n1.homogeneous();
+    if (r0.z() > 0 && r1.z() > 0) {
+      const Eigen::Vector2d d = r1.hnormalized() - r0.hnormalized();
+      transpose = std::abs(d.y()) > std::abs(d.x());
+    }
+  }
+  const WindowView win = window(raster, roi, transpose);
+  const cv::Mat& pixels = win.pixels;
+  raster_to_normalised = raster_to_normalised * win.to_raster;
   cv::Mat out;
   if (!camera.has_distortion()) {
     Eigen::Matrix3d kmat;
@@ -367,10 +418,10 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
       cv::Mat hm(3, 3, CV_64F);
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
-      cv::warpPerspective(window_, out, hm, size, cv::INTER_LINEAR, border_type, border);
+      cv::warpPerspective(pixels, out, hm, size, cv::INTER_LINEAR, border_type, border);
       return out;
     }
-    cv::remap(window_, out, per_pixel_map(lattice_, size, lattice_map_, false), cv::noArray(), cv::INTER_LINEAR, border_type,
+    cv::remap(pixels, out, per_pixel_map(lattice_, size, lattice_map_, false), cv::noArray(), cv::INTER_LINEAR, border_type,
               border);
     return out;
   }
@@ -395,7 +446,7 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) im.at<double>(r, c) = inv(r, c);
   cv::perspectiveTransform(it->xy, map, im);
-  cv::remap(window_, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
+  cv::remap(pixels, out, map, cv::noArray(), cv::INTER_LINEAR, border_type, border);
   return out;
 }
 

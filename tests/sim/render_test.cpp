@@ -215,6 +215,64 @@ TEST(Render, TerrainMovesTheGroundAgainstTheFlatView) {
   EXPECT_GT((at[1] - at[0]).norm(), 10.0) << "the hill moved the marker by " << (at[1] - at[0]).norm() << " px";
 }
 
+namespace {
+
+geo::CameraPose nadir_at(const Eigen::Vector2d& ne_m, double yaw_deg) {
+  geo::VehiclePose v;
+  v.position_ned_m = {ne_m.x(), ne_m.y(), -40.0};
+  v.attitude.yaw_rad = geo::deg_to_rad(yaw_deg);
+  return geo::camera_pose(v, {0.0, -M_PI / 2}, {});
+}
+
+// Mean absolute difference per pixel and channel.
+double mean_difference(const cv::Mat& a, const cv::Mat& b) {
+  return cv::norm(a, b, cv::NORM_L1) / (static_cast<double>(a.total()) * a.channels());
+}
+
+}  // namespace
+
+// The renderer keeps the part of the raster in view between frames and stores it transposed when
+// the image's rows run along the raster's columns: neither may change what a frame shows. A
+// nadir view at 45 deg heading is where the transposition switches, so 45 -/+ 0.001 deg take the
+// two paths to almost the same view; a second frame 0.4 m on reuses the first one's copy.
+TEST(Render, KeptAndTransposedWindowsGiveTheSameFrame) {
+  json w = marker_json(55.69512, 13.44415);
+  const sim::World flat = sim::parse_world(w, "flat.json");
+  w["terrain"] = hills();
+  const sim::World hilly = sim::parse_world(w, "hills.json");
+  sim::RenderConfig quiet;
+  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
+  quiet.radiometric = true;  // no automatic gain to follow the view
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  for (const sim::World* world : {&flat, &hilly}) {
+    const char* name = world == &flat ? "flat" : "hills";
+    const sim::Orthomosaic ortho(*world, std::vector<sim::PedestrianCrop>{});
+    const Eigen::Vector2d m = world->distractors[0].position_ne_m;
+    sim::Renderer below(ortho, *world, quiet, 1), above(ortho, *world, quiet, 1), turned(ortho, *world, quiet, 1);
+    const cv::Mat c0 = below.colour(pal, nadir_at(m, 45 - 1e-3)), c1 = above.colour(pal, nadir_at(m, 45 + 1e-3));
+    const cv::Mat t0 = below.thermal(pal, nadir_at(m, 45 - 1e-3)), t1 = above.thermal(pal, nadir_at(m, 45 + 1e-3));
+    // The paths differ by the rounding of sampling positions: 0.06-0.07 grey levels and
+    // 0.006 deg C on average here. A real change of view, one degree more, changes 70 times more.
+    const cv::Mat c2 = turned.colour(pal, nadir_at(m, 46)), t2 = turned.thermal(pal, nadir_at(m, 46));
+    EXPECT_LT(mean_difference(c0, c1), 0.15) << name;
+    EXPECT_LT(mean_difference(t0, t1), 1.5) << name;  // counts of 0.01 deg C
+    EXPECT_GT(mean_difference(c0, c2), 20 * mean_difference(c0, c1)) << name;
+    EXPECT_GT(mean_difference(t0, t2), 20 * mean_difference(t0, t1)) << name;
+
+    // 0.4 m on (a frame at 10 m/s and 25 Hz) from the kept window, and from a fresh renderer.
+    for (const double yaw : {10.0, 100.0}) {
+      sim::Renderer flying(ortho, *world, quiet, 1), fresh(ortho, *world, quiet, 1);
+      (void)flying.colour(pal, nadir_at(m, yaw));
+      (void)flying.thermal(pal, nadir_at(m, yaw));
+      const Eigen::Vector2d on = m + Eigen::Vector2d(0.4 * std::cos(geo::deg_to_rad(yaw)), 0.4 * std::sin(geo::deg_to_rad(yaw)));
+      EXPECT_LT(mean_difference(flying.colour(pal, nadir_at(on, yaw)), fresh.colour(pal, nadir_at(on, yaw))), 0.01)
+          << name << " at " << yaw << " deg";
+      EXPECT_LT(mean_difference(flying.thermal(pal, nadir_at(on, yaw)), fresh.thermal(pal, nadir_at(on, yaw))), 0.01)
+          << name << " at " << yaw << " deg";
+    }
+  }
+}
+
 TEST(Render, SameSeedSameFramesOtherSeedOtherNoise) {
   const sim::World world = marker_world(55.69512, 13.44415);
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});

@@ -117,7 +117,26 @@ class Renderer {
   std::optional<geo::TerrainGrid> terrain_;
   RenderConfig config_;
   std::mt19937 rng_;
-  cv::Mat window_;                         // the part of the raster in view
+  // The part of a raster in view, copied with a margin and kept while later views stay inside it
+  // (consecutive frames of a flight overlap almost wholly). It is stored transposed when the
+  // image's rows run along the raster's columns: cv::remap then walks memory along rows, and a
+  // view flying east or west sampled a quarter to a half slower than one flying north.
+  struct Window {
+    const void* raster = nullptr;  // the raster's pixels (the orthomosaic's never change)
+    bool transposed = false;
+    cv::Rect roi;  // where the copy lies in the raster
+    cv::Mat pixels;
+    std::uint64_t used = 0;  // when it was last sampled, to replace the longest unused
+  };
+  struct WindowView {
+    cv::Mat pixels;
+    Eigen::Matrix3d to_raster;  // window (col, row, 1) -> raster (col, row, 1)
+  };
+  /// The pixels of `raster` inside `needed`, from a kept copy when one covers it; the raster itself
+  /// when `needed` is all of it. `transpose` when image rows run along raster columns.
+  WindowView window(const cv::Mat& raster, const cv::Rect& needed, bool transpose);
+  std::array<Window, 2> windows_;  // colour and temperature
+  std::uint64_t windows_used_ = 0;
   cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
   void optics_blur(cv::Mat& img, double sigma_px) const;
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
