@@ -450,12 +450,12 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const
   return out;
 }
 
-cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
+cv::Mat Renderer::noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size) {
   // Drawn once at twice the frame size; each frame takes a window at a random offset.
   if (bank.rows < 2 * size.height || bank.cols < 2 * size.width) {
     bank.create(2 * size.height, 2 * size.width, type);
     cv::theRNG().state = rng_();
-    cv::randn(bank, 0.0, sd);
+    cv::randn(bank, mean, sd);
   }
   std::uniform_int_distribution<int> ox(0, size.width), oy(0, size.height);
   return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
@@ -547,20 +547,11 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose,
   if (exposure) smear(img, camera, pose, *exposure);
   optics_blur(img, config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
-    // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
-    // each pixel): two saturating 8-bit operations give the same image as one 16-bit add, at a
-    // third of the cost.
-    (void)noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
-    if (noise_pos_bgr_.size() != noise_bank_bgr_.size()) {
-      cv::Mat neg;
-      noise_bank_bgr_.convertTo(noise_pos_bgr_, CV_8U);  // saturates: the negative part becomes 0
-      cv::subtract(cv::Scalar::all(0), noise_bank_bgr_, neg);
-      neg.convertTo(noise_neg_bgr_, CV_8U);
-    }
-    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
-    const cv::Rect at(ox(rng_), oy(rng_), img.cols, img.rows);
-    cv::add(img, noise_pos_bgr_(at), img);
-    cv::subtract(img, noise_neg_bgr_(at), img);
+    // The signed noise offset by 128 in an 8-bit bank, added in one saturating pass (a 16-bit add
+    // costs three times more). The bank clips it at +-127 grey levels: 2.5 sd at the largest
+    // configurable sd (50), beyond 40 sd at the default 3.
+    cv::addWeighted(img, 1.0, noise(noise_bank_bgr_, CV_8UC3, 128.0, config_.colour_noise_sd, img.size()), 1.0,
+                    -128.0, img);
   }
   return img;
 }
@@ -603,7 +594,7 @@ cv::Mat Renderer::thermal_at_detector(const geo::Camera& camera, const geo::Came
     cv::resize(small, wide, t.size(), 0, 0, cv::INTER_LINEAR);
     cv::addWeighted(t, 1.0 + config_.halo_gain, wide, -config_.halo_gain, 0.0, t);
   }
-  if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, config_.thermal_noise_sd_c, t.size());
+  if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, 0.0, config_.thermal_noise_sd_c, t.size());
   cv::Mat out;
   if (config_.radiometric) {
     t.convertTo(out, CV_16U, 100.0, 273.15 * 100.0);

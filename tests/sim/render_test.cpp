@@ -273,6 +273,31 @@ TEST(Render, KeptAndTransposedWindowsGiveTheSameFrame) {
   }
 }
 
+// Colour sensor noise: zero-mean with the configured spread, on top of the noiseless frame.
+TEST(Render, ColourNoiseHasTheConfiguredSpread) {
+  const sim::World world = marker_world(55.69512, 13.44415);
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const geo::CameraPose pose = nadir_at(world.distractors[0].position_ne_m, 20);
+  sim::RenderConfig quiet;
+  quiet.colour_noise_sd = 0.0;
+  sim::Renderer clean(ortho, world, quiet, 1);
+  const cv::Mat reference = clean.colour(pal, pose);
+  for (const double sd : {3.0, 12.0}) {
+    sim::RenderConfig noisy = quiet;
+    noisy.colour_noise_sd = sd;
+    sim::Renderer r(ortho, world, noisy, 7);
+    cv::Mat a, b;
+    r.colour(pal, pose).convertTo(a, CV_32F);
+    reference.convertTo(b, CV_32F);
+    cv::Scalar mean, spread;
+    const cv::Mat difference = a - b;
+    cv::meanStdDev(difference.reshape(1), mean, spread);
+    EXPECT_NEAR(mean[0], 0.0, 0.05 * sd) << sd;
+    EXPECT_NEAR(spread[0], sd, 0.05 * sd) << sd;
+  }
+}
+
 TEST(Render, SameSeedSameFramesOtherSeedOtherNoise) {
   const sim::World world = marker_world(55.69512, 13.44415);
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});

@@ -109,7 +109,7 @@ class Renderer {
   cv::Mat sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
                          int border_type, const cv::Scalar& border);
   [[nodiscard]] double ground_down_at(const Eigen::Vector2d& ne_m) const;
-  cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
+  cv::Mat noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size);  // a window of a noise bank
   void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
   void smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, const Exposure& exposure) const;
   const Orthomosaic& ortho_;
@@ -140,7 +140,6 @@ class Renderer {
   cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
   void optics_blur(cv::Mat& img, double sigma_px) const;
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
-  cv::Mat noise_pos_bgr_, noise_neg_bgr_;  // the colour bank's positive and negative parts, 8-bit
   struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
     geo::CameraIntrinsics k;
     cv::Mat xy;  // CV_32FC2
