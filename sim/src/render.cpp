@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sar/geo/error.hpp"
 #include "sar/geo/projection.hpp"
@@ -151,7 +152,13 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
     cv::fillConvexPoly(colour_, p, l.bgr, cv::LINE_AA, kSub);
     cv::fillConvexPoly(temperature_, p, cv::Scalar(d.temperature_c), cv::LINE_8, kSub);
   }
+  halve_temperature();
+}
 
+void Orthomosaic::halve_temperature() {
+  // An even number of rows and columns, so that INTER_AREA takes exact 2 x 2 means.
+  const cv::Rect even(0, 0, temperature_.cols & ~1, temperature_.rows & ~1);
+  cv::resize(temperature_(even), temperature_half_, cv::Size(even.width / 2, even.height / 2), 0, 0, cv::INTER_AREA);
 }
 
 void Orthomosaic::paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops) {
@@ -201,6 +208,7 @@ void Orthomosaic::paint_bodies(const World& world, const std::vector<PedestrianC
     sprite.radius_m = s * std::hypot(crop.bgr.cols, crop.bgr.rows);
     sprites_.push_back(std::move(sprite));
   }
+  halve_temperature();
 }
 
 Eigen::Vector2d Orthomosaic::to_raster(double north_m, double east_m) const {
@@ -255,8 +263,8 @@ cv::Mat per_pixel_map(const cv::Mat& lattice, const cv::Size& image, cv::Mat& sc
 
 }  // namespace
 
-cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
-                                 int border_type, const cv::Scalar& border) {
+cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
+                                 const geo::CameraPose& pose, int border_type, const cv::Scalar& border) {
   // Rays cast (geo/, lens included) through the lattice's pixels, the raster position of each hit
   // interpolated bilinearly in between: the view of smooth terrain is smooth over a few pixels,
   // and a ray per pixel would cost 64 times more.
@@ -265,6 +273,7 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camer
   lattice_.create(n, CV_32FC2);
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   bool missed = false;
+  const Eigen::Matrix3d from_ortho = to_ortho.inverse();
   for (int j = 0; j < n.height; ++j)
     for (int i = 0; i < n.width; ++i) {
       const geo::GroundHit hit = geo::locate_on_terrain(camera, pose, lattice_pixel(i, j), *terrain_);
@@ -274,7 +283,8 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const geo::Camera& camer
         missed = true;
         continue;
       }
-      const Eigen::Vector2d q = ortho_.to_raster(hit.point_ned_m.x(), hit.point_ned_m.y());
+      const Eigen::Vector2d q =
+          (from_ortho * ortho_.to_raster(hit.point_ned_m.x(), hit.point_ned_m.y()).homogeneous()).hnormalized();
       r = {static_cast<float>(q.x()), static_cast<float>(q.y())};
       x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x());
       y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
@@ -339,16 +349,16 @@ Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& nee
   return {w->pixels, to_raster};
 }
 
-cv::Mat Renderer::sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
-                         int border_type, const cv::Scalar& border) {
-  if (terrain_) return sample_terrain(raster, camera, pose, border_type, border);
+cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
+                         const geo::CameraPose& pose, int border_type, const cv::Scalar& border) {
+  if (terrain_) return sample_terrain(raster, to_ortho, camera, pose, border_type, border);
   // Local ground (north, east, 1) -> optical ray: R^T [e1 e2 (d0 e3 - C)].
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
   Eigen::Matrix3d g;
   g.col(0) = rt.col(0);
   g.col(1) = rt.col(1);
   g.col(2) = rt * (Eigen::Vector3d(0, 0, ground_down_m_) - pose.position_ned_m);
-  Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local();
+  Eigen::Matrix3d raster_to_normalised = g * ortho_.raster_to_local() * to_ortho;
   const geo::CameraIntrinsics& k = camera.intrinsics();
   const cv::Size size(k.width_px, k.height_px);
   // Sample from the part of the raster the view covers, copied out (window()): a rotated view walks
@@ -461,6 +471,23 @@ cv::Mat Renderer::noise(cv::Mat& bank, int type, double mean, double sd, cv::Siz
   return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
 }
 
+double Renderer::finest_step_px(const geo::Camera& camera, const geo::CameraPose& pose) const {
+  const double w = camera.width_px() - 2.0, h = camera.height_px() - 2.0;
+  double finest = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector2d& p : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(0, h),
+                                   Eigen::Vector2d(w, h), Eigen::Vector2d(0.5 * w, 0.5 * h)}) {
+    auto hit = [&](const Eigen::Vector2d& q) {
+      return terrain_ ? geo::locate_on_terrain(camera, pose, q, *terrain_)
+                      : geo::locate_on_plane(camera, pose, q, geo::Plane::level(ground_down_m_));
+    };
+    const geo::GroundHit at = hit(p), right = hit(p + Eigen::Vector2d(1, 0)), down = hit(p + Eigen::Vector2d(0, 1));
+    if (!at || !right || !down) continue;
+    finest = std::min({finest, (right.point_ned_m - at.point_ned_m).head<2>().norm(),
+                       (down.point_ned_m - at.point_ned_m).head<2>().norm()});
+  }
+  return finest / ortho_.resolution_m();
+}
+
 void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const {
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
   Eigen::Matrix3d g;  // local ground (north, east, 1) -> optical ray, on the level plane at the body
@@ -542,7 +569,8 @@ void Renderer::optics_blur(cv::Mat& img, double sigma_px) const {
 
 cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
   cv::Mat img;
-  cv::cvtColor(sample(ortho_.colour(), camera, pose, cv::BORDER_REPLICATE, {}), img, cv::COLOR_BGRA2BGR);
+  cv::cvtColor(sample(ortho_.colour(), Eigen::Matrix3d::Identity(), camera, pose, cv::BORDER_REPLICATE, {}), img,
+               cv::COLOR_BGRA2BGR);
   draw_bodies(img, camera, pose);
   if (exposure) smear(img, camera, pose, *exposure);
   optics_blur(img, config_.optics_blur_px);
@@ -582,7 +610,14 @@ cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose
 
 cv::Mat Renderer::thermal_at_detector(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure,
                                       double frame_px_per_detector_px) {
-  cv::Mat t = sample(ortho_.temperature_c(), camera, pose, cv::BORDER_REPLICATE, {});
+  // The half-size temperature raster when no detector pixel sees less than 1.5 raster pixels: it
+  // is then at most 1.33 detector pixels, and its 2 x 2 means model the detector's integration
+  // over its footprint better than point samples of the fine raster do.
+  Eigen::Matrix3d half_to_ortho;
+  half_to_ortho << 2, 0, 0.5, 0, 2, 0.5, 0, 0, 1;
+  cv::Mat t = finest_step_px(camera, pose) >= 1.5
+                  ? sample(ortho_.temperature_half_c(), half_to_ortho, camera, pose, cv::BORDER_REPLICATE, {})
+                  : sample(ortho_.temperature_c(), Eigen::Matrix3d::Identity(), camera, pose, cv::BORDER_REPLICATE, {});
   if (exposure) smear(t, camera, pose, *exposure);
   optics_blur(t, config_.optics_blur_px / frame_px_per_detector_px);
   const double halo_sigma_px = config_.halo_sigma_px / frame_px_per_detector_px;

@@ -35,6 +35,10 @@ class Orthomosaic {
 
   [[nodiscard]] const cv::Mat& colour() const { return colour_; }              ///< CV_8UC4 (BGR + unused)
   [[nodiscard]] const cv::Mat& temperature_c() const { return temperature_; }  ///< CV_32FC1
+  /// The temperature at twice the pixel size, each pixel the mean of 2 x 2: what a thermal detector
+  /// whose pixels see more ground than two raster pixels integrates (and a quarter of the memory
+  /// to read per frame). Its pixel (c, r) is the raster's (2c + 0.5, 2r + 0.5).
+  [[nodiscard]] const cv::Mat& temperature_half_c() const { return temperature_half_; }
   /// Raster coordinates (column, row) of a local point: north up, pixel centres at integers.
   [[nodiscard]] Eigen::Vector2d to_raster(double north_m, double east_m) const;
   /// 3x3 matrix taking raster (column, row, 1) to local (north, east, 1).
@@ -56,7 +60,8 @@ class Orthomosaic {
   OrthoConfig config_;
   std::vector<BodySprite> sprites_;
   double north0_m_ = 0, east0_m_ = 0;  // local position of raster pixel (0, 0)
-  cv::Mat colour_, temperature_;
+  cv::Mat colour_, temperature_, temperature_half_;
+  void halve_temperature();
 };
 
 struct RenderConfig {
@@ -104,10 +109,14 @@ class Renderer {
  private:
   cv::Mat thermal_at_detector(const geo::Camera& detector, const geo::CameraPose& pose, const Exposure* exposure,
                               double frame_px_per_detector_px);
-  cv::Mat sample(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
-                 int border_type, const cv::Scalar& border);
-  cv::Mat sample_terrain(const cv::Mat& raster, const geo::Camera& camera, const geo::CameraPose& pose,
-                         int border_type, const cv::Scalar& border);
+  // Sampling a raster whose (column, row, 1) `to_ortho` takes to the orthomosaic's.
+  cv::Mat sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
+                 const geo::CameraPose& pose, int border_type, const cv::Scalar& border);
+  cv::Mat sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
+                         const geo::CameraPose& pose, int border_type, const cv::Scalar& border);
+  // The smallest ground distance between neighbouring pixels, in orthomosaic pixels (infinity
+  // when no corner of the view sees the ground).
+  [[nodiscard]] double finest_step_px(const geo::Camera& camera, const geo::CameraPose& pose) const;
   [[nodiscard]] double ground_down_at(const Eigen::Vector2d& ne_m) const;
   cv::Mat noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size);  // a window of a noise bank
   void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
@@ -135,7 +144,7 @@ class Renderer {
   /// The pixels of `raster` inside `needed`, from a kept copy when one covers it; the raster itself
   /// when `needed` is all of it. `transpose` when image rows run along raster columns.
   WindowView window(const cv::Mat& raster, const cv::Rect& needed, bool transpose);
-  std::array<Window, 2> windows_;  // colour and temperature
+  std::array<Window, 3> windows_;  // colour, temperature and its half-size raster
   std::uint64_t windows_used_ = 0;
   cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
   void optics_blur(cv::Mat& img, double sigma_px) const;
