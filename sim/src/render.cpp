@@ -575,11 +575,20 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose,
   if (exposure) smear(img, camera, pose, *exposure);
   optics_blur(img, config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
-    // The signed noise offset by 128 in an 8-bit bank, added in one saturating pass (a 16-bit add
-    // costs three times more). The bank clips it at +-127 grey levels: 2.5 sd at the largest
-    // configurable sd (50), beyond 40 sd at the default 3.
-    cv::addWeighted(img, 1.0, noise(noise_bank_bgr_, CV_8UC3, 128.0, config_.colour_noise_sd, img.size()), 1.0,
-                    -128.0, img);
+    // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
+    // each pixel): two saturating 8-bit passes give the same image as one 16-bit add at a third of
+    // its cost, and as cv::addWeighted with a bank offset by 128 at less than half of its cost.
+    (void)noise(noise_bank_bgr_, CV_16SC3, 0.0, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
+    if (noise_pos_bgr_.size() != noise_bank_bgr_.size()) {
+      cv::Mat neg;
+      noise_bank_bgr_.convertTo(noise_pos_bgr_, CV_8U);  // saturates: the negative part becomes 0
+      cv::subtract(cv::Scalar::all(0), noise_bank_bgr_, neg);
+      neg.convertTo(noise_neg_bgr_, CV_8U);
+    }
+    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
+    const cv::Rect at(ox(rng_), oy(rng_), img.cols, img.rows);
+    cv::add(img, noise_pos_bgr_(at), img);
+    cv::subtract(img, noise_neg_bgr_(at), img);
   }
   return img;
 }

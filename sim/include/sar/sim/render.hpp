@@ -149,6 +149,7 @@ class Renderer {
   cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
   void optics_blur(cv::Mat& img, double sigma_px) const;
   cv::Mat noise_bank_c_, noise_bank_bgr_;  // precomputed noise, sampled at a random offset
+  cv::Mat noise_pos_bgr_, noise_neg_bgr_;  // the colour bank's positive and negative parts, 8-bit
   struct Undistorted {  // per distorting camera: each pixel's undistorted normalised coordinates
     geo::CameraIntrinsics k;
     cv::Mat xy;  // CV_32FC2
