@@ -261,6 +261,31 @@ cv::Mat per_pixel_map(const cv::Mat& lattice, const cv::Size& image, cv::Mat& sc
   return scratch(cv::Rect(kLatticeStep, kLatticeStep, image.width, image.height));
 }
 
+// Raster pixels per image pixel when the view maps image to raster as a similarity (equal scale
+// along both image axes, at right angles, the same at the centre and the corners to 10 % and 0.1 rad
+// of shear): nullopt otherwise.
+std::optional<double> similarity_scale(const geo::Camera& camera, const Eigen::Matrix3d& normalised_to_raster) {
+  const double w = camera.width_px() - 2.0, h = camera.height_px() - 2.0;
+  double lo = 1e300, hi = 0, centre = 0;
+  for (const Eigen::Vector2d& p : {Eigen::Vector2d(0.5 * w, 0.5 * h), Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0),
+                                   Eigen::Vector2d(0, h), Eigen::Vector2d(w, h)}) {
+    Eigen::Vector2d r[3];
+    const Eigen::Vector2d q[3] = {p, p + Eigen::Vector2d(1, 0), p + Eigen::Vector2d(0, 1)};
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Vector3d v = normalised_to_raster * camera.undistort_to_normalized(q[i]).homogeneous();
+      if (v.z() <= 0) return std::nullopt;
+      r[i] = v.hnormalized();
+    }
+    const Eigen::Vector2d dx = r[1] - r[0], dy = r[2] - r[0];
+    const double lx = dx.norm(), ly = dy.norm();
+    if (std::abs(dx.dot(dy)) > 0.1 * lx * ly) return std::nullopt;
+    lo = std::min({lo, lx, ly}), hi = std::max({hi, lx, ly});
+    if (centre == 0) centre = 0.5 * (lx + ly);
+  }
+  if (!(lo > 0) || hi > 1.1 * lo) return std::nullopt;
+  return centre;
+}
+
 }  // namespace
 
 cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
@@ -302,7 +327,7 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& t
   const cv::Vec2f& c0 = lattice_.at<cv::Vec2f>(n.height / 2, n.width / 2);
   const cv::Vec2f& c1 = lattice_.at<cv::Vec2f>(n.height / 2, n.width / 2 + 1);
   const bool transpose = std::abs(c1[1] - c0[1]) > std::abs(c1[0] - c0[0]);  // false when NaN
-  const WindowView w = window(raster, roi, transpose);
+  const WindowView w = window(raster, roi, transpose, 0.0);
   const Eigen::Matrix3d from_raster = w.to_raster.inverse();
   for (int j = 0; j < n.height; ++j)
     for (int i = 0; i < n.width; ++i) {  // raster -> window; NaN stays NaN
@@ -316,9 +341,10 @@ cv::Mat Renderer::sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& t
   return out;
 }
 
-Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& needed, bool transpose) {
+Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& needed, bool transpose,
+                                      double blur_sigma_px) {
   const cv::Rect all(0, 0, raster.cols, raster.rows);
-  if (needed == all) return {raster, Eigen::Matrix3d::Identity()};  // a view to the horizon: no copy
+  if (needed == all) return {raster, Eigen::Matrix3d::Identity(), false};  // a view to the horizon: no copy
   Window* w = &windows_[0];
   for (auto& c : windows_) {
     if (c.raster == raster.data) {
@@ -328,16 +354,19 @@ Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& nee
     if (c.used < w->used) w = &c;
   }
   w->used = ++windows_used_;
-  if (w->raster != raster.data || w->transposed != transpose || (needed & w->roi) != needed) {
+  if (w->raster != raster.data || w->transposed != transpose || w->blur_sigma_px != blur_sigma_px ||
+      (needed & w->roi) != needed) {
     // A quarter of the view's extent on each side: a second or more of flight before the next copy.
     const int margin = std::max(needed.width, needed.height) / 4;
     w->raster = raster.data;
     w->transposed = transpose;
     w->roi = cv::Rect(needed.x - margin, needed.y - margin, needed.width + 2 * margin, needed.height + 2 * margin) & all;
+    w->blur_sigma_px = blur_sigma_px;
     if (transpose)
       cv::transpose(raster(w->roi), w->pixels);
     else
       raster(w->roi).copyTo(w->pixels);
+    optics_blur(w->pixels, blur_sigma_px);
   }
   // The frame is the one a copy of `needed` alone gives: `needed` holds every position the view
   // samples, and where it was clipped at the raster's edge the window shares that edge.
@@ -346,11 +375,13 @@ Renderer::WindowView Renderer::window(const cv::Mat& raster, const cv::Rect& nee
     to_raster << 0, 1, w->roi.x, 1, 0, w->roi.y, 0, 0, 1;
   else
     to_raster << 1, 0, w->roi.x, 0, 1, w->roi.y, 0, 0, 1;
-  return {w->pixels, to_raster};
+  return {w->pixels, to_raster, blur_sigma_px > 0};
 }
 
 cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
-                         const geo::CameraPose& pose, int border_type, const cv::Scalar& border) {
+                         const geo::CameraPose& pose, int border_type, const cv::Scalar& border, double blur_sigma_px,
+                         bool* ground_blurred) {
+  if (ground_blurred) *ground_blurred = false;
   if (terrain_) return sample_terrain(raster, to_ortho, camera, pose, border_type, border);
   // Local ground (north, east, 1) -> optical ray: R^T [e1 e2 (d0 e3 - C)].
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
@@ -400,7 +431,15 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho,
       transpose = std::abs(d.y()) > std::abs(d.x());
     }
   }
-  const WindowView win = window(raster, roi, transpose);
+  // The optics blur on the raster, once per kept window instead of on every frame, where that is
+  // the same: blurring and then resampling through a similarity (a level nadir view: every pixel
+  // sees a square of the same size) equals resampling and then blurring with the kernel scaled.
+  double raster_blur_px = 0;
+  if (ground_blurred && blur_sigma_px > 0)
+    if (const auto s = similarity_scale(camera, normalised_to_raster))
+      raster_blur_px = blur_sigma_px * std::exp(0.02 * std::round(std::log(*s) / 0.02));  // 2 % steps, few re-blurs
+  const WindowView win = window(raster, roi, transpose, raster_blur_px);
+  if (ground_blurred) *ground_blurred = win.blurred;
   const cv::Mat& pixels = win.pixels;
   raster_to_normalised = raster_to_normalised * win.to_raster;
   cv::Mat out;
@@ -488,7 +527,8 @@ double Renderer::finest_step_px(const geo::Camera& camera, const geo::CameraPose
   return finest / ortho_.resolution_m();
 }
 
-void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const {
+void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose,
+                           double blur_sigma_px) const {
   const Eigen::Matrix3d rt = pose.rotation_ned_from_optical().transpose();
   Eigen::Matrix3d g;  // local ground (north, east, 1) -> optical ray, on the level plane at the body
   g.col(0) = rt.col(0);
@@ -533,6 +573,17 @@ void Renderer::draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::C
     cv::warpPerspective(b.mask, mask, hm, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
     body.copyTo(img(roi), mask);
+    if (blur_sigma_px > 0) {
+      // The body and the ground within the kernel's reach of it, blurred together: the edge mixes
+      // the two as the optics do, and the ground further out keeps the blur it already has.
+      const int reach = std::max(1, static_cast<int>(std::lround(2.0 * blur_sigma_px)));
+      const cv::Rect outer = cv::Rect(roi.x - reach, roi.y - reach, roi.width + 2 * reach, roi.height + 2 * reach) & frame;
+      cv::Mat region = img(outer).clone(), near(outer.size(), CV_8U, cv::Scalar(0));
+      optics_blur(region, blur_sigma_px);
+      mask.copyTo(near(roi - outer.tl()));
+      cv::dilate(near, near, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * reach + 1, 2 * reach + 1)));
+      region.copyTo(img(outer), near);
+    }
   }
 }
 
@@ -569,11 +620,13 @@ void Renderer::optics_blur(cv::Mat& img, double sigma_px) const {
 
 cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose, const Exposure* exposure) {
   cv::Mat img;
-  cv::cvtColor(sample(ortho_.colour(), Eigen::Matrix3d::Identity(), camera, pose, cv::BORDER_REPLICATE, {}), img,
-               cv::COLOR_BGRA2BGR);
-  draw_bodies(img, camera, pose);
-  if (exposure) smear(img, camera, pose, *exposure);
-  optics_blur(img, config_.optics_blur_px);
+  bool ground_blurred = false;
+  cv::cvtColor(sample(ortho_.colour(), Eigen::Matrix3d::Identity(), camera, pose, cv::BORDER_REPLICATE, {},
+                      config_.optics_blur_px, &ground_blurred),
+               img, cv::COLOR_BGRA2BGR);
+  draw_bodies(img, camera, pose, ground_blurred ? config_.optics_blur_px : 0.0);
+  if (exposure) smear(img, camera, pose, *exposure);  // the smear and the optics blur commute
+  if (!ground_blurred) optics_blur(img, config_.optics_blur_px);
   if (config_.colour_noise_sd > 0) {
     // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
     // each pixel): two saturating 8-bit passes give the same image as one 16-bit add at a third of

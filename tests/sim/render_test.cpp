@@ -273,6 +273,42 @@ TEST(Render, KeptAndTransposedWindowsGiveTheSameFrame) {
   }
 }
 
+// Where the view is a similarity (level, looking straight down) the renderer blurs the ground raster
+// instead of each frame: the frame must look as blurring the sharp frame does. An oblique view
+// takes the frame-blur path and gives exactly that.
+TEST(Render, OpticsBlurOnTheRasterMatchesBlurOnTheFrame) {
+  const sim::World world = marker_world(55.69512, 13.44415);
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
+  const Eigen::Vector2d m = world.distractors[0].position_ne_m;
+  sim::RenderConfig sharp;
+  sharp.colour_noise_sd = 0.0;
+  sharp.optics_blur_px = 0.0;
+  sim::RenderConfig blurred = sharp;
+  blurred.optics_blur_px = 0.7;
+  auto blur = [](const cv::Mat& img, double sigma_px) {
+    cv::Mat out;
+    cv::GaussianBlur(img, out, cv::Size(3, 3), sigma_px);
+    return out;
+  };
+  for (const auto& [name, pose] :
+       {std::pair{"nadir", nadir_at(m, 30)}, std::pair{"oblique", pose_of({m.x() - 25, m.y(), -40}, 0, -60)}}) {
+    sim::Renderer a(ortho, world, sharp, 1), b(ortho, world, blurred, 1);
+    const cv::Mat plain = a.colour(pal, pose), rendered = b.colour(pal, pose);
+    const double off = mean_difference(rendered, blur(plain, 0.7));
+    if (std::string(name) == "oblique") {
+      EXPECT_EQ(off, 0.0) << "an oblique view is blurred as a frame";
+      continue;
+    }
+    // Resampling and blurring do not commute exactly for texture at the raster's finest scale
+    // (0.42 grey levels here, 13 % of what the blur changes), but the blur is the configured one:
+    // nearer to the 0.7 px frame blur than to 0.6 or 0.8 px.
+    EXPECT_LT(off, 0.2 * mean_difference(plain, blur(plain, 0.7))) << name;
+    EXPECT_LT(off, mean_difference(rendered, blur(plain, 0.6))) << name;
+    EXPECT_LT(off, mean_difference(rendered, blur(plain, 0.8))) << name;
+  }
+}
+
 // Colour sensor noise: zero-mean with the configured spread, on top of the noiseless frame.
 TEST(Render, ColourNoiseHasTheConfiguredSpread) {
   const sim::World world = marker_world(55.69512, 13.44415);

@@ -109,9 +109,12 @@ class Renderer {
  private:
   cv::Mat thermal_at_detector(const geo::Camera& detector, const geo::CameraPose& pose, const Exposure* exposure,
                               double frame_px_per_detector_px);
-  // Sampling a raster whose (column, row, 1) `to_ortho` takes to the orthomosaic's.
+  // Sampling a raster whose (column, row, 1) `to_ortho` takes to the orthomosaic's. With
+  // `ground_blurred`, the optics blur of `blur_sigma_px` image pixels may be applied to the raster
+  // instead of the frame (where the view is a similarity); *ground_blurred says whether it was.
   cv::Mat sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
-                 const geo::CameraPose& pose, int border_type, const cv::Scalar& border);
+                 const geo::CameraPose& pose, int border_type, const cv::Scalar& border, double blur_sigma_px = 0,
+                 bool* ground_blurred = nullptr);
   cv::Mat sample_terrain(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho, const geo::Camera& camera,
                          const geo::CameraPose& pose, int border_type, const cv::Scalar& border);
   // The smallest ground distance between neighbouring pixels, in orthomosaic pixels (infinity
@@ -119,7 +122,8 @@ class Renderer {
   [[nodiscard]] double finest_step_px(const geo::Camera& camera, const geo::CameraPose& pose) const;
   [[nodiscard]] double ground_down_at(const Eigen::Vector2d& ne_m) const;
   cv::Mat noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size);  // a window of a noise bank
-  void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose) const;
+  // Draws the bodies; `blur_sigma_px` > 0 blurs each one and the pixels around it.
+  void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, double blur_sigma_px) const;
   void smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, const Exposure& exposure) const;
   const Orthomosaic& ortho_;
   double ground_down_m_;
@@ -133,17 +137,20 @@ class Renderer {
   struct Window {
     const void* raster = nullptr;  // the raster's pixels (the orthomosaic's never change)
     bool transposed = false;
-    cv::Rect roi;  // where the copy lies in the raster
+    double blur_sigma_px = 0;  // the optics blur applied to the copy, in raster pixels
+    cv::Rect roi;              // where the copy lies in the raster
     cv::Mat pixels;
     std::uint64_t used = 0;  // when it was last sampled, to replace the longest unused
   };
   struct WindowView {
     cv::Mat pixels;
     Eigen::Matrix3d to_raster;  // window (col, row, 1) -> raster (col, row, 1)
+    bool blurred = false;
   };
   /// The pixels of `raster` inside `needed`, from a kept copy when one covers it; the raster itself
-  /// when `needed` is all of it. `transpose` when image rows run along raster columns.
-  WindowView window(const cv::Mat& raster, const cv::Rect& needed, bool transpose);
+  /// (never blurred) when `needed` is all of it. `transpose` when image rows run along raster
+  /// columns; `blur_sigma_px` > 0 blurs the copy by that much.
+  WindowView window(const cv::Mat& raster, const cv::Rect& needed, bool transpose, double blur_sigma_px);
   std::array<Window, 3> windows_;  // colour, temperature and its half-size raster
   std::uint64_t windows_used_ = 0;
   cv::Mat lattice_, lattice_map_;          // raster position every few pixels, and per pixel
