@@ -431,9 +431,10 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho,
       transpose = std::abs(d.y()) > std::abs(d.x());
     }
   }
-  // The optics blur on the raster, once per kept window instead of on every frame, where that is
-  // the same: blurring and then resampling through a similarity (a level nadir view: every pixel
-  // sees a square of the same size) equals resampling and then blurring with the kernel scaled.
+  // The optics blur on the raster, once per kept window instead of on every frame, where the two
+  // agree: through a similarity (a level nadir view, every pixel seeing a square of the same size)
+  // blurring with the kernel scaled and then resampling is resampling and then blurring, up to the
+  // rounding of the discrete kernels (a tenth of what the blur changes, on the finest texture).
   double raster_blur_px = 0;
   if (ground_blurred && blur_sigma_px > 0)
     if (const auto s = similarity_scale(camera, normalised_to_raster))
@@ -499,12 +500,12 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho,
   return out;
 }
 
-cv::Mat Renderer::noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size) {
+cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
   // Drawn once at twice the frame size; each frame takes a window at a random offset.
   if (bank.rows < 2 * size.height || bank.cols < 2 * size.width) {
     bank.create(2 * size.height, 2 * size.width, type);
     cv::theRNG().state = rng_();
-    cv::randn(bank, mean, sd);
+    cv::randn(bank, 0.0, sd);
   }
   std::uniform_int_distribution<int> ox(0, size.width), oy(0, size.height);
   return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
@@ -631,7 +632,7 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose,
     // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
     // each pixel): two saturating 8-bit passes give the same image as one 16-bit add at a third of
     // its cost, and as cv::addWeighted with a bank offset by 128 at less than half of its cost.
-    (void)noise(noise_bank_bgr_, CV_16SC3, 0.0, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
+    (void)noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
     if (noise_pos_bgr_.size() != noise_bank_bgr_.size()) {
       cv::Mat neg;
       noise_bank_bgr_.convertTo(noise_pos_bgr_, CV_8U);  // saturates: the negative part becomes 0
@@ -691,7 +692,7 @@ cv::Mat Renderer::thermal_at_detector(const geo::Camera& camera, const geo::Came
     cv::resize(small, wide, t.size(), 0, 0, cv::INTER_LINEAR);
     cv::addWeighted(t, 1.0 + config_.halo_gain, wide, -config_.halo_gain, 0.0, t);
   }
-  if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, 0.0, config_.thermal_noise_sd_c, t.size());
+  if (config_.thermal_noise_sd_c > 0) t += noise(noise_bank_c_, CV_32F, config_.thermal_noise_sd_c, t.size());
   cv::Mat out;
   if (config_.radiometric) {
     t.convertTo(out, CV_16U, 100.0, 273.15 * 100.0);

@@ -121,7 +121,7 @@ class Renderer {
   // when no corner of the view sees the ground).
   [[nodiscard]] double finest_step_px(const geo::Camera& camera, const geo::CameraPose& pose) const;
   [[nodiscard]] double ground_down_at(const Eigen::Vector2d& ne_m) const;
-  cv::Mat noise(cv::Mat& bank, int type, double mean, double sd, cv::Size size);  // a window of a noise bank
+  cv::Mat noise(cv::Mat& bank, int type, double sd, cv::Size size);  // a window of a noise bank
   // Draws the bodies; `blur_sigma_px` > 0 blurs each one and the pixels around it.
   void draw_bodies(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, double blur_sigma_px) const;
   void smear(cv::Mat& img, const geo::Camera& camera, const geo::CameraPose& pose, const Exposure& exposure) const;
