@@ -29,7 +29,8 @@ class Orthomosaic {
   /// Throws sar::InputError when there are bodies but no crops.
   Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config = {});
   /// The ground and the distractors only; paint_bodies() adds the bodies (so the walkers can be
-  /// found while the ground is painted).
+  /// found while the ground is painted), before any Renderer samples it: renderers keep copies of
+  /// the part in view.
   explicit Orthomosaic(const World& world, OrthoConfig config = {});
   void paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops);
 
