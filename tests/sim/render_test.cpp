@@ -36,6 +36,27 @@ json hills() {
           {"rows", 41}, {"cols", 41}, {"heights_m", heights}};
 }
 
+// The marker world on level ground and on the hills.
+struct FlatAndHilly {
+  sim::World flat, hilly;
+};
+FlatAndHilly marker_worlds() {
+  json w = marker_json(55.69512, 13.44415);
+  FlatAndHilly worlds{sim::parse_world(w, "flat.json"), {}};
+  w["terrain"] = hills();
+  worlds.hilly = sim::parse_world(w, "hills.json");
+  return worlds;
+}
+
+// No sensor noise, radiometric thermal (no automatic gain to follow the view): frames that only
+// the geometry changes.
+sim::RenderConfig quiet_config() {
+  sim::RenderConfig quiet;
+  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
+  quiet.radiometric = true;
+  return quiet;
+}
+
 // Centroid of the pixels selected by a mask.
 Eigen::Vector2d centroid(const cv::Mat& mask) {
   const cv::Moments m = cv::moments(mask, true);
@@ -66,9 +87,7 @@ namespace {
 // position.
 void expect_marker_where_geo_projects_it(const sim::World& world) {
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
-  sim::RenderConfig quiet;
-  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
-  quiet.radiometric = true;
+  const sim::RenderConfig quiet = quiet_config();
   sim::Renderer renderer(ortho, world, quiet, 1);
   sim::RenderConfig every_pixel = quiet;  // a thermal detector with as many pixels as the frame
   every_pixel.thermal_detector_scale = 1.0;
@@ -178,9 +197,7 @@ TEST(Render, ThermalDetectorHasFewerPixelsThanTheFrame) {
 }
 
 TEST(Render, MarkerOnTerrainAppearsWhereGeoProjectsIt) {
-  json w = marker_json(55.69512, 13.44415);
-  w["terrain"] = hills();
-  const sim::World world = sim::parse_world(w, "hills.json");
+  const sim::World world = marker_worlds().hilly;
   const Eigen::Vector2d m = world.distractors[0].position_ne_m;
   ASSERT_GT(std::abs(world.ground_up_m(m.x(), m.y())), 1.0);  // the marker is off the origin's plane
   expect_marker_where_geo_projects_it(world);
@@ -189,13 +206,8 @@ TEST(Render, MarkerOnTerrainAppearsWhereGeoProjectsIt) {
 TEST(Render, TerrainMovesTheGroundAgainstTheFlatView) {
   // The same marker seen from the same pose lands elsewhere in the frame when the ground under it
   // rises: what the detector's flat-ground assumption gets wrong on real terrain.
-  json w = marker_json(55.69512, 13.44415);
-  const sim::World flat = sim::parse_world(w, "flat.json");
-  w["terrain"] = hills();
-  const sim::World hilly = sim::parse_world(w, "hills.json");
-  sim::RenderConfig quiet;
-  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
-  quiet.radiometric = true;
+  const auto [flat, hilly] = marker_worlds();
+  const sim::RenderConfig quiet = quiet_config();
   const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
   const Eigen::Vector2d m = flat.distractors[0].position_ne_m;
   const geo::CameraPose pose = pose_of({m.x() - 15.0, m.y() + 4.0, -40.0}, 0, -70);
@@ -236,13 +248,8 @@ double mean_difference(const cv::Mat& a, const cv::Mat& b) {
 // nadir view at 45 deg heading is where the transposition switches, so 45 -/+ 0.001 deg take the
 // two paths to almost the same view; a second frame 0.4 m on reuses the first one's copy.
 TEST(Render, KeptAndTransposedWindowsGiveTheSameFrame) {
-  json w = marker_json(55.69512, 13.44415);
-  const sim::World flat = sim::parse_world(w, "flat.json");
-  w["terrain"] = hills();
-  const sim::World hilly = sim::parse_world(w, "hills.json");
-  sim::RenderConfig quiet;
-  quiet.colour_noise_sd = quiet.thermal_noise_sd_c = 0.0;
-  quiet.radiometric = true;  // no automatic gain to follow the view
+  const auto [flat, hilly] = marker_worlds();
+  const sim::RenderConfig quiet = quiet_config();
   const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
   for (const sim::World* world : {&flat, &hilly}) {
     const char* name = world == &flat ? "flat" : "hills";

@@ -134,7 +134,7 @@ class Renderer {
   // The part of a raster in view, copied with a margin and kept while later views stay inside it
   // (consecutive frames of a flight overlap almost wholly). It is stored transposed when the
   // image's rows run along the raster's columns: cv::remap then walks memory along rows, and a
-  // view flying east or west sampled a quarter to a half slower than one flying north.
+  // view flying east or west sampled a tenth to a half slower than one flying north.
   struct Window {
     const void* raster = nullptr;  // the raster's pixels (the orthomosaic's never change)
     bool transposed = false;
