@@ -9,6 +9,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include <malloc.h>
+#include <atomic>
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -86,21 +87,29 @@ int run(const BenchSimOptions& o) {
     int i = 0;
     for (auto _ : s) render_pairs(single, i++, 1);
   }));
+  // Two renderers, one per core, taking pairs from a shared counter: the two cores of this virtual
+  // machine are not always equally fast (one thread pinned to each ran 311 and 200 pairs/s in the
+  // same minute), and an even split would measure twice the slower one.
+  constexpr int kPairsPerIteration = 40;
   sim::Renderer left(ortho, world, {}, 2), right(ortho, world, {}, 3);
-  configure(benchmark::RegisterBenchmark("render_2_threads_x20_pairs", [&](benchmark::State& s) {
-    int i = 0;
+  configure(benchmark::RegisterBenchmark("render_2_threads_x40_pairs", [&](benchmark::State& s) {
+    int first = 0;
     for (auto _ : s) {
-      std::thread t([&] { render_pairs(left, i, 10); });
-      render_pairs(right, i + 10, 10);
+      std::atomic<int> next{0};
+      auto take = [&](sim::Renderer& r) {
+        for (int k; (k = next++) < kPairsPerIteration;) render_pairs(r, first + k, 1);
+      };
+      std::thread t([&] { take(left); });
+      take(right);
       t.join();
-      i += 20;
+      first += kPairsPerIteration;
     }
   }));
   MedianCollector collector;
   benchmark::RunSpecifiedBenchmarks(&collector);
   nlohmann::json j;
   j["render_pairs_per_s_1_thread"] = 1.0 / collector.seconds["render_pair"];
-  j["render_pairs_per_s"] = 20.0 / collector.seconds["render_2_threads_x20_pairs"];
+  j["render_pairs_per_s"] = kPairsPerIteration / collector.seconds["render_2_threads_x40_pairs"];
   j["threads"] = 2;
   j["frame"] = "PAL 768x576 thermal (8-bit AGC) + PAL colour, 5 cm orthomosaic";
   const double detector_scale = sim::RenderConfig{}.thermal_detector_scale;  // what missions render with
