@@ -190,18 +190,38 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
   // each unclaimed one is the peak of a new region, so people standing close together (whose
   // bridge stays below the region level) stay apart.
   // Seeds come from the lightly smoothed residual so that single noisy pixels start nothing.
-  cv::Mat smooth, strong;
-  cv::GaussianBlur(residual, smooth, {5, 5}, 1.0);
-  cv::compare(smooth, seed, strong, cv::CMP_GE);
-  // Most of a frame holds no seed, and findNonZero reads pixel by pixel where countNonZero is
-  // vectorised: list the seeds only in the bands of rows that have some (whole-frame raster order).
-  constexpr int kBandRows = 16;
+  // A smoothed pixel never exceeds the largest residual within the kernel's reach, and most of a
+  // simulated frame holds no residual at the seed level: there only the bands of rows near one are
+  // smoothed, each with the kernel's reach of rows around it, which gives those rows exactly what
+  // smoothing the whole frame does. Cluttered real footage has seeds in most bands: there the
+  // whole frame at once is cheaper. Seeds are listed band by band (findNonZero reads pixel by
+  // pixel, countNonZero is vectorised).
+  constexpr int kBandRows = 16, kReach = 2;  // 5 x 5 kernel
+  const int bands = (residual.rows + kBandRows - 1) / kBandRows;
+  auto rows_of = [&](int band) { return cv::Range(band * kBandRows, std::min(residual.rows, (band + 1) * kBandRows)); };
+  auto wide_of = [&](const cv::Range& r) {
+    return cv::Range(std::max(0, r.start - kReach), std::min(residual.rows, r.end + kReach));
+  };
+  cv::Mat above, smooth(residual.size(), CV_8U), strong, smoothed;
+  cv::compare(residual, seed, above, cv::CMP_GE);
+  std::vector<int> needed;
+  for (int b = 0; b < bands; ++b)
+    if (cv::countNonZero(above.rowRange(wide_of(rows_of(b)))) > 0) needed.push_back(b);
+  const bool whole = 2 * needed.size() > static_cast<std::size_t>(bands);
+  if (whole) cv::GaussianBlur(residual, smooth, {5, 5}, 1.0);
   std::vector<cv::Point> seeds, band_seeds;
-  for (int y0 = 0; y0 < strong.rows; y0 += kBandRows) {
-    const cv::Mat band = strong.rowRange(y0, std::min(strong.rows, y0 + kBandRows));
-    if (cv::countNonZero(band) == 0) continue;
-    cv::findNonZero(band, band_seeds);
-    for (const cv::Point& p : band_seeds) seeds.emplace_back(p.x, p.y + y0);
+  for (const int b : needed) {
+    const cv::Range rows = rows_of(b), wide = wide_of(rows);
+    cv::Mat band = smooth.rowRange(rows);
+    if (!whole) {
+      // Isolated: blurring a ROI of the frame without it rounds differently (by 1 grey) from the whole frame.
+      cv::GaussianBlur(residual.rowRange(wide), smoothed, {5, 5}, 1.0, 1.0, cv::BORDER_DEFAULT | cv::BORDER_ISOLATED);
+      smoothed.rowRange(rows.start - wide.start, rows.end - wide.start).copyTo(band);
+    }
+    cv::compare(band, seed, strong, cv::CMP_GE);
+    if (cv::countNonZero(strong) == 0) continue;
+    cv::findNonZero(strong, band_seeds);
+    for (const cv::Point& p : band_seeds) seeds.emplace_back(p.x, p.y + rows.start);
   }
   std::sort(seeds.begin(), seeds.end(), [&](const cv::Point& a, const cv::Point& b) {
     return smooth.at<uchar>(a) > smooth.at<uchar>(b);

@@ -76,6 +76,31 @@ TEST(Thermal, Gray8RelativeThresholdFindsTheSameBody) {
   EXPECT_GT(r.threshold, 10.0);
 }
 
+// The seed search smooths only the rows near a pixel at the seed contrast, or the whole frame when
+// most rows hold one: single pixels down one edge, in every band of rows, warm enough to count but
+// too small to seed after smoothing (a pixel keeps a sixth of its contrast), must not move the body.
+TEST(Thermal, TheBodyIsTheSameWhetherFewOrManyRowsHoldWarmPixels) {
+  const View view = nadir_view(40);
+  const cv::Mat grey = sar::test::to_gray8(sar::test::render_thermal_ck(view, {{3, -4, 1.8, 0.5, 0.7}}), 2.0);
+  const ThermalDetector detector({}, ThermalEncoding::gray8);
+  const ThermalResult few = detector.detect(grey, view);
+  ASSERT_EQ(few.kept, 1);
+  cv::Mat specked = grey.clone();
+  const int speck_contrast = static_cast<int>(2 * few.threshold);
+  for (int y = 4; y < specked.rows; y += 8)
+    specked.at<uchar>(y, 12) = cv::saturate_cast<uchar>(specked.at<uchar>(y, 12) + speck_contrast);
+  const ThermalResult many = detector.detect(specked, view);
+  ASSERT_EQ(many.kept, 1);
+  EXPECT_LT(many.threshold, speck_contrast);
+  const ThermalRegion &a = few.regions[0], &b = many.regions[0];
+  EXPECT_EQ(a.area_px, b.area_px);
+  EXPECT_EQ(a.bbox_px, b.bbox_px);
+  EXPECT_DOUBLE_EQ(a.centre_px.x(), b.centre_px.x());
+  EXPECT_DOUBLE_EQ(a.centre_px.y(), b.centre_px.y());
+  EXPECT_DOUBLE_EQ(a.peak_contrast, b.peak_contrast);
+  EXPECT_EQ(few.regions.size(), many.regions.size());  // the specks seeded nothing
+}
+
 TEST(Thermal, FlatNoiseGivesNoCandidates) {
   const View view = nadir_view(40);
   cv::Mat noise(576, 768, CV_8U);
