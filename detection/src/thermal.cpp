@@ -241,20 +241,22 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
     if (peak < 1.0) continue;  // a smoothed seed on a pixel with no contrast of its own
     const double level = std::max(1.0, std::ceil(peak * config_.grow_fraction));
     cv::Mat local = residual(roi), mask = cv::Mat::zeros(roi.height + 2, roi.width + 2, CV_8U);
-    cv::Mat above;
-    cv::compare(local, level, above, cv::CMP_GE);
-    // floodFill on the thresholded window: the connected component of the peak.
-    cv::floodFill(above, mask, p - roi.tl(), cv::Scalar(), nullptr, cv::Scalar(0), cv::Scalar(0),
+    // floodFill with a fixed range on the window: the pixels connected to the peak at or above the
+    // level. Everything after works on the box it filled, a body's few hundred pixels instead of
+    // the window's ten thousand.
+    cv::Rect filled;
+    cv::floodFill(local, mask, p - roi.tl(), cv::Scalar(), &filled, cv::Scalar(peak - level), cv::Scalar(255),
                   4 | cv::FLOODFILL_MASK_ONLY | cv::FLOODFILL_FIXED_RANGE | (255 << 8));
-    const cv::Mat region_mask = mask(cv::Rect(1, 1, roi.width, roi.height));
-    cv::Mat claimed_roi = claimed(roi), overlap;
+    const cv::Rect box = filled + roi.tl();
+    const cv::Mat region_mask = mask(filled + cv::Point(1, 1));
+    cv::Mat claimed_box = claimed(box), overlap;
     // A seed on the blurred rim of a body found already grows (at its lower level) a region that
     // mostly holds that body again: drop it. A neighbour's region overlaps only at the bridge.
-    cv::bitwise_and(claimed_roi, region_mask, overlap);
+    cv::bitwise_and(claimed_box, region_mask, overlap);
     const int region_px = cv::countNonZero(region_mask);
-    claimed_roi.setTo(255, region_mask);
+    claimed_box.setTo(255, region_mask);
     if (region_px == 0 || cv::countNonZero(overlap) > config_.max_overlap_fraction * region_px) continue;
-    ThermalRegion r = region_from_mask(region_mask, roi, peak);
+    ThermalRegion r = region_from_mask(region_mask, box, peak);
     // Isolation: how much of a ring around the region is as warm as the region's own edge. A body
     // lies on cooler ground; edges of warm roofs and roads have warm neighbours.
     {
