@@ -253,9 +253,7 @@ Database::Database(Database&& o) noexcept
       observations_per_location_(o.observations_per_location_) {}
 Database& Database::operator=(Database&& o) noexcept {
   if (this != &o) {
-    checkpointer_.reset();
-    stmts_.reset();
-    if (db_) sqlite3_close(db_);
+    close();
     db_ = std::exchange(o.db_, nullptr);
     file_ = std::move(o.file_);
     frame_ = std::move(o.frame_);
@@ -266,10 +264,20 @@ Database& Database::operator=(Database&& o) noexcept {
   }
   return *this;
 }
-Database::~Database() {
+Database::~Database() { close(); }
+
+void Database::close() noexcept {
   checkpointer_.reset();
   stmts_.reset();  // statements before the handle
-  if (db_) sqlite3_close(db_);
+  if (!db_) return;
+  // A closed map is one file: out of WAL mode, readers opened later (read-only, as the merge and
+  // the exports open it) need no -wal and -shm beside it, and cannot leave them behind. When
+  // another connection still has the file open the switch fails, harmlessly: it stays in WAL mode
+  // and the last writer to close does it.
+  if (sqlite3_db_readonly(db_, "main") == 0)
+    sqlite3_exec(db_, "PRAGMA journal_mode = DELETE", nullptr, nullptr, nullptr);
+  sqlite3_close(db_);
+  db_ = nullptr;
 }
 
 Database Database::open(const std::filesystem::path& file, const geo::Geodetic& origin, OpenOptions options) {

@@ -54,6 +54,36 @@ TEST(Database, ReopensWithItsOwnOrigin) {
 
 class Migration : public ::testing::TestWithParam<int> {};
 
+// The maps a mission leaves are handed over as files: one file each, with nothing beside it that a
+// copy could forget, however many read-only readers opened it after the writer closed.
+TEST(Database, AClosedMapIsOneFileAndReadersLeaveNothingBesideIt) {
+  const auto dir = sar::test::scratch_dir("db-closed");
+  const auto file = dir / "map.sqlite";
+  const auto beside = [&](const char* suffix) { return std::filesystem::exists(file.string() + suffix); };
+  {
+    Database db = Database::open(file, kOrigin);
+    Database::Transaction tx(db);
+    db.insert_location(at(1, 2, 3, 4.0, 2.0));
+    tx.commit();
+    EXPECT_TRUE(beside("-wal"));  // while open it writes through the WAL
+    // A second writer still open: the first one's close must not take WAL mode from under it.
+    Database other = Database::open_existing(file);
+    { Database reader = Database::open_existing(file, {.read_only = true}); }
+    EXPECT_EQ(other.query_text("PRAGMA journal_mode"), "wal");
+  }
+  EXPECT_FALSE(beside("-wal"));
+  EXPECT_FALSE(beside("-shm"));
+  {
+    const Database reader = Database::open_existing(file, {.read_only = true});
+    ASSERT_EQ(reader.locations().size(), 1u);
+    EXPECT_DOUBLE_EQ(reader.locations()[0].east_m, 2.0);
+  }
+  EXPECT_FALSE(beside("-wal"));
+  EXPECT_FALSE(beside("-shm"));
+  Database again = Database::open_existing(file);  // a writer goes back to WAL for its readers
+  EXPECT_EQ(again.query_text("PRAGMA journal_mode"), "wal");
+}
+
 TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
   const int from = GetParam();
   const auto dir = sar::test::scratch_dir("db-migrate");

@@ -102,6 +102,9 @@ TEST(MissionRun, SmallSearchFindsTheBodiesAndWritesEveryOutput) {
                         "saliency-uav1.sqlite", "merged.sqlite", "scan-uav1.plan", "delivery-uav1.plan", "mission.log",
                         "truth.geojson"})
     EXPECT_TRUE(fs::exists(m.dir / "out" / f)) << f;
+  for (const char* f : {"saliency-uav1.sqlite", "merged.sqlite"})  // closed maps are single files
+    for (const char* suffix : {"-wal", "-shm"})
+      EXPECT_FALSE(fs::exists(m.dir / "out" / (std::string(f) + suffix))) << f << suffix;
   const json rep = m.report();
   EXPECT_EQ(rep["bodies_truth"], 2);
   EXPECT_EQ(rep["true_positives"], 2) << rep.dump(1);

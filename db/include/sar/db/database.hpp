@@ -174,6 +174,7 @@ class Database {
 
  private:
   Database(sqlite3* handle, std::filesystem::path file);
+  void close() noexcept;
   void load_origin();
   void load_regions();
   void exec(const std::string& sql) const;
