@@ -307,7 +307,9 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
     cv::Mat mask, labels, stats, centroids;
     cv::inRange(thermal, cv::Scalar(std::ceil(lo)), cv::Scalar(std::floor(hi)), mask);
     result.threshold = config_.body_min_c;
-    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+    // BBDT: the default (Spaghetti) algorithm gives the same labels and statistics in five times
+    // the time when asked for statistics (OpenCV 4.6).
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S, cv::CCL_BBDT);
     for (int id = 1; id < n && static_cast<int>(result.regions.size()) < config_.max_regions; ++id) {
       if (stats.at<int>(id, cv::CC_STAT_AREA) < config_.min_area_px) continue;
       const cv::Rect box(stats.at<int>(id, cv::CC_STAT_LEFT), stats.at<int>(id, cv::CC_STAT_TOP),
