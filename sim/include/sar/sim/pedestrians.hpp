@@ -23,7 +23,8 @@ struct PedestrianCrop {
 /// Walkers at least `min_height_px` tall from frames [first, first + count). Throws
 /// sar::InputError naming the file when it cannot be decoded.
 /// `accept`, when given, is asked about every walker that passes the shape checks (the crop upright
-/// at the video's resolution) and can turn it down.
+/// at the video's resolution) and can turn it down. It is called on a thread of its own (one, in
+/// the order the walkers were found) while decoding goes on; what it throws is rethrown here.
 [[nodiscard]] std::vector<PedestrianCrop> pedestrian_crops(
     const std::filesystem::path& video, int first, int count, int min_height_px = 70,
     const std::function<bool(const cv::Mat& crop_bgr)>& accept = {});
