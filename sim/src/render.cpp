@@ -6,7 +6,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+
+#if __has_include(<sys/mman.h>)
+#include <sys/mman.h>
+#endif
 
 #include "sar/geo/error.hpp"
 #include "sar/geo/projection.hpp"
@@ -37,16 +42,32 @@ DistractorLook look(DistractorKind k) {
   return {{128, 128, 128}, false};
 }
 
+// A world raster (hundreds of megabytes) on transparent huge pages where the kernel offers them
+// (THP in "madvise" mode, as on this machine): the first touch of 250 MB in 4 KiB pages took up to a
+// second on this virtual machine, in 2 MiB pages a few percent of that. The ortho's rasters and their
+// temporaries are made with it; OpenCV writes into an output of the right size and type in place.
+cv::Mat raster_mat(cv::Size size, int type) {
+  cv::Mat m(size, type);
+#ifdef MADV_HUGEPAGE
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const auto begin = (reinterpret_cast<std::uintptr_t>(m.data) + kHuge - 1) & ~(kHuge - 1);
+  const auto end = (reinterpret_cast<std::uintptr_t>(m.data) + m.total() * m.elemSize()) & ~(kHuge - 1);
+  if (end > begin) (void)::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);  // a hint only
+#endif
+  return m;
+}
+
 // Smooth N(0, 1) texture: coarse noise upsampled (patches of grass, stains on asphalt) plus fine grain.
 cv::Mat texture(cv::Size size, std::mt19937& rng, double coarse_px) {
   const cv::Size small(std::max(2, static_cast<int>(size.width / coarse_px)),
                        std::max(2, static_cast<int>(size.height / coarse_px)));
-  cv::Mat coarse(small, CV_32F), fine(size, CV_32F), out;
+  cv::Mat coarse(small, CV_32F), fine = raster_mat(size, CV_32F), out = raster_mat(size, CV_32F);
   cv::theRNG().state = rng();
   cv::randn(coarse, 0.0, 0.8);
   cv::resize(coarse, out, size, 0, 0, cv::INTER_LINEAR);
   cv::randn(fine, 0.0, 0.6);
-  return out + fine;
+  out += fine;
+  return out;
 }
 
 std::vector<cv::Point> raster_polygon(const geo::Polygon& polygon, const Orthomosaic& o, int shift) {
@@ -91,11 +112,20 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
   // straight to 8 bits per channel (float channels of a whole world raster are gigabytes).
   const cv::Mat grain = texture({cols, rows}, rng, 40.0);
   std::vector<cv::Mat> bgr(3);
-  for (auto& channel : bgr) channel.create(rows, cols, CV_8U);
-  temperature_.create(rows, cols, CV_32F);
+  for (auto& channel : bgr) channel = raster_mat({cols, rows}, CV_8U);
+  temperature_ = raster_mat({cols, rows}, CV_32F);
   auto paint = [&](CoverClass c, const cv::Mat& mask, const cv::Rect& roi) {
     const CoverAppearance& a = appearance(c);
     const cv::Mat g = grain(roi);
+    if (mask.empty()) {  // the background: straight into the rasters
+      for (int k = 0; k < 3; ++k) {
+        cv::Mat to = bgr[k](roi);
+        g.convertTo(to, CV_8U, a.colour_sd, a.bgr[k]);
+      }
+      cv::Mat to = temperature_(roi);
+      g.convertTo(to, CV_32F, a.temperature_sd_c, a.temperature_c);
+      return;
+    }
     cv::Mat channel;
     for (int k = 0; k < 3; ++k) {
       g.convertTo(channel, CV_8U, a.colour_sd, a.bgr[k]);
@@ -120,7 +150,9 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
   }
   // Four channels (the fourth unused): OpenCV samples 4-channel pixels in a third less time than
   // 3-channel ones, and every colour frame samples this raster.
-  bgr.push_back(cv::Mat(bgr[0].size(), CV_8U, cv::Scalar(255)));
+  bgr.push_back(raster_mat(bgr[0].size(), CV_8U));
+  bgr.back().setTo(255);
+  colour_ = raster_mat(bgr[0].size(), CV_8UC4);
   cv::merge(bgr, colour_);
 
   // Distractors: shapes of their colour and temperature.
@@ -158,7 +190,8 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
 void Orthomosaic::halve_temperature() {
   // An even number of rows and columns, so that INTER_AREA takes exact 2 x 2 means.
   const cv::Rect even(0, 0, temperature_.cols & ~1, temperature_.rows & ~1);
-  cv::resize(temperature_(even), temperature_half_, cv::Size(even.width / 2, even.height / 2), 0, 0, cv::INTER_AREA);
+  temperature_half_ = raster_mat(cv::Size(even.width / 2, even.height / 2), CV_32F);
+  cv::resize(temperature_(even), temperature_half_, temperature_half_.size(), 0, 0, cv::INTER_AREA);
 }
 
 void Orthomosaic::paint_bodies(const World& world, const std::vector<PedestrianCrop>& crops) {
