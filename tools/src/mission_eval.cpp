@@ -73,8 +73,11 @@ void draw_map(const fs::path& outdir, const geo::LocalFrame& frame, const std::v
     for (auto& f : geo::read_polygon_features(outdir / "excluded.geojson", frame))
       excluded.insert(excluded.end(), f.shape.begin(), f.shape.end());
   std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> routes;  // kind, (north, east)
-  if (fs::exists(outdir / "scan-routes.geojson"))
-    for (const auto& f : read_json(outdir / "scan-routes.geojson")["features"]) {
+  // Held in a local: a range-for over a member of a temporary reads freed memory (ASan found it).
+  const nlohmann::json scan_routes =
+      fs::exists(outdir / "scan-routes.geojson") ? read_json(outdir / "scan-routes.geojson") : nlohmann::json::object();
+  if (scan_routes.contains("features"))
+    for (const auto& f : scan_routes["features"]) {
       if (f["geometry"]["type"] != "LineString") continue;
       std::vector<Eigen::Vector2d> line;
       for (const auto& c : f["geometry"]["coordinates"]) {
