@@ -68,12 +68,16 @@ TEST(CrashSafety, SigkillAtRandomMoments50Times) {
       write_frames(file, fds[1], 1000u + round);
     }
     close(fds[1]);
+    std::int64_t id = 0;
+    // Most kills land while frames are being written: after the writer's first commit (its start,
+    // opening and setting up the map, takes most of the time in a sanitizer build). Every fifth
+    // lands during that start.
+    if (round % 5 != 0 && read(fds[0], &id, sizeof id) == sizeof id) committed.insert(id);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
     kill(child, SIGKILL);
     int status = 0;
     waitpid(child, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status)) << "writer exited by itself with " << WEXITSTATUS(status);
-    std::int64_t id = 0;
     while (read(fds[0], &id, sizeof id) == sizeof id) committed.insert(id);
     close(fds[0]);
 
