@@ -5,6 +5,7 @@
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
+#include <chrono>
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
 
@@ -61,21 +62,31 @@ TEST(Database, AClosedMapIsOneFileAndReadersLeaveNothingBesideIt) {
   const auto file = dir / "map.sqlite";
   const auto beside = [&](const char* suffix) { return std::filesystem::exists(file.string() + suffix); };
   {
-    Database db = Database::open(file, kOrigin);
-    Database::Transaction tx(db);
-    db.insert_location(at(1, 2, 3, 4.0, 2.0));
-    tx.commit();
-    EXPECT_TRUE(beside("-wal"));  // while open it writes through the WAL
-    // A second writer still open: the first one's close must not take WAL mode from under it.
-    Database other = Database::open_existing(file);
-    { Database reader = Database::open_existing(file, {.read_only = true}); }
+    Database other = Database::open(file, kOrigin);
+    std::chrono::steady_clock::time_point t0;
+    {
+      Database db = Database::open_existing(file);
+      Database::Transaction tx(db);
+      db.insert_location(at(1, 2, 3, 4.0, 2.0));
+      tx.commit();
+      EXPECT_TRUE(beside("-wal"));  // while open it writes through the WAL
+      { Database reader = Database::open_existing(file, {.read_only = true}); }
+      t0 = std::chrono::steady_clock::now();
+    }
+    // The first writer closed while a second was open: WAL mode stays for the second, the close
+    // did not wait out the busy timeout (5 s), and the second still writes.
+    EXPECT_TRUE(beside("-wal"));
     EXPECT_EQ(other.query_text("PRAGMA journal_mode"), "wal");
+    Database::Transaction tx(other);
+    other.insert_location(at(5, 6, 3, 4.0, 2.0));
+    tx.commit();
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(2500));
   }
   EXPECT_FALSE(beside("-wal"));
   EXPECT_FALSE(beside("-shm"));
   {
     const Database reader = Database::open_existing(file, {.read_only = true});
-    ASSERT_EQ(reader.locations().size(), 1u);
+    ASSERT_EQ(reader.locations().size(), 2u);
     EXPECT_DOUBLE_EQ(reader.locations()[0].east_m, 2.0);
   }
   EXPECT_FALSE(beside("-wal"));
