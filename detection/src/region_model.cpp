@@ -15,7 +15,13 @@ namespace {
 // (a bicycle's frame, a car's outline, a road edge), the narrow one the body itself.
 constexpr double kWideSideM = 4.0, kNarrowSideM = 1.6;
 constexpr int kWidePx = 8, kNarrowPx = 6;
-constexpr int kScalarCount = 15;
+constexpr int kScalarCount = 16;
+// The radial profile: rings around the region's centre, by outer radius on the ground, sampled
+// from a patch 2 x the last radius on a side at kProfilePx (0.2 m cells).
+constexpr double kRingOuterM[] = {0.2, 0.4, 0.6, 0.9, 1.3, 2.0};
+constexpr int kRingCount = 6, kProfilePx = 20;
+// Per ring its mean and spread, the outer rings' maxima over the centre's, three contrasts.
+constexpr int kProfileCount = 2 * kRingCount + (kRingCount - 1) + 3;
 
 // The ground around the region, side_m on a side, as out_px x out_px floats, as the camera saw it.
 // (Turning it so the major axis is vertical made the held-out figures slightly worse.)
@@ -54,9 +60,42 @@ double border_median(const cv::Mat& image, const ThermalRegion& r, double side_m
   return ring[ring.size() / 2];
 }
 
+// Boosted depth-2 trees add up what single features say; whether the region is the hottest thing
+// around it, and how fast it cools outwards, are differences of features, so they are spelled out:
+// on held-out HIT-UAV flights this cut the false candidates at the same recall by about a quarter
+// (docs/detection-config.md).
+void append_profile(const cv::Mat& image, const ThermalRegion& r, double background, double contrast, float*& out) {
+  const double side_m = 2.0 * kRingOuterM[kRingCount - 1];
+  const cv::Mat patch = ground_patch(image, r, side_m, kProfilePx);
+  double sum[kRingCount] = {}, sum_sq[kRingCount] = {}, n[kRingCount] = {}, top[kRingCount];
+  std::fill(std::begin(top), std::end(top), -2.0);  // the clamp's floor: below any sample
+  const double cell_m = side_m / kProfilePx, centre = 0.5 * (kProfilePx - 1);
+  for (int y = 0; y < kProfilePx; ++y)
+    for (int x = 0; x < kProfilePx; ++x) {
+      const double radius_m = std::hypot(x - centre, y - centre) * cell_m;
+      if (radius_m > kRingOuterM[kRingCount - 1]) continue;  // the corners: not a ring
+      int k = 0;
+      while (k < kRingCount - 1 && radius_m >= kRingOuterM[k]) ++k;
+      const double v = std::clamp((patch.at<float>(y, x) - background) / contrast, -2.0, 3.0);
+      sum[k] += v, sum_sq[k] += v * v, n[k] += 1, top[k] = std::max(top[k], v);
+    }
+  double mean[kRingCount], outer_top = -2.0;
+  for (int k = 0; k < kRingCount; ++k) {
+    mean[k] = n[k] > 0 ? sum[k] / n[k] : 0.0;
+    if (k > 0) outer_top = std::max(outer_top, top[k]);
+  }
+  for (int k = 0; k < kRingCount; ++k) *out++ = static_cast<float>(mean[k]);
+  for (int k = 0; k < kRingCount; ++k)
+    *out++ = static_cast<float>(n[k] > 1 ? std::sqrt(std::max(0.0, sum_sq[k] / n[k] - mean[k] * mean[k])) : 0.0);
+  for (int k = 1; k < kRingCount; ++k) *out++ = static_cast<float>(top[k] - top[0]);
+  *out++ = static_cast<float>(mean[0] - mean[1]);
+  *out++ = static_cast<float>(mean[0] - mean[2]);
+  *out++ = static_cast<float>(top[0] - outer_top);
+}
+
 }  // namespace
 
-int region_feature_count() { return kScalarCount + kWidePx * kWidePx + kNarrowPx * kNarrowPx; }
+int region_feature_count() { return kScalarCount + kWidePx * kWidePx + kNarrowPx * kNarrowPx + kProfileCount; }
 
 cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View& view, const ThermalResult& frame) {
   cv::Mat row(1, region_feature_count(), CV_32F);
@@ -66,6 +105,8 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
   const double background = border_median(image, r, kWideSideM);
   const double contrast = std::max(r.peak_contrast, 1.0);
   const double seed_contrast = frame.threshold;
+  const double ellipse_px = M_PI / 4.0 * r.major_px * r.minor_px;
+  const double fill = ellipse_px > 0 ? r.area_px / ellipse_px : 0.0;
   const double scalars[kScalarCount] = {std::log(std::max(r.area_m2, 1e-3)),
                                         r.major_m,
                                         r.minor_m,
@@ -81,10 +122,13 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
                                         frame.frame_mean,
                                         frame.frame_sd,
                                         seed_contrast,
-                                        (background - frame.frame_mean) / std::max(frame.frame_sd, 1.0)};
+                                        (background - frame.frame_mean) / std::max(frame.frame_sd, 1.0),
+                                        // How much of its ellipse the region fills (a blob, or a ring or a line).
+                                        fill};
   for (const double s : scalars) *out++ = static_cast<float>(s);
   append_patch(image, r, kWideSideM, kWidePx, background, contrast, out);
   append_patch(image, r, kNarrowSideM, kNarrowPx, background, contrast, out);
+  append_profile(image, r, background, contrast, out);
   return row;
 }
 

@@ -103,6 +103,48 @@ TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
   EXPECT_LE(test.rings_kept, 0.1 * test.rings) << test.rings_kept << " of " << test.rings;
 }
 
+// The radial profile closes the row: ..., the centre's mean over the second ring's (0.4-0.6 m),
+// the centre's maximum over the hottest pixel outside it (region_model.cpp).
+TEST(RegionFeatures, TheProfileTellsAWarmCoreFromAWarmRimAndTheHottestFromANeighbour) {
+  ThermalDetector detector(loose(), ThermalEncoding::gray8);
+  detector.set_frame_statistics(true);
+  geo::VehiclePose v;
+  v.position_ned_m = {0, 0, -30};
+  const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
+  // The features of the region found nearest the ground origin.
+  auto at_origin = [&](const std::vector<sar::test::GroundEllipse>& scene) {
+    const cv::Mat grey = sar::test::to_gray8(sar::test::render_thermal_ck(view, scene), 1.0, 7);
+    const ThermalResult r = detector.detect(grey, view);
+    double best = 1e9;
+    cv::Mat row;
+    for (const ThermalRegion& region : r.regions) {
+      const auto hit = view.locate(region.centre_px);
+      if (hit && hit.point_ned_m.head<2>().norm() < best) {
+        best = hit.point_ned_m.head<2>().norm();
+        row = region_features(grey, region, view, r);
+      }
+    }
+    EXPECT_LT(best, 0.3) << "no region at the origin";
+    return row;
+  };
+  const int n = region_feature_count();
+  auto centre_over_second_ring = [&](const cv::Mat& row) { return row.empty() ? 0.0f : row.at<float>(0, n - 2); };
+  auto centre_over_outside = [&](const cv::Mat& row) { return row.empty() ? 0.0f : row.at<float>(0, n - 1); };
+
+  const sar::test::GroundEllipse person{0, 0, 1.8, 0.55, 0.0, 34.0};
+  const cv::Mat alone = at_origin({person});
+  // A hotter object 1.5 m to the side (a car's engine, a fire), inside the profile's 2 m.
+  const cv::Mat beside_hotter = at_origin({person, {0, 1.5, 0.5, 0.5, 0.0, 45.0}});
+  // A warm rim round a cold core, of a person's outer size.
+  const cv::Mat rim = at_origin({{0, 0, 1.4, 1.1, 0.0, 34.0}, {0, 0, 0.8, 0.6, 0.0, 15.0}});
+  ASSERT_FALSE(alone.empty() || beside_hotter.empty() || rim.empty());
+
+  EXPECT_GT(centre_over_outside(alone), -0.15);  // nothing around is hotter than the person
+  EXPECT_LT(centre_over_outside(beside_hotter), -0.3);
+  EXPECT_GT(centre_over_second_ring(alone), 0.3);  // warm at the centre, cooler 0.5 m out
+  EXPECT_LT(centre_over_second_ring(rim), 0.0);    // cold at the centre, warm 0.5 m out
+}
+
 TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   ThermalDetector filters(loose(), ThermalEncoding::gray8);
   filters.set_frame_statistics(true);  // training features, as a detector with a model computes them

@@ -2,7 +2,8 @@
 // (thermal.hpp) cut by size, shape and isolation; on real footage people, bicycles, roof vents and
 // warm patches of ground overlap in every one of those numbers, so a boosted classifier trained
 // on labelled real imagery (HIT-UAV, `sar train thermal`) looks at the region's appearance on the
-// ground: its thermal patch at a fixed metric scale, plus the numbers the filters already measured.
+// ground: its thermal patch at a fixed metric scale and its radial profile, plus the numbers the
+// filters already measured.
 #pragma once
 
 #include <sar/detection/thermal.hpp>
@@ -38,9 +39,10 @@ class RegionModel {
     // flights they saw, and 100 held-out figures better than 50 (docs/detection-config.md).
     int weak_count = 100;  ///< trees
     int max_depth = 2;
-    /// The threshold keeps this share of the training persons (the rest of the budget is the
-    /// candidate stage's own misses).
-    double keep_person_fraction = 0.95;
+    /// The threshold keeps this share of the training persons. Training persons score higher than
+    /// unseen ones: at 0.98 the model keeps about 0.92 of the persons on flights it did not see,
+    /// at 9.6 false candidates per image (docs/detection-config.md).
+    double keep_person_fraction = 0.98;
   };
   /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
   static RegionModel train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options);
