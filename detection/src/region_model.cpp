@@ -18,8 +18,8 @@ constexpr int kWidePx = 8, kNarrowPx = 6;
 constexpr int kScalarCount = 16;
 // The radial profile: rings around the region's centre, by outer radius on the ground, sampled
 // from a patch 2 x the last radius on a side at kProfilePx (0.2 m cells).
-constexpr double kRingOuterM[] = {0.2, 0.4, 0.6, 0.9, 1.3, 2.0};
-constexpr int kRingCount = 6, kProfilePx = 20;
+constexpr double kRingOuterM[] = {0.2, 0.4, 0.6, 0.9, 1.3, 2.0, 3.0, 4.0};
+constexpr int kRingCount = 8, kProfilePx = 40;
 // Per ring its mean and spread, the outer rings' maxima over the centre's, three contrasts.
 constexpr int kProfileCount = 2 * kRingCount + (kRingCount - 1) + 3;
 
@@ -62,7 +62,7 @@ double border_median(const cv::Mat& image, const ThermalRegion& r, double side_m
 
 // Boosted depth-2 trees add up what single features say; whether the region is the hottest thing
 // around it, and how fast it cools outwards, are differences of features, so they are spelled out:
-// on held-out HIT-UAV flights this cut the false candidates at the same recall by about a quarter
+// on held-out HIT-UAV flights this cut the false candidates at a higher recall by about 30 %
 // (docs/detection-config.md).
 void append_profile(const cv::Mat& image, const ThermalRegion& r, double background, double contrast, float*& out) {
   const double side_m = 2.0 * kRingOuterM[kRingCount - 1];

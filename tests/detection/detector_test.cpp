@@ -161,10 +161,12 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.yml.gz"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal(root / "images", root / "annotations", options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.915 (day 0.906, night 0.922) at 10.56 false candidates per image.
+  // Measured: recall 0.913 (day 0.896, night 0.9235) at 9.71 false candidates per image: the
+  // issue's dev-set targets (0.85, day 0.75, night 0.92, <= 10), on the images it was trained on.
   EXPECT_GE(r.all.recall(), 0.905);
-  EXPECT_GE(r.night.recall(), 0.91);
-  EXPECT_LE(r.all.false_per_image(), 11.0);
+  EXPECT_GE(r.day.recall(), 0.89);
+  EXPECT_GE(r.night.recall(), 0.92);
+  EXPECT_LE(r.all.false_per_image(), 10.0);
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut
@@ -215,9 +217,9 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
     });
   };
   const tools::ThermalEvalReport filters = on_test(false), checked = on_test(true);
-  // Measured: filters 0.929 at 155 false per image -> with the model 0.888 at 31.1. (Since the radial
-  // profile features, training persons score further above unseen ones: keep 0.99 gave 0.876 at
-  // 26.2; before them it gave 0.901 at 38.3.)
+  // Measured: filters 0.929 at 155 false per image -> with the model 0.897 at 29.0. (Since the radial
+  // profile features, training persons score further above unseen ones, so the keep share is
+  // higher; before them keep 0.99 gave 0.901 at 38.3.)
   const std::string figures = "filters " + std::to_string(filters.all.recall()) + " at " +
                               std::to_string(filters.all.false_per_image()) + " false/img, with the model " +
                               std::to_string(checked.all.recall()) + " at " + std::to_string(checked.all.false_per_image());

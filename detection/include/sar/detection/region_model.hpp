@@ -40,8 +40,8 @@ class RegionModel {
     int weak_count = 100;  ///< trees
     int max_depth = 2;
     /// The threshold keeps this share of the training persons. Training persons score higher than
-    /// unseen ones: at 0.98 the model keeps about 0.92 of the persons on flights it did not see,
-    /// at 9.6 false candidates per image (docs/detection-config.md).
+    /// unseen ones: at 0.98 the model keeps about 0.93 of the persons on flights it did not see
+    /// that the filters found, at 9.2 false candidates per image (docs/detection-config.md).
     double keep_person_fraction = 0.98;
   };
   /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
