@@ -133,7 +133,7 @@ TEST(RegionFeatures, TheProfileTellsAWarmCoreFromAWarmRimAndTheHottestFromANeigh
 
   const sar::test::GroundEllipse person{0, 0, 1.8, 0.55, 0.0, 34.0};
   const cv::Mat alone = at_origin({person});
-  // A hotter object 1.5 m to the side (a car's engine, a fire), inside the profile's 2 m.
+  // A hotter object 1.5 m to the side (a car's engine, a fire), well inside the profile's 4 m.
   const cv::Mat beside_hotter = at_origin({person, {0, 1.5, 0.5, 0.5, 0.0, 45.0}});
   // A warm rim round a cold core, of a person's outer size.
   const cv::Mat rim = at_origin({{0, 0, 1.4, 1.1, 0.0, 34.0}, {0, 0, 0.8, 0.6, 0.0, 15.0}});
