@@ -534,13 +534,17 @@ cv::Mat Renderer::sample(const cv::Mat& raster, const Eigen::Matrix3d& to_ortho,
 }
 
 cv::Mat Renderer::noise(cv::Mat& bank, int type, double sd, cv::Size size) {
-  // Drawn once at twice the frame size; each frame takes a window at a random offset.
-  if (bank.rows < 2 * size.height || bank.cols < 2 * size.width) {
-    bank.create(2 * size.height, 2 * size.width, type);
+  // Drawn once, an eighth larger than the frame each way; each frame takes a window at a random
+  // offset (of about 7000). Windows at different offsets are independent pixel by pixel, and a bank
+  // this small stays in cache from frame to frame (one of four times the frame's area took 2.5
+  // times as long to add, with the cache cold between frames).
+  const cv::Size want(size.width + std::max(1, size.width / 8), size.height + std::max(1, size.height / 8));
+  if (bank.rows < want.height || bank.cols < want.width) {
+    bank.create(want, type);
     cv::theRNG().state = rng_();
     cv::randn(bank, 0.0, sd);
   }
-  std::uniform_int_distribution<int> ox(0, size.width), oy(0, size.height);
+  std::uniform_int_distribution<int> ox(0, bank.cols - size.width), oy(0, bank.rows - size.height);
   return bank(cv::Rect(ox(rng_), oy(rng_), size.width, size.height));
 }
 
@@ -665,15 +669,17 @@ cv::Mat Renderer::colour(const geo::Camera& camera, const geo::CameraPose& pose,
     // The signed noise as two unsigned banks (its positive and its negative part, one of them 0 at
     // each pixel): two saturating 8-bit passes give the same image as one 16-bit add at a third of
     // its cost, and as cv::addWeighted with a bank offset by 128 at less than half of its cost.
-    (void)noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size());  // (re)draws the bank if small
+    const cv::Mat window = noise(noise_bank_bgr_, CV_16SC3, config_.colour_noise_sd, img.size());  // (re)draws a small bank
     if (noise_pos_bgr_.size() != noise_bank_bgr_.size()) {
       cv::Mat neg;
       noise_bank_bgr_.convertTo(noise_pos_bgr_, CV_8U);  // saturates: the negative part becomes 0
       cv::subtract(cv::Scalar::all(0), noise_bank_bgr_, neg);
       neg.convertTo(noise_neg_bgr_, CV_8U);
     }
-    std::uniform_int_distribution<int> ox(0, img.cols), oy(0, img.rows);
-    const cv::Rect at(ox(rng_), oy(rng_), img.cols, img.rows);
+    cv::Size whole;
+    cv::Point offset;
+    window.locateROI(whole, offset);
+    const cv::Rect at(offset, img.size());
     cv::add(img, noise_pos_bgr_(at), img);
     cv::subtract(img, noise_neg_bgr_(at), img);
   }
