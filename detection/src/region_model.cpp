@@ -60,7 +60,7 @@ double border_median(const cv::Mat& image, const ThermalRegion& r, double side_m
   return ring[ring.size() / 2];
 }
 
-// Boosted depth-2 trees add up what single features say; whether the region is the hottest thing
+// Shallow boosted trees add up what single features say; whether the region is the hottest thing
 // around it, and how fast it cools outwards, are differences of features, so they are spelled out:
 // on held-out HIT-UAV flights this cut the false candidates at a higher recall by about 30 %
 // (docs/detection-config.md).

@@ -1,5 +1,6 @@
 // The `sar` binary as users run it: exit codes, messages naming what is wrong, files written.
 #include <sar/db/database.hpp>
+#include <sar/detection/region_model.hpp>
 #include <sar/tools/plan_scenarios.hpp>
 
 #include "run_sar.hpp"
@@ -246,6 +247,27 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   }
   EXPECT_EQ(a, b);
   EXPECT_EQ(sar::test::read_text(dir / "one.yml.gz"), sar::test::read_text(dir / "two.yml.gz"));
+
+  // The written threshold is the one set on the held-out scores for 9.5 false/img (the default),
+  // and the held-out figures are at it; the curve at fixed rates keeps within each rate and
+  // finds more the more it may raise.
+  EXPECT_EQ(a["threshold_from"], "held_out_false_rate");
+  EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 9.5) << a.dump(1);
+  EXPECT_DOUBLE_EQ(sar::detection::RegionModel::load(dir / "one.yml.gz").threshold(), a["threshold"].get<double>());
+  ASSERT_EQ(a["held_out_at_false_rate"].size(), 3u) << a.dump(1);
+  double last_recall = 0;
+  for (const auto& t : a["held_out_at_false_rate"]) {
+    EXPECT_LE(t["false_per_image"].get<double>(), t["false_per_image_at_most"].get<double>()) << t.dump();
+    EXPECT_GE(t["recall"].get<double>(), last_recall) << t.dump();
+    last_recall = t["recall"].get<double>();
+  }
+  // Rate 0: the threshold keeps --keep of the training persons, as the folds' sweep does.
+  const CommandResult keep = sar_run(common + " --held-out-false-rate 0 --keep 0.9 --out " + (dir / "keep.yml.gz").string());
+  ASSERT_EQ(keep.exit_code, 0) << keep.output;
+  const nlohmann::json k = nlohmann::json::parse(keep.output);
+  EXPECT_EQ(k["threshold_from"], "keep");
+  EXPECT_EQ(k["held_out"]["recall"], k["held_out_trade_off"][0]["recall"]) << k.dump(1);  // the sweep's 0.9
+  EXPECT_NE(k["threshold"], a["threshold"]);
 }
 
 // `sar bench sim` renders the pairs it reports, at the thermal detector's resolution missions use.

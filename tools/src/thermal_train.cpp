@@ -24,6 +24,9 @@ struct TrainThermalOptions {
   int folds = 5;
   int threads = 0;  // 0: one per core
   double negative_share = 1.0;  // of the non-person regions, the share trained on (every k-th)
+  // With folds: the written model's threshold is the one that gives this many false candidates per
+  // image on the held-out scores (0: the threshold keeping --keep of the training persons).
+  double held_out_false_rate = 9.5;
   detection::RegionModel::TrainOptions train;
   bool json = false;
 };
@@ -143,6 +146,50 @@ int run(const TrainThermalOptions& o) {
                          {"recall_night", r.night.recall()},
                          {"false_per_image", r.all.false_per_image()}});
   }
+  // One threshold over every fold's held-out scores: the lowest that keeps the held-out false
+  // candidates per image at or below a rate. Deeper trees score training persons so far above
+  // unseen ones that a share of the training persons says little about unseen flights (depth 4:
+  // keep 0.995 gave 1.3 false/img at recall 0.70); scores of the fold models on flights they did not
+  // see say what a threshold does there. Set on those scores, the figures at it are optimistic by
+  // that one number, over 462 images.
+  std::vector<double> held;
+  for (std::size_t k = 0; k < set.regions.size() && o.folds > 0; ++k)
+    if (set.feature_row[k] >= 0) held.push_back(score[k]);
+  std::sort(held.begin(), held.end());
+  auto threshold_for_rate = [&](double rate) -> std::optional<double> {
+    // false/img falls as the threshold rises: the first score whose threshold meets the rate.
+    std::size_t lo = 0, hi = held.size();
+    while (lo < hi) {
+      const std::size_t mid = (lo + hi) / 2;
+      if (held_out_at([&](int) { return held[mid]; }).all.false_per_image() <= rate)
+        hi = mid;
+      else
+        lo = mid + 1;
+    }
+    if (lo == held.size()) return std::nullopt;
+    return held[lo];
+  };
+  nlohmann::json at_rate = nlohmann::json::array();
+  for (const double rate : {5.0, 10.0, 15.0}) {
+    const auto t = threshold_for_rate(rate);
+    if (!t) continue;
+    const ThermalEvalReport r = held_out_at([&](int) { return *t; });
+    at_rate.push_back({{"false_per_image_at_most", rate},
+                       {"recall", r.all.recall()},
+                       {"recall_day", r.day.recall()},
+                       {"recall_night", r.night.recall()},
+                       {"false_per_image", r.all.false_per_image()}});
+  }
+  std::optional<double> shipped_threshold;
+  ThermalEvalReport held_out_shipped;
+  if (o.folds > 0 && o.held_out_false_rate > 0) {
+    shipped_threshold = threshold_for_rate(o.held_out_false_rate);
+    if (!shipped_threshold)
+      throw InputError("--held-out-false-rate " + std::to_string(o.held_out_false_rate) +
+                       ": no threshold gets the held-out false candidates that low");
+    held_out_shipped = held_out_at([&](int) { return *shipped_threshold; });
+    final_model->set_threshold(*shipped_threshold);
+  }
 
   const detection::RegionModel& model = *final_model;
   model.save(o.out);
@@ -156,8 +203,11 @@ int run(const TrainThermalOptions& o) {
   j["folds"] = o.folds;
   j["flights"] = fold_of.size();
   j["filters_only"] = filters.to_json();
-  if (o.folds > 0) j["held_out"] = held_out.to_json();
+  j["threshold_from"] = shipped_threshold ? "held_out_false_rate" : "keep";
+  const ThermalEvalReport& reported = shipped_threshold ? held_out_shipped : held_out;
+  if (o.folds > 0) j["held_out"] = reported.to_json();
   j["held_out_trade_off"] = trade_off;
+  j["held_out_at_false_rate"] = at_rate;
   if (o.json) {
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -166,15 +216,23 @@ int run(const TrainThermalOptions& o) {
             << filters.day.recall() << ", night " << filters.night.recall() << "), " << std::setprecision(1)
             << filters.all.false_per_image() << " false/img\n";
   if (o.folds > 0)
-    std::cout << std::setprecision(3) << "with model, held out: recall " << held_out.all.recall() << " (day "
-              << held_out.day.recall() << ", night " << held_out.night.recall() << "), " << std::setprecision(1)
-              << held_out.all.false_per_image() << " false/img (" << o.folds << " folds of whole flights)\n"
+    std::cout << std::setprecision(3) << "with model, held out: recall " << reported.all.recall() << " (day "
+              << reported.day.recall() << ", night " << reported.night.recall() << "), " << std::setprecision(1)
+              << reported.all.false_per_image() << " false/img (" << o.folds << " folds of whole flights; threshold "
+              << (shipped_threshold ? "set for the held-out false/img" : "keeping --keep of the training persons")
+              << ")\n"
               << "held out, threshold keeping a share of the training persons:\n";
   for (const auto& t : trade_off)
     std::cout << "  keep " << std::setprecision(3) << t["keep_person_fraction"].get<double>() << ": recall "
               << t["recall"].get<double>() << " (day " << t["recall_day"].get<double>() << ", night "
               << t["recall_night"].get<double>() << "), " << std::setprecision(1) << t["false_per_image"].get<double>()
               << " false/img\n";
+  if (!at_rate.empty()) std::cout << "held out, one threshold over all folds' scores set for a false/img rate:\n";
+  for (const auto& t : at_rate)
+    std::cout << "  <= " << std::setprecision(0) << t["false_per_image_at_most"].get<double>() << " false/img: recall "
+              << std::setprecision(3) << t["recall"].get<double>() << " (day " << t["recall_day"].get<double>()
+              << ", night " << t["recall_night"].get<double>() << "), " << std::setprecision(1)
+              << t["false_per_image"].get<double>() << " false/img\n";
   std::cout << "model written to " << o.out << " (trained on all " << all.features.rows << " regions)\n";
   return 0;
 }
@@ -197,6 +255,10 @@ void add_train_commands(CLI::App& app, Action& action) {
   thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
   thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
       ->check(CLI::Range(0.5, 1.0));
+  thermal->add_option("--held-out-false-rate", o->held_out_false_rate,
+                      "with --folds: the written model's threshold gives this many false candidates per image on the "
+                      "held-out scores (0: the threshold keeps --keep of the training persons)")
+      ->check(CLI::Range(0.0, 1000.0));
   thermal->add_option("--negative-share", o->negative_share,
                       "share of the non-person regions trained on (every k-th; held-out figures use all)")
       ->check(CLI::Range(0.01, 1.0));

@@ -35,13 +35,13 @@ namespace sar::detection {
 class RegionModel {
  public:
   struct TrainOptions {
-    // The shipped model's settings (data/models/hit-uav-person.yml.gz): deeper trees overfit the
-    // flights they saw, and 100 held-out figures better than 50 (docs/detection-config.md).
+    // The shipped model's settings (data/models/hit-uav-person.yml.gz): 100 trees held out better
+    // than 50, depth 4 better than 2 at the same held-out false-alarm rate (docs/detection-config.md).
     int weak_count = 100;  ///< trees
-    int max_depth = 2;
+    int max_depth = 4;
     /// The threshold keeps this share of the training persons. Training persons score higher than
-    /// unseen ones: at 0.98 the model keeps about 0.93 of the persons on flights it did not see
-    /// that the filters found, at 9.2 false candidates per image (docs/detection-config.md).
+    /// unseen ones, the more so the deeper the trees: `sar train thermal` with folds replaces this
+    /// threshold by one set on the folds' held-out scores (its --held-out-false-rate).
     double keep_person_fraction = 0.98;
   };
   /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
