@@ -149,9 +149,9 @@ int run(const TrainThermalOptions& o) {
   // One threshold over every fold's held-out scores: the lowest that keeps the held-out false
   // candidates per image at or below a rate. Deeper trees score training persons so far above
   // unseen ones that a share of the training persons says little about unseen flights (depth 4:
-  // keep 0.995 gave 1.3 false/img at recall 0.70); scores of the fold models on flights they did not
-  // see say what a threshold does there. Set on those scores, the figures at it are optimistic by
-  // that one number, over 462 images.
+  // keeping 0.995 of them kept 0.67 of the held-out persons, at 0.9 false/img); the fold models'
+  // scores on flights they did not see say what a threshold does there. Set on those scores, the
+  // figures at it are optimistic by that one number, over hundreds of images.
   std::vector<double> held;
   for (std::size_t k = 0; k < set.regions.size() && o.folds > 0; ++k)
     if (set.feature_row[k] >= 0) held.push_back(score[k]);
