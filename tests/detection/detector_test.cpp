@@ -161,18 +161,18 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.yml.gz"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal(root / "images", root / "annotations", options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.924 (day 0.913, night 0.931) at 8.92 false candidates per image: every
-  // person the filters found (depth-4 trees fit the persons they saw), and the dev-set
+  // Measured: recall 0.950 (day 0.935, night 0.960) at 7.58 false candidates per image: every
+  // person the filters found (depth-5 trees fit the persons they saw), and the dev-set
   // targets (0.85, day 0.75, night 0.92, <= 10), on the images it was trained on.
-  EXPECT_GE(r.all.recall(), 0.92);
-  EXPECT_GE(r.day.recall(), 0.905);
-  EXPECT_GE(r.night.recall(), 0.925);
-  EXPECT_LE(r.all.false_per_image(), 9.5);
+  EXPECT_GE(r.all.recall(), 0.945);
+  EXPECT_GE(r.day.recall(), 0.93);
+  EXPECT_GE(r.night.recall(), 0.955);
+  EXPECT_LE(r.all.false_per_image(), 8.0);
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut
 // the false candidates several-fold and keep nearly every person the filters found. Depth-2 trees:
-// their threshold, set on the training persons, carries to unseen flights. The shipped depth-4
+// their threshold, set on the training persons, carries to unseen flights. The shipped depth-5
 // model's threshold is set on held-out folds instead (`sar train thermal`), which a two-way split
 // leaves no flights for.
 TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {

@@ -11,6 +11,9 @@
 
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 
 namespace {
 
@@ -239,6 +242,8 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   ASSERT_EQ(two.exit_code, 0) << two.output;
   nlohmann::json a = nlohmann::json::parse(one.output), b = nlohmann::json::parse(two.output);
   EXPECT_EQ(a["flights"], 14);
+  EXPECT_EQ(a["depth"], 5);  // the shipped model's default
+  EXPECT_EQ(a["folds_of"], "flight");
   EXPECT_GT(a["held_out"]["recall"].get<double>(), 0.5) << a.dump(1);
   // Everything but the file name and the timings (ms_per_image) must agree.
   for (nlohmann::json* j : {&a, &b}) {
@@ -268,6 +273,75 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   EXPECT_EQ(k["threshold_from"], "keep");
   EXPECT_EQ(k["held_out"]["recall"], k["held_out_trade_off"][0]["recall"]) << k.dump(1);  // the sweep's 0.9
   EXPECT_NE(k["threshold"], a["threshold"]);
+}
+
+// `--held-out-scores` writes every region's held-out score: at the written threshold the file gives
+// back the held-out figures. `--folds-of image` deals images to folds in name order, so a flight's
+// neighbouring frames are in different folds; by default a flight's frames share one.
+TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
+  SAR_REQUIRE_SHARED_DATA("hit-uav");
+  const std::filesystem::path dir = sar::test::scratch_dir("train-thermal-scores");
+  ASSERT_GT(link_hit_uav_70m(dir), 30);
+  const std::string common = "train thermal --images " + (dir / "images").string() + " --annotations " +
+                             (dir / "annotations").string() + " --config " + SAR_SOURCE_DIR +
+                             "/data/models/hit-uav-thermal.json --trees 10 --depth 2 --folds 3 --json --out " +
+                             (dir / "m.yml.gz").string();
+  for (const std::string folds_of : {"flight", "image"}) {
+    SCOPED_TRACE(folds_of);
+    const std::filesystem::path csv = dir / (folds_of + ".csv");
+    const CommandResult r =
+        sar_run(common + " --folds-of " + folds_of + " --held-out-scores " + csv.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const nlohmann::json j = nlohmann::json::parse(r.output);
+    EXPECT_EQ(j["folds_of"], folds_of);
+    std::ifstream in(csv);
+    std::string line;
+    ASSERT_TRUE(std::getline(in, line));
+    EXPECT_EQ(line, "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score");
+    const double threshold = j["threshold"].get<double>();
+    std::map<std::string, int> fold_of_image;
+    std::set<std::string> found;
+    int false_candidates = 0, scored = 0;
+    bool folds_agree = true;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
+      if (line.back() == ',') f.emplace_back();  // a region the filters rejected: no score
+      ASSERT_EQ(f.size(), 9u) << line;
+      const int fold = std::stoi(f[5]);
+      folds_agree &= fold_of_image.emplace(f[0], fold).first->second == fold;
+      if (f[8].empty()) continue;
+      ++scored;
+      if (std::stod(f[8]) < threshold) continue;
+      if (!f[6].empty()) {
+        std::stringstream persons(f[6]);
+        for (std::string p; std::getline(persons, p, ';');) found.insert(f[0] + "/" + p);
+      } else if (f[7] == "0") {
+        ++false_candidates;
+      }
+    }
+    EXPECT_TRUE(folds_agree) << "an image's regions are in one fold";
+    EXPECT_GT(scored, 100);
+    const nlohmann::json& held = j["held_out"];
+    EXPECT_DOUBLE_EQ(static_cast<double>(found.size()) / held["persons"].get<double>(), held["recall"].get<double>());
+    EXPECT_DOUBLE_EQ(false_candidates / held["images"].get<double>(), held["false_per_image"].get<double>());
+    // Folds: in name order, a flight's frames (same day/night, altitude and angle: the name's first
+    // three fields) follow each other; with flights they share a fold, with images the next frame
+    // is in the next fold.
+    std::string last_flight;
+    int last_fold = -1, same = 0, pairs = 0;
+    for (const auto& [image, fold] : fold_of_image) {
+      const std::string flight = image.substr(0, image.find('_', image.find('_', image.find('_') + 1) + 1));
+      if (flight == last_flight) {
+        ++pairs;
+        same += fold == last_fold;
+      }
+      last_flight = flight, last_fold = fold;
+    }
+    ASSERT_GT(pairs, 10);
+    EXPECT_EQ(same, folds_of == "flight" ? pairs : 0);
+  }
 }
 
 // `sar bench sim` renders the pairs it reports, at the thermal detector's resolution missions use.

@@ -1,5 +1,6 @@
 // `sar train thermal`: fits the region model (detection/region_model.hpp) on labelled drone thermal
-// images and reports what it does on images it was not trained on (folds of whole flights).
+// images and reports what it does on images it was not trained on (folds of whole flights, or of
+// images).
 #include <sar/geo/error.hpp>
 #include <sar/tools/commands.hpp>
 #include <sar/tools/thermal_eval.hpp>
@@ -8,9 +9,11 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <numeric>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -18,8 +21,12 @@
 namespace sar::tools {
 namespace {
 
+enum class FoldsOf { flight, image };
+
 struct TrainThermalOptions {
   std::string images, annotations, config_file, out;
+  std::string scores_out;  // with folds: CSV of every region's held-out score
+  FoldsOf folds_of = FoldsOf::flight;
   double hfov_deg = 32.0;
   int folds = 5;
   int threads = 0;  // 0: one per core
@@ -64,6 +71,27 @@ Rows training_rows(const LabelledRegions& set, const std::function<bool(const La
   return rows;
 }
 
+// One row per region: which image and flight, which persons it lies in, and its held-out score
+// (empty when the filters rejected it), for studying thresholds without refitting.
+void write_scores(const std::string& file, const LabelledRegions& set, const std::vector<double>& score,
+                  const std::function<int(const LabelledRegions::Region&)>& fold) {
+  std::ofstream out(file);
+  if (!out) throw InputError(file + ": cannot write the held-out scores");
+  out << "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score\n"
+      << std::setprecision(17);  // scores round-trip: a score at the threshold stays at it
+  for (std::size_t k = 0; k < set.regions.size(); ++k) {
+    const auto& g = set.regions[k];
+    const auto& image = set.images[static_cast<std::size_t>(g.image)];
+    out << image.stem << ',' << image.name.night << ',' << image.name.altitude_m << ',' << image.name.camera_angle_deg
+        << ',' << image.persons << ',' << fold(g) << ',';
+    for (std::size_t i = 0; i < g.persons.size(); ++i) out << (i ? ";" : "") << g.persons[i];
+    out << ',' << g.dont_care << ',';
+    if (set.feature_row[k] >= 0) out << score[k];
+    out << '\n';
+  }
+  if (!out) throw InputError(file + ": writing the held-out scores failed");
+}
+
 int run(const TrainThermalOptions& o) {
   if (o.folds == 1) throw InputError("--folds: 0 (no held-out figures) or at least 2");
   ThermalEvalOptions options;
@@ -79,7 +107,18 @@ int run(const TrainThermalOptions& o) {
   for (const auto& image : set.images) fold_of.emplace(flight_of(image.name), 0);
   int next = 0;
   for (auto& [flight, fold] : fold_of) fold = o.folds ? next++ % o.folds : 0;
-  auto fold = [&](const LabelledRegions::Region& g) { return fold_of.at(flight_of(set.images[g.image].name)); };
+  std::vector<int> image_fold(set.images.size(), 0);
+  if (o.folds_of == FoldsOf::image) {
+    // Dealt in file-name order, so a flight's neighbouring frames land in different folds: what
+    // a held-out set of other frames from the same flights (the dataset's own test split) sees.
+    std::vector<std::size_t> order(set.images.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::sort(order.begin(), order.end(), [&](auto a, auto b) { return set.images[a].stem < set.images[b].stem; });
+    for (std::size_t i = 0; i < order.size(); ++i) image_fold[order[i]] = o.folds ? static_cast<int>(i) % o.folds : 0;
+  } else {
+    for (std::size_t i = 0; i < set.images.size(); ++i) image_fold[i] = fold_of.at(flight_of(set.images[i].name));
+  }
+  auto fold = [&](const LabelledRegions::Region& g) { return image_fold[static_cast<std::size_t>(g.image)]; };
 
   // Per fold: the model, its held-out scores, and the thresholds that keep each share of its
   // training persons (the chosen share, and a sweep to show the trade-off).
@@ -193,15 +232,19 @@ int run(const TrainThermalOptions& o) {
 
   const detection::RegionModel& model = *final_model;
   model.save(o.out);
+  if (!o.scores_out.empty() && o.folds > 0) write_scores(o.scores_out, set, score, fold);
 
   nlohmann::json j;
   j["model"] = o.out;
   j["threshold"] = model.threshold();
+  j["trees"] = o.train.weak_count;
+  j["depth"] = o.train.max_depth;
   j["training_regions"] = all.features.rows;
   j["negative_share"] = o.negative_share;
   j["training_persons"] = std::count(all.person.begin(), all.person.end(), 1);
   j["folds"] = o.folds;
   j["flights"] = fold_of.size();
+  j["folds_of"] = o.folds_of == FoldsOf::image ? "image" : "flight";
   j["filters_only"] = filters.to_json();
   j["threshold_from"] = shipped_threshold ? "held_out_false_rate" : "keep";
   const ThermalEvalReport& reported = shipped_threshold ? held_out_shipped : held_out;
@@ -218,7 +261,8 @@ int run(const TrainThermalOptions& o) {
   if (o.folds > 0)
     std::cout << std::setprecision(3) << "with model, held out: recall " << reported.all.recall() << " (day "
               << reported.day.recall() << ", night " << reported.night.recall() << "), " << std::setprecision(1)
-              << reported.all.false_per_image() << " false/img (" << o.folds << " folds of whole flights; threshold "
+              << reported.all.false_per_image() << " false/img (" << o.folds
+              << (o.folds_of == FoldsOf::image ? " folds of images; threshold " : " folds of whole flights; threshold ")
               << (shipped_threshold ? "set for the held-out false/img" : "keeping --keep of the training persons")
               << ")\n"
               << "held out, threshold keeping a share of the training persons:\n";
@@ -251,6 +295,11 @@ void add_train_commands(CLI::App& app, Action& action) {
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys: the candidate filters the model follows");
   thermal->add_option("--folds", o->folds, "cross-validation folds (whole flights per fold; 0 = none)")
       ->check(CLI::Range(0, 50));
+  thermal->add_option("--folds-of", o->folds_of,
+                      "what a fold holds: whole flights (no near-twin frame of a test image is trained on) or "
+                      "images dealt in name order (other frames of the flights trained on, like a random split)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, FoldsOf>{{"flight", FoldsOf::flight},
+                                                                        {"image", FoldsOf::image}}));
   thermal->add_option("--trees", o->train.weak_count, "boosted trees")->check(CLI::Range(1, 5000));
   thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
   thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
@@ -263,6 +312,8 @@ void add_train_commands(CLI::App& app, Action& action) {
                       "share of the non-person regions trained on (every k-th; held-out figures use all)")
       ->check(CLI::Range(0.01, 1.0));
   thermal->add_option("--threads", o->threads, "models fitted side by side (0: one per core)")->check(CLI::Range(0, 64));
+  thermal->add_option("--held-out-scores", o->scores_out,
+                      "with --folds: CSV to write every region's held-out score to (for studying thresholds)");
   thermal->add_flag("--json", o->json, "print JSON");
   thermal->callback([&action, o] { action = [o] { return run(*o); }; });
 }

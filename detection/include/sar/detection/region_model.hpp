@@ -36,9 +36,10 @@ class RegionModel {
  public:
   struct TrainOptions {
     // The shipped model's settings (data/models/hit-uav-person.yml.gz): 100 trees held out better
-    // than 50, depth 4 better than 2 at the same held-out false-alarm rate (docs/detection-config.md).
+    // than 50, and each depth from 2 to 5 better than the one before at the same held-out
+    // false-alarm rate (docs/detection-config.md).
     int weak_count = 100;  ///< trees
-    int max_depth = 4;
+    int max_depth = 5;
     /// The threshold keeps this share of the training persons. Training persons score higher than
     /// unseen ones, the more so the deeper the trees: `sar train thermal` with folds replaces this
     /// threshold by one set on the folds' held-out scores (its --held-out-false-rate).
