@@ -342,6 +342,11 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     ASSERT_GT(pairs, 10);
     EXPECT_EQ(same, folds_of == "flight" ? pairs : 0);
   }
+  std::string without_folds = common;
+  without_folds.replace(without_folds.find(" --folds 3"), 10, " --folds 0");
+  const CommandResult no_folds = sar_run(without_folds + " --held-out-scores " + (dir / "x.csv").string());
+  EXPECT_EQ(no_folds.exit_code, 2) << no_folds.output;
+  EXPECT_NE(no_folds.output.find("--held-out-scores"), std::string::npos) << no_folds.output;
 }
 
 // `sar bench sim` renders the pairs it reports, at the thermal detector's resolution missions use.

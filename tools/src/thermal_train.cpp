@@ -13,8 +13,8 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
-#include <numeric>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <thread>
 
@@ -94,6 +94,8 @@ void write_scores(const std::string& file, const LabelledRegions& set, const std
 
 int run(const TrainThermalOptions& o) {
   if (o.folds == 1) throw InputError("--folds: 0 (no held-out figures) or at least 2");
+  if (o.folds == 0 && !o.scores_out.empty())
+    throw InputError("--held-out-scores: needs folds (with --folds 0 nothing is scored held out)");
   ThermalEvalOptions options;
   options.hfov_deg = o.hfov_deg;
   options.features = true;
@@ -232,7 +234,7 @@ int run(const TrainThermalOptions& o) {
 
   const detection::RegionModel& model = *final_model;
   model.save(o.out);
-  if (!o.scores_out.empty() && o.folds > 0) write_scores(o.scores_out, set, score, fold);
+  if (!o.scores_out.empty()) write_scores(o.scores_out, set, score, fold);
 
   nlohmann::json j;
   j["model"] = o.out;
@@ -293,7 +295,7 @@ void add_train_commands(CLI::App& app, Action& action) {
   thermal->add_option("--out", o->out, "model file to write (.yml or .yml.gz)")->required();
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys: the candidate filters the model follows");
-  thermal->add_option("--folds", o->folds, "cross-validation folds (whole flights per fold; 0 = none)")
+  thermal->add_option("--folds", o->folds, "cross-validation folds (of what: --folds-of; 0 = none)")
       ->check(CLI::Range(0, 50));
   thermal->add_option("--folds-of", o->folds_of,
                       "what a fold holds: whole flights (no near-twin frame of a test image is trained on) or "
