@@ -197,6 +197,12 @@ int link_hit_uav_70m(const std::filesystem::path& dir) {
   return linked;
 }
 
+// `sar train thermal` on the flights link_hit_uav_70m put in dir, behind the shipped model's filters.
+std::string train_thermal_on(const std::filesystem::path& dir) {
+  return "train thermal --images " + (dir / "images").string() + " --annotations " + (dir / "annotations").string() +
+         " --config " + SAR_SOURCE_DIR + "/data/models/hit-uav-thermal.json";
+}
+
 }  // namespace
 
 // `sar eval thermal` measures the shipped detector (filters and region model) unless told otherwise.
@@ -233,9 +239,7 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const std::filesystem::path dir = sar::test::scratch_dir("train-thermal");
   ASSERT_GT(link_hit_uav_70m(dir), 30);
-  const std::string common = "train thermal --images " + (dir / "images").string() + " --annotations " +
-                             (dir / "annotations").string() + " --config " + SAR_SOURCE_DIR +
-                             "/data/models/hit-uav-thermal.json --trees 10 --folds 3 --json";
+  const std::string common = train_thermal_on(dir) + " --trees 10 --folds 3 --json";
   const CommandResult one = sar_run(common + " --threads 1 --out " + (dir / "one.yml.gz").string());
   const CommandResult two = sar_run(common + " --threads 3 --out " + (dir / "two.yml.gz").string());
   ASSERT_EQ(one.exit_code, 0) << one.output;
@@ -282,15 +286,12 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const std::filesystem::path dir = sar::test::scratch_dir("train-thermal-scores");
   ASSERT_GT(link_hit_uav_70m(dir), 30);
-  const std::string common = "train thermal --images " + (dir / "images").string() + " --annotations " +
-                             (dir / "annotations").string() + " --config " + SAR_SOURCE_DIR +
-                             "/data/models/hit-uav-thermal.json --trees 10 --depth 2 --folds 3 --json --out " +
-                             (dir / "m.yml.gz").string();
+  const std::string common = train_thermal_on(dir) + " --trees 10 --depth 2 --json --out " + (dir / "m.yml.gz").string();
   for (const std::string folds_of : {"flight", "image"}) {
     SCOPED_TRACE(folds_of);
     const std::filesystem::path csv = dir / (folds_of + ".csv");
     const CommandResult r =
-        sar_run(common + " --folds-of " + folds_of + " --held-out-scores " + csv.string());
+        sar_run(common + " --folds 3 --folds-of " + folds_of + " --held-out-scores " + csv.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const nlohmann::json j = nlohmann::json::parse(r.output);
     EXPECT_EQ(j["folds_of"], folds_of);
@@ -342,9 +343,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     ASSERT_GT(pairs, 10);
     EXPECT_EQ(same, folds_of == "flight" ? pairs : 0);
   }
-  std::string without_folds = common;
-  without_folds.replace(without_folds.find(" --folds 3"), 10, " --folds 0");
-  const CommandResult no_folds = sar_run(without_folds + " --held-out-scores " + (dir / "x.csv").string());
+  const CommandResult no_folds = sar_run(common + " --folds 0 --held-out-scores " + (dir / "x.csv").string());
   EXPECT_EQ(no_folds.exit_code, 2) << no_folds.output;
   EXPECT_NE(no_folds.output.find("--held-out-scores"), std::string::npos) << no_folds.output;
 }
