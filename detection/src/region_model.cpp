@@ -155,7 +155,7 @@ RegionModel RegionModel::train(const cv::Mat& features, const std::vector<int>& 
     if (person[static_cast<std::size_t>(i)]) scores.push_back(m.score(features.row(i)));
   std::sort(scores.begin(), scores.end());
   const auto k = static_cast<std::size_t>((1.0 - options.keep_person_fraction) * static_cast<double>(scores.size()));
-  m.threshold_ = scores[std::min(k, scores.size() - 1)];
+  m.day_threshold_ = m.night_threshold_ = scores[std::min(k, scores.size() - 1)];
   return m;
 }
 
@@ -170,7 +170,8 @@ void RegionModel::save(const std::filesystem::path& file) const {
   if (!fs.isOpened()) throw InputError(file.string() + ": cannot write the region model");
   fs << "sar_region_model" << "{";
   fs << "feature_count" << region_feature_count();
-  fs << "threshold" << threshold_;
+  fs << "threshold" << day_threshold_;
+  fs << "threshold_night" << night_threshold_;
   fs << "boost" << "{";
   boost_->write(fs);
   fs << "}" << "}";
@@ -191,7 +192,10 @@ RegionModel RegionModel::load(const std::filesystem::path& file) {
     throw InputError(file.string() + ": trained on " + std::to_string(static_cast<int>(root["feature_count"])) +
                      " features, this build computes " + std::to_string(region_feature_count()));
   RegionModel m;
-  m.threshold_ = static_cast<double>(root["threshold"]);
+  if (root["threshold"].empty()) throw InputError(file.string() + ": no threshold in it");
+  m.day_threshold_ = static_cast<double>(root["threshold"]);
+  // Files written before there was a night threshold: the one threshold serves both.
+  m.night_threshold_ = root["threshold_night"].empty() ? m.day_threshold_ : static_cast<double>(root["threshold_night"]);
   m.boost_ = cv::ml::Boost::create();
   try {
     m.boost_->read(root["boost"]);

@@ -47,6 +47,8 @@ const std::vector<Parameter<ThermalConfig>>& thermal_parameters() {
        &C::max_regions},
       {"reject_border", "bool", 0, 1, "reject regions touching the image border", nullptr, nullptr,
        &C::reject_border},
+      {"night", "bool", 0, 1, "8-bit input with a region model: the flight is at night, so the model's night threshold applies",
+       nullptr, nullptr, &C::night},
   };
   return table;
 }
@@ -327,7 +329,7 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
     if (model_ && r.rejected == RejectReason::none) {
       r.model_scored = true;
       r.model_score = model_->score(region_features(thermal, r, view, result));
-      if (r.model_score < model_->threshold()) r.rejected = RejectReason::not_person_like;
+      if (r.model_score < model_->threshold(config_.night)) r.rejected = RejectReason::not_person_like;
     }
   }
   std::stable_partition(result.regions.begin(), result.regions.end(),

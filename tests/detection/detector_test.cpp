@@ -216,7 +216,7 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
     return tools::report_regions(test, [&](std::size_t k) {
       const RejectReason filters = test.regions[k].region.rejected;
       if (!with_model || test.feature_row[k] < 0) return filters;
-      return model.score(set.features.row(test.feature_row[k])) >= model.threshold() ? RejectReason::none
+      return model.score(set.features.row(test.feature_row[k])) >= model.threshold(false) ? RejectReason::none
                                                                                       : RejectReason::not_person_like;
     });
   };

@@ -158,15 +158,20 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   for (int r = 0; r < train.features.rows; ++r)
     if (train.person[r]) {
       ++persons;
-      kept += model.score(train.features.row(r)) >= model.threshold();
+      kept += model.score(train.features.row(r)) >= model.threshold(false);
     }
   EXPECT_GE(kept, 0.97 * persons - 1);
 
+  EXPECT_EQ(model.threshold(true), model.threshold(false));  // trained: one threshold for both
+
   const auto dir = std::filesystem::temp_directory_path() / ("sar-region-model-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  model.save(dir / "m.yml.gz");
+  RegionModel two = model;
+  two.set_thresholds(model.threshold(false) + 0.25, model.threshold(false) - 0.5);
+  two.save(dir / "m.yml.gz");
   const RegionModel back = RegionModel::load(dir / "m.yml.gz");
-  EXPECT_DOUBLE_EQ(back.threshold(), model.threshold());
+  EXPECT_DOUBLE_EQ(back.threshold(false), model.threshold(false) + 0.25);
+  EXPECT_DOUBLE_EQ(back.threshold(true), model.threshold(false) - 0.5);
   for (int r = 0; r < train.features.rows; ++r)
     EXPECT_NEAR(back.score(train.features.row(r)), model.score(train.features.row(r)), 1e-5);
 
@@ -186,11 +191,62 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
     fs << "sar_region_model" << "{" << "feature_count" << 3 << "threshold" << 0.0 << "}";
   }
   EXPECT_NE(message(dir / "other.yml").find("trained on 3 features"), std::string::npos) << message(dir / "other.yml");
+  {
+    // A file from before the night threshold (this model saved as text, that line taken out): its
+    // one threshold serves by night too.
+    two.save(dir / "m.yml");
+    std::ifstream in(dir / "m.yml");
+    std::ofstream out(dir / "one.yml");
+    int dropped = 0;
+    for (std::string line; std::getline(in, line);)
+      if (line.find("threshold_night") == std::string::npos) out << line << '\n';
+      else ++dropped;
+    ASSERT_EQ(dropped, 1);
+  }
+  const RegionModel one = RegionModel::load(dir / "one.yml");
+  EXPECT_DOUBLE_EQ(one.threshold(false), model.threshold(false) + 0.25);
+  EXPECT_DOUBLE_EQ(one.threshold(true), model.threshold(false) + 0.25);
+  EXPECT_NEAR(one.score(train.features.row(0)), model.score(train.features.row(0)), 1e-5);
+  {
+    cv::FileStorage fs((dir / "nothreshold.yml").string(), cv::FileStorage::WRITE);
+    fs << "sar_region_model" << "{" << "feature_count" << region_feature_count() << "}";
+  }
+  EXPECT_NE(message(dir / "nothreshold.yml").find("nothreshold.yml: no threshold"), std::string::npos)
+      << message(dir / "nothreshold.yml");
   std::filesystem::remove_all(dir);
 
   EXPECT_THROW((void)RegionModel::train(train.features, std::vector<int>(train.person.size(), 1), options), InputError);
   ThermalDetector radiometric({}, ThermalEncoding::radiometric16);
   EXPECT_THROW(radiometric.set_region_model(std::make_shared<const RegionModel>(model)), InputError);
+}
+
+// The detector applies the model's night threshold when its config says the flight is at night
+// (ThermalConfig::night), its day threshold otherwise: here one passes every scored region and
+// the other none.
+TEST(RegionModel, ANightFlightUsesTheNightThreshold) {
+  ThermalDetector filters(loose(), ThermalEncoding::gray8);
+  filters.set_frame_statistics(true);
+  const Labelled train = scenes(8, 3, filters);
+  RegionModel::TrainOptions options;
+  options.weak_count = 10;
+  options.max_depth = 2;
+  RegionModel model = RegionModel::train(train.features, train.person, options);
+  model.set_thresholds(1e9, -1e9);
+  const auto shared = std::make_shared<const RegionModel>(model);
+  auto kept_with = [&](bool night) {
+    ThermalConfig c = loose();
+    c.night = night;
+    ThermalDetector d(c, ThermalEncoding::gray8);
+    d.set_region_model(shared);
+    const Labelled seen = scenes(4, 9, d);
+    return std::pair{seen.persons_kept + seen.rings_kept, static_cast<int>(seen.person.size())};
+  };
+  const auto [day_kept, day_scored] = kept_with(false);
+  const auto [night_kept, night_scored] = kept_with(true);
+  EXPECT_GT(day_scored, 8);
+  EXPECT_EQ(day_kept, 0);
+  EXPECT_EQ(night_scored, day_scored);  // the same regions reach the model either way
+  EXPECT_EQ(night_kept, night_scored);
 }
 
 }  // namespace

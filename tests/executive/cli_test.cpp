@@ -225,7 +225,11 @@ TEST(EvalThermal, ByDefaultTheShippedFiltersAndModel) {
   EXPECT_NE(a["model"].get<std::string>().find("hit-uav-person.yml.gz"), std::string::npos);
   EXPECT_EQ(a["recall"], b["recall"]);
   EXPECT_EQ(a["false_per_image"], b["false_per_image"]);
+  const auto shipped_model = sar::detection::RegionModel::load(models + "hit-uav-person.yml.gz");
+  EXPECT_DOUBLE_EQ(a["model_threshold"]["day"].get<double>(), shipped_model.threshold(false));
+  EXPECT_DOUBLE_EQ(a["model_threshold"]["night"].get<double>(), shipped_model.threshold(true));
   EXPECT_TRUE(f["model"].is_null());
+  EXPECT_FALSE(f.contains("model_threshold"));
   EXPECT_EQ(f["config"], "defaults");
   // The model's point: fewer false candidates than the default filters, and no fewer people found.
   EXPECT_LT(a["false_per_image"].get<double>(), 0.6 * f["false_per_image"].get<double>()) << a.dump(1) << f.dump(1);
@@ -260,9 +264,14 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   // The written threshold is the one set on the held-out scores for 9.5 false/img (the default),
   // and the held-out figures are at it; the curve at fixed rates keeps within each rate and
   // finds more the more it may raise.
-  EXPECT_EQ(a["threshold_from"], "held_out_false_rate");
+  // (By night, lower when that keeps --night-recall of the night persons within the rate: the
+  // next test checks that rule.)
+  EXPECT_EQ(a["threshold_from"], a["threshold"] == a["threshold_night"] ? "held_out_false_rate"
+                                                                       : "held_out_false_rate_and_night_recall");
   EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 9.5) << a.dump(1);
-  EXPECT_DOUBLE_EQ(sar::detection::RegionModel::load(dir / "one.yml.gz").threshold(), a["threshold"].get<double>());
+  const auto written = sar::detection::RegionModel::load(dir / "one.yml.gz");
+  EXPECT_DOUBLE_EQ(written.threshold(false), a["threshold"].get<double>());
+  EXPECT_DOUBLE_EQ(written.threshold(true), a["threshold_night"].get<double>());
   ASSERT_EQ(a["held_out_at_false_rate"].size(), 3u) << a.dump(1);
   double last_recall = 0;
   for (const auto& t : a["held_out_at_false_rate"]) {
@@ -279,9 +288,10 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   EXPECT_NE(k["threshold"], a["threshold"]);
 }
 
-// `--held-out-scores` writes every region's held-out score: at the written threshold the file gives
-// back the held-out figures. `--folds-of image` deals images to folds in name order, so a flight's
-// neighbouring frames are in different folds; by default a flight's frames share one.
+// `--held-out-scores` writes every region's held-out score: at the written thresholds (day and
+// night) the file gives back the held-out figures, and the night threshold is the highest keeping
+// --night-recall of the night persons. `--folds-of image` deals images to folds in name order, so a
+// flight's neighbouring frames are in different folds; by default a flight's frames share one.
 TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const std::filesystem::path dir = sar::test::scratch_dir("train-thermal-scores");
@@ -290,18 +300,23 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   for (const std::string folds_of : {"flight", "image"}) {
     SCOPED_TRACE(folds_of);
     const std::filesystem::path csv = dir / (folds_of + ".csv");
-    const CommandResult r =
-        sar_run(common + " --folds 3 --folds-of " + folds_of + " --held-out-scores " + csv.string());
+    // 0.82: more than one threshold gives these few flights and small trees (about 0.78-0.82 at 9.5
+    // false/img), and what lowering the night one can pay for within the rate (0.92 is not).
+    const CommandResult r = sar_run(common + " --folds 3 --night-recall 0.82 --folds-of " + folds_of +
+                                    " --held-out-scores " + csv.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const nlohmann::json j = nlohmann::json::parse(r.output);
     EXPECT_EQ(j["folds_of"], folds_of);
+    EXPECT_EQ(j["threshold_from"], "held_out_false_rate_and_night_recall") << j.dump(1);
+    EXPECT_EQ(j["night_recall_met"], true);
     std::ifstream in(csv);
     std::string line;
     ASSERT_TRUE(std::getline(in, line));
     EXPECT_EQ(line, "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score");
-    const double threshold = j["threshold"].get<double>();
+    const double day_threshold = j["threshold"].get<double>(), night_threshold = j["threshold_night"].get<double>();
+    EXPECT_LT(night_threshold, day_threshold);
     std::map<std::string, int> fold_of_image;
-    std::set<std::string> found;
+    std::set<std::string> found, night_found, night_found_above;  // above: at a score over the night threshold
     int false_candidates = 0, scored = 0;
     bool folds_agree = true;
     while (std::getline(in, line)) {
@@ -314,10 +329,16 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       folds_agree &= fold_of_image.emplace(f[0], fold).first->second == fold;
       if (f[8].empty()) continue;
       ++scored;
-      if (std::stod(f[8]) < threshold) continue;
+      const bool night = f[1] == "1";
+      const double score = std::stod(f[8]);
+      if (score < (night ? night_threshold : day_threshold)) continue;
       if (!f[6].empty()) {
         std::stringstream persons(f[6]);
-        for (std::string p; std::getline(persons, p, ';');) found.insert(f[0] + "/" + p);
+        for (std::string p; std::getline(persons, p, ';');) {
+          found.insert(f[0] + "/" + p);
+          if (night) night_found.insert(f[0] + "/" + p);
+          if (night && score > night_threshold) night_found_above.insert(f[0] + "/" + p);
+        }
       } else if (f[7] == "0") {
         ++false_candidates;
       }
@@ -327,6 +348,13 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     const nlohmann::json& held = j["held_out"];
     EXPECT_DOUBLE_EQ(static_cast<double>(found.size()) / held["persons"].get<double>(), held["recall"].get<double>());
     EXPECT_DOUBLE_EQ(false_candidates / held["images"].get<double>(), held["false_per_image"].get<double>());
+    EXPECT_LE(held["false_per_image"].get<double>(), 9.5);
+    // The night threshold keeps the share, and the next score up would not.
+    // (Night persons: those found over the recall, as the JSON counts them; some lie in no region.)
+    ASSERT_GT(night_found.size(), 20u);
+    const double night_persons = static_cast<double>(night_found.size()) / held["recall_night"].get<double>();
+    EXPECT_GE(held["recall_night"].get<double>(), 0.82) << held.dump(1);
+    EXPECT_LT(static_cast<double>(night_found_above.size()) / night_persons, 0.82);
     // Folds: in name order, a flight's frames (same day/night, altitude and angle: the name's first
     // three fields) follow each other; with flights they share a fold, with images the next frame
     // is in the next fold.
@@ -343,6 +371,14 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     ASSERT_GT(pairs, 10);
     EXPECT_EQ(same, folds_of == "flight" ? pairs : 0);
   }
+  // A share the rate cannot pay for: one threshold for both, and the JSON says the share was not met.
+  const CommandResult unmet = sar_run(common + " --folds 3 --night-recall 0.99");
+  ASSERT_EQ(unmet.exit_code, 0) << unmet.output;
+  const nlohmann::json u = nlohmann::json::parse(unmet.output);
+  EXPECT_EQ(u["threshold"], u["threshold_night"]);
+  EXPECT_EQ(u["threshold_from"], "held_out_false_rate");
+  EXPECT_EQ(u["night_recall_met"], false);
+  EXPECT_LT(u["held_out"]["recall_night"].get<double>(), 0.99);
   const CommandResult no_folds = sar_run(common + " --folds 0 --held-out-scores " + (dir / "x.csv").string());
   EXPECT_EQ(no_folds.exit_code, 2) << no_folds.output;
   EXPECT_NE(no_folds.output.find("--held-out-scores"), std::string::npos) << no_folds.output;

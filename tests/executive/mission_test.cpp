@@ -202,14 +202,19 @@ TEST(MissionRun, TheThermalModelOfTheMissionIsUsedByTheDetector) {
   // Measured: both bodies, no false positive (a model of real footage keeps rendered bodies).
   EXPECT_EQ(m.report()["true_positives"], 2) << m.report().dump(1);
   EXPECT_LE(m.report()["false_positives"].get<int>(), 1);
-  // The same model with a threshold nothing reaches: no candidate survives, so no body is found.
+  // The same model with a day threshold nothing reaches: no candidate survives, so no body is found.
   sar::detection::RegionModel strict = sar::detection::RegionModel::load(models / "hit-uav-person.yml.gz");
-  strict.set_threshold(1e9);
+  strict.set_thresholds(1e9, -1e9);
   strict.save(m.dir / "strict.yml.gz");
   m.doc["detection"]["thermal_model"] = "strict.yml.gz";  // relative to the mission file
   ASSERT_EQ(m.run("strict").exit_code, 0);
   EXPECT_EQ(m.report("strict")["true_positives"], 0);
   EXPECT_EQ(m.report("strict")["false_positives"], 0);
+  // The mission says it flies at night (detection.thermal.night): the model's night threshold,
+  // which everything reaches, applies, and the bodies are found again.
+  m.doc["detection"]["thermal"]["night"] = true;
+  ASSERT_EQ(m.run("strict-night").exit_code, 0);
+  EXPECT_EQ(m.report("strict-night")["true_positives"], 2) << m.report("strict-night").dump(1);
 }
 
 TEST(MissionRun, OnTerrainTheFlatGroundDetectorStillFindsTheBodies) {

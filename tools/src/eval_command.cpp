@@ -47,11 +47,17 @@ int run(const EvalThermalOptions& o) {
     nlohmann::json j = r.to_json();
     j["config"] = config_file.empty() ? nlohmann::json("defaults") : nlohmann::json(config_file);
     j["model"] = model_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(model_file);
+    if (options.model)  // each image at its own light's threshold (its file name says which)
+      j["model_threshold"] = {{"day", options.model->threshold(false)}, {"night", options.model->threshold(true)}};
     std::cout << j.dump(2) << "\n";
     return 0;
   }
   std::cout << "filters: " << (config_file.empty() ? "defaults" : config_file)
-            << "; region model: " << (model_file.empty() ? "none" : model_file) << "\n";
+            << "; region model: " << (model_file.empty() ? "none" : model_file);
+  if (options.model)
+    std::cout << " (threshold day " << std::setprecision(3) << options.model->threshold(false) << ", night "
+              << options.model->threshold(true) << ")";
+  std::cout << "\n";
   std::cout << "group      images  persons   recall  false/img  cand./img\n";
   print_row("all", r.all);
   print_row("day", r.day);

@@ -82,9 +82,16 @@ LabelledRegions collect_regions(const std::filesystem::path& images, const std::
     if (e.path().extension() == ".jpg" || e.path().extension() == ".png") files.push_back(e.path());
   std::sort(files.begin(), files.end());
 
-  detection::ThermalDetector detector(options.config, detection::ThermalEncoding::gray8);
-  detector.set_frame_statistics(options.features);  // the model's features need them
-  detector.set_region_model(options.model);
+  // Each image by its own light: the file name says day or night, whatever the config's `night`.
+  auto detector_for = [&](bool night) {
+    detection::ThermalConfig config = options.config;
+    config.night = night;
+    detection::ThermalDetector d(config, detection::ThermalEncoding::gray8);
+    d.set_frame_statistics(options.features);  // the model's features need them
+    d.set_region_model(options.model);
+    return d;
+  };
+  const detection::ThermalDetector day = detector_for(false), night = detector_for(true);
   LabelledRegions set;
   std::vector<cv::Mat> rows;
   for (const auto& file : files) {
@@ -101,7 +108,7 @@ LabelledRegions collect_regions(const std::filesystem::path& images, const std::
     view.pose = geo::camera_pose(vehicle, {0, geo::deg_to_rad(-name.camera_angle_deg)}, {});
 
     const auto t0 = std::chrono::steady_clock::now();
-    const detection::ThermalResult found = detector.detect(image, view);
+    const detection::ThermalResult found = (name.night ? night : day).detect(image, view);
     set.detect_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
     const std::vector<VocBox> boxes = read_voc(xml);

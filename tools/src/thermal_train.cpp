@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <numeric>
@@ -34,6 +35,9 @@ struct TrainThermalOptions {
   // With folds: the written model's threshold is the one that gives this many false candidates per
   // image on the held-out scores (0: the threshold keeping --keep of the training persons).
   double held_out_false_rate = 9.5;
+  // With it: when one threshold keeps less than this share of the held-out night persons, the night
+  // threshold is lowered to keep it and the day one raised to stay within the rate (0: one threshold).
+  double night_recall = 0.92;
   detection::RegionModel::TrainOptions train;
   bool json = false;
 };
@@ -139,7 +143,7 @@ int run(const TrainThermalOptions& o) {
     }
     const Rows rows = training_rows(set, [&](const auto& g) { return fold(g) != f; }, o.negative_share);
     const detection::RegionModel model = detection::RegionModel::train(rows.features, rows.person, o.train);
-    chosen[static_cast<std::size_t>(f)] = model.threshold();
+    chosen[static_cast<std::size_t>(f)] = model.threshold(false);  // trained: one threshold
     std::vector<double> persons;
     for (int i = 0; i < rows.features.rows; ++i)
       if (rows.person[static_cast<std::size_t>(i)]) persons.push_back(model.score(rows.features.row(i)));
@@ -168,19 +172,22 @@ int run(const TrainThermalOptions& o) {
   for (auto& t : pool) t.join();
   for (const auto& e : failures)
     if (e) std::rethrow_exception(e);
-  auto held_out_at = [&](const std::function<double(int)>& threshold_of_fold) {
+  auto night_of = [&](const LabelledRegions::Region& g) { return set.images[static_cast<std::size_t>(g.image)].name.night; };
+  // The held-out figures when a region of fold f, by day or night, is kept at threshold(f, night).
+  auto held_out_at = [&](const std::function<double(int, bool)>& threshold) {
     return report_regions(set, [&](std::size_t k) {
-      if (set.feature_row[k] < 0) return set.regions[k].region.rejected;
-      return score[k] >= threshold_of_fold(fold(set.regions[k])) ? detection::RejectReason::none
-                                                                 : detection::RejectReason::not_person_like;
+      const auto& g = set.regions[k];
+      if (set.feature_row[k] < 0) return g.region.rejected;
+      return score[k] >= threshold(fold(g), night_of(g)) ? detection::RejectReason::none
+                                                          : detection::RejectReason::not_person_like;
     });
   };
   const ThermalEvalReport filters = report_regions(set, [&](std::size_t k) { return set.regions[k].region.rejected; });
   const ThermalEvalReport held_out =
-      o.folds ? held_out_at([&](int f) { return chosen[static_cast<std::size_t>(f)]; }) : ThermalEvalReport{};
+      o.folds ? held_out_at([&](int f, bool) { return chosen[static_cast<std::size_t>(f)]; }) : ThermalEvalReport{};
   nlohmann::json trade_off = nlohmann::json::array();
   for (std::size_t i = 0; i < sweep.size() && o.folds > 0; ++i) {
-    const ThermalEvalReport r = held_out_at([&](int f) { return thresholds[static_cast<std::size_t>(f)][i]; });
+    const ThermalEvalReport r = held_out_at([&](int f, bool) { return thresholds[static_cast<std::size_t>(f)][i]; });
     trade_off.push_back({{"keep_person_fraction", sweep[i]},
                          {"recall", r.all.recall()},
                          {"recall_day", r.day.recall()},
@@ -197,12 +204,12 @@ int run(const TrainThermalOptions& o) {
   for (std::size_t k = 0; k < set.regions.size() && o.folds > 0; ++k)
     if (set.feature_row[k] >= 0) held.push_back(score[k]);
   std::sort(held.begin(), held.end());
-  auto threshold_for_rate = [&](double rate) -> std::optional<double> {
-    // false/img falls as the threshold rises: the first score whose threshold meets the rate.
+  // The first of the sorted held-out scores at which `holds` turns true (it must stay true above).
+  auto first_holding = [&](const std::function<bool(double)>& holds) -> std::optional<double> {
     std::size_t lo = 0, hi = held.size();
     while (lo < hi) {
       const std::size_t mid = (lo + hi) / 2;
-      if (held_out_at([&](int) { return held[mid]; }).all.false_per_image() <= rate)
+      if (holds(held[mid]))
         hi = mid;
       else
         lo = mid + 1;
@@ -210,26 +217,58 @@ int run(const TrainThermalOptions& o) {
     if (lo == held.size()) return std::nullopt;
     return held[lo];
   };
+  // false/img falls as the threshold rises: the lowest threshold meeting the rate (the night one
+  // fixed at `night`, or the same threshold by night).
+  auto threshold_for_rate = [&](double rate, std::optional<double> night = std::nullopt) {
+    return first_holding([&](double t) {
+      return held_out_at([&](int, bool is_night) { return is_night && night ? *night : t; }).all.false_per_image() <=
+             rate;
+    });
+  };
   nlohmann::json at_rate = nlohmann::json::array();
   for (const double rate : {5.0, 10.0, 15.0}) {
     const auto t = threshold_for_rate(rate);
     if (!t) continue;
-    const ThermalEvalReport r = held_out_at([&](int) { return *t; });
+    const ThermalEvalReport r = held_out_at([&](int, bool) { return *t; });
     at_rate.push_back({{"false_per_image_at_most", rate},
                        {"recall", r.all.recall()},
                        {"recall_day", r.day.recall()},
                        {"recall_night", r.night.recall()},
                        {"false_per_image", r.all.false_per_image()}});
   }
-  std::optional<double> shipped_threshold;
+  // Two thresholds, day and night: on held-out flights one threshold reached 0.92 of the night
+  // persons only at 11.7 false/img, while by night a person stands out on cool ground and a lower
+  // threshold there buys more persons per false alarm than by day (docs/detection-config.md). So
+  // the night threshold is lowered from the one-threshold value until it keeps --night-recall of
+  // the night persons, and the day threshold rises to pay for it within the rate. When the rate
+  // cannot pay for that share (or the filters never reach it), one threshold serves both.
+  std::optional<double> shipped_threshold, shipped_night;
   ThermalEvalReport held_out_shipped;
   if (o.folds > 0 && o.held_out_false_rate > 0) {
     shipped_threshold = threshold_for_rate(o.held_out_false_rate);
     if (!shipped_threshold)
       throw InputError("--held-out-false-rate " + std::to_string(o.held_out_false_rate) +
                        ": no threshold gets the held-out false candidates that low");
-    held_out_shipped = held_out_at([&](int) { return *shipped_threshold; });
-    final_model->set_threshold(*shipped_threshold);
+    shipped_night = shipped_threshold;
+    auto night_recall_at = [&](double t) {
+      return held_out_at([&](int, bool is_night) { return is_night ? t : std::numeric_limits<double>::infinity(); })
+          .night.recall();
+    };
+    if (o.night_recall > 0 && night_recall_at(*shipped_threshold) < o.night_recall) {
+      // Night recall falls as its threshold rises: the highest threshold keeping the share is the
+      // one before the first that loses it (none when even the lowest loses it, or no night persons).
+      const auto losing = first_holding([&](double t) { return night_recall_at(t) < o.night_recall; });
+      const auto below = std::lower_bound(held.begin(), held.end(), losing.value_or(held.front()));
+      if (below != held.begin()) {
+        const double night = *(below - 1);
+        if (const auto day = threshold_for_rate(o.held_out_false_rate, night)) {
+          shipped_threshold = day;
+          shipped_night = night;
+        }
+      }
+    }
+    held_out_shipped = held_out_at([&](int, bool night) { return night ? *shipped_night : *shipped_threshold; });
+    final_model->set_thresholds(*shipped_threshold, *shipped_night);
   }
 
   const detection::RegionModel& model = *final_model;
@@ -238,7 +277,10 @@ int run(const TrainThermalOptions& o) {
 
   nlohmann::json j;
   j["model"] = o.out;
-  j["threshold"] = model.threshold();
+  j["threshold"] = model.threshold(false);
+  j["threshold_night"] = model.threshold(true);
+  j["night_recall"] = o.night_recall;
+  if (shipped_threshold) j["night_recall_met"] = held_out_shipped.night.recall() >= o.night_recall;
   j["trees"] = o.train.weak_count;
   j["depth"] = o.train.max_depth;
   j["training_regions"] = all.features.rows;
@@ -248,7 +290,9 @@ int run(const TrainThermalOptions& o) {
   j["flights"] = fold_of.size();
   j["folds_of"] = o.folds_of == FoldsOf::image ? "image" : "flight";
   j["filters_only"] = filters.to_json();
-  j["threshold_from"] = shipped_threshold ? "held_out_false_rate" : "keep";
+  j["threshold_from"] = !shipped_threshold                   ? "keep"
+                        : *shipped_night != *shipped_threshold ? "held_out_false_rate_and_night_recall"
+                                                                : "held_out_false_rate";
   const ThermalEvalReport& reported = shipped_threshold ? held_out_shipped : held_out;
   if (o.folds > 0) j["held_out"] = reported.to_json();
   j["held_out_trade_off"] = trade_off;
@@ -265,7 +309,9 @@ int run(const TrainThermalOptions& o) {
               << reported.day.recall() << ", night " << reported.night.recall() << "), " << std::setprecision(1)
               << reported.all.false_per_image() << " false/img (" << o.folds
               << (o.folds_of == FoldsOf::image ? " folds of images; threshold " : " folds of whole flights; threshold ")
-              << (shipped_threshold ? "set for the held-out false/img" : "keeping --keep of the training persons")
+              << (!shipped_threshold                    ? "keeping --keep of the training persons"
+                  : *shipped_night != *shipped_threshold ? "set for the held-out false/img, by night for --night-recall"
+                                                         : "set for the held-out false/img")
               << ")\n"
               << "held out, threshold keeping a share of the training persons:\n";
   for (const auto& t : trade_off)
@@ -279,7 +325,8 @@ int run(const TrainThermalOptions& o) {
               << std::setprecision(3) << t["recall"].get<double>() << " (day " << t["recall_day"].get<double>()
               << ", night " << t["recall_night"].get<double>() << "), " << std::setprecision(1)
               << t["false_per_image"].get<double>() << " false/img\n";
-  std::cout << "model written to " << o.out << " (trained on all " << all.features.rows << " regions)\n";
+  std::cout << "model written to " << o.out << " (trained on all " << all.features.rows << " regions; threshold day "
+            << std::setprecision(3) << model.threshold(false) << ", night " << model.threshold(true) << ")\n";
   return 0;
 }
 
@@ -310,6 +357,10 @@ void add_train_commands(CLI::App& app, Action& action) {
                       "with --folds: the written model's threshold gives this many false candidates per image on the "
                       "held-out scores (0: the threshold keeps --keep of the training persons)")
       ->check(CLI::Range(0.0, 1000.0));
+  thermal->add_option("--night-recall", o->night_recall,
+                      "with --held-out-false-rate: the night threshold keeps this share of the held-out night persons "
+                      "and the day threshold takes the rest of the rate (0: one threshold for both)")
+      ->check(CLI::Range(0.0, 1.0));
   thermal->add_option("--negative-share", o->negative_share,
                       "share of the non-person regions trained on (every k-th; held-out figures use all)")
       ->check(CLI::Range(0.01, 1.0));

@@ -54,13 +54,15 @@ class RegionModel {
 
   /// The boosted margin: higher is more person-like.
   [[nodiscard]] double score(const cv::Mat& features) const;
-  /// score() at or above this: a person.
-  [[nodiscard]] double threshold() const { return threshold_; }
-  void set_threshold(double t) { threshold_ = t; }
+  /// score() at or above this: a person. By night the ground is cool and a person stands out, so
+  /// a lower threshold finds more of them for the false alarms a day threshold allows
+  /// (ThermalConfig::night; docs/detection-config.md). A model with one threshold uses it for both.
+  [[nodiscard]] double threshold(bool night) const { return night ? night_threshold_ : day_threshold_; }
+  void set_thresholds(double day, double night) { day_threshold_ = day, night_threshold_ = night; }
 
  private:
   cv::Ptr<cv::ml::Boost> boost_;
-  double threshold_ = 0;
+  double day_threshold_ = 0, night_threshold_ = 0;
 };
 
 }  // namespace sar::detection

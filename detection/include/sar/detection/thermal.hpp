@@ -54,6 +54,8 @@ struct ThermalConfig {
   double max_overlap_fraction = 0.5;
   double search_window_factor = 2.0;
   int max_regions = 400;  ///< strongest first; bounds the time of a cluttered frame
+  // The operator knows whether the flight is by night; the region model has a threshold for each.
+  bool night = false;
 };
 
 [[nodiscard]] const std::vector<Parameter<ThermalConfig>>& thermal_parameters();
