@@ -163,11 +163,15 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   EXPECT_EQ(r.all.persons, 3239);
   // Measured: recall 0.950 (day 0.935, night 0.960) at 7.58 false candidates per image: every
   // person the filters found (depth-5 trees fit the persons they saw), and the dev-set
-  // targets (0.85, day 0.75, night 0.92, <= 10), on the images it was trained on.
+  // targets (0.85, day 0.75, night 0.92, <= 10), on the images it was trained on. Each image at its
+  // light's threshold (the file name says which): 6.06 false/img by day, 8.77 by night, where the
+  // lower night threshold lets more through (one threshold, in the model before, gave 9.29 and 6.24).
   EXPECT_GE(r.all.recall(), 0.945);
   EXPECT_GE(r.day.recall(), 0.93);
   EXPECT_GE(r.night.recall(), 0.955);
   EXPECT_LE(r.all.false_per_image(), 8.0);
+  EXPECT_LE(r.day.false_per_image(), 6.5);
+  EXPECT_GE(r.night.false_per_image(), 8.0);  // the night images were judged at the night threshold
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut
