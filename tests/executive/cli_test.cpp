@@ -9,9 +9,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -256,7 +261,7 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   // Everything but the file name and the timings (ms_per_image) must agree.
   for (nlohmann::json* j : {&a, &b}) {
     j->erase("model");
-    for (const char* part : {"filters_only", "held_out"}) (*j)[part].erase("ms_per_image");
+    for (const char* part : {"filters_only", "held_out", "held_out_nested"}) (*j)[part].erase("ms_per_image");
   }
   EXPECT_EQ(a, b);
   EXPECT_EQ(sar::test::read_text(dir / "one.yml.gz"), sar::test::read_text(dir / "two.yml.gz"));
@@ -315,46 +320,81 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     EXPECT_EQ(line, "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score");
     const double day_threshold = j["threshold"].get<double>(), night_threshold = j["threshold_night"].get<double>();
     EXPECT_LT(night_threshold, day_threshold);
+    struct Row {
+      std::string image;
+      bool night = false;
+      int fold = 0;
+      std::vector<std::string> persons;
+      bool dont_care = false;
+      std::optional<double> score;  // none: the filters rejected it
+    };
+    std::vector<Row> rows;
     std::map<std::string, int> fold_of_image;
-    std::set<std::string> found, night_found, night_found_above;  // above: at a score over the night threshold
-    int false_candidates = 0, scored = 0;
     bool folds_agree = true;
     while (std::getline(in, line)) {
       std::vector<std::string> f;
-      std::stringstream row(line);
-      for (std::string cell; std::getline(row, cell, ',');) f.push_back(cell);
+      std::stringstream cells(line);
+      for (std::string cell; std::getline(cells, cell, ',');) f.push_back(cell);
       if (line.back() == ',') f.emplace_back();  // a region the filters rejected: no score
       ASSERT_EQ(f.size(), 9u) << line;
-      const int fold = std::stoi(f[5]);
-      folds_agree &= fold_of_image.emplace(f[0], fold).first->second == fold;
-      if (f[8].empty()) continue;
-      ++scored;
-      const bool night = f[1] == "1";
-      const double score = std::stod(f[8]);
-      if (score < (night ? night_threshold : day_threshold)) continue;
-      if (!f[6].empty()) {
-        std::stringstream persons(f[6]);
-        for (std::string p; std::getline(persons, p, ';');) {
-          found.insert(f[0] + "/" + p);
-          if (night) night_found.insert(f[0] + "/" + p);
-          if (night && score > night_threshold) night_found_above.insert(f[0] + "/" + p);
-        }
-      } else if (f[7] == "0") {
-        ++false_candidates;
-      }
+      Row row{f[0], f[1] == "1", std::stoi(f[5]), {}, f[7] == "1", std::nullopt};
+      std::stringstream persons(f[6]);
+      for (std::string p; std::getline(persons, p, ';');) row.persons.push_back(f[0] + "/" + p);
+      if (!f[8].empty()) row.score = std::stod(f[8]);
+      folds_agree &= fold_of_image.emplace(row.image, row.fold).first->second == row.fold;
+      rows.push_back(std::move(row));
     }
     EXPECT_TRUE(folds_agree) << "an image's regions are in one fold";
-    EXPECT_GT(scored, 100);
+    EXPECT_GT(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return r.score.has_value(); }), 100);
+    // The CSV's figures when a region of fold f by day or night is kept at threshold(f, night),
+    // over the folds `use` holds.
+    struct Figures {
+      std::set<std::string> found, night_found;
+      int false_candidates = 0;
+    };
+    auto replay = [&](const std::function<double(int, bool)>& threshold, const std::function<bool(int)>& use) {
+      Figures out;
+      for (const Row& r : rows) {
+        if (!use(r.fold) || !r.score || *r.score < threshold(r.fold, r.night)) continue;
+        for (const auto& p : r.persons) {
+          out.found.insert(p);
+          if (r.night) out.night_found.insert(p);
+        }
+        out.false_candidates += r.persons.empty() && !r.dont_care;
+      }
+      return out;
+    };
+    auto every = [](int) { return true; };
+    const Figures shipped = replay([&](int, bool night) { return night ? night_threshold : day_threshold; }, every);
     const nlohmann::json& held = j["held_out"];
-    EXPECT_DOUBLE_EQ(static_cast<double>(found.size()) / held["persons"].get<double>(), held["recall"].get<double>());
-    EXPECT_DOUBLE_EQ(false_candidates / held["images"].get<double>(), held["false_per_image"].get<double>());
+    EXPECT_DOUBLE_EQ(static_cast<double>(shipped.found.size()) / held["persons"].get<double>(), held["recall"].get<double>());
+    EXPECT_DOUBLE_EQ(shipped.false_candidates / held["images"].get<double>(), held["false_per_image"].get<double>());
     EXPECT_LE(held["false_per_image"].get<double>(), 9.5);
     // The night threshold keeps the share, and the next score up would not.
     // (Night persons: those found over the recall, as the JSON counts them; some lie in no region.)
-    ASSERT_GT(night_found.size(), 20u);
-    const double night_persons = static_cast<double>(night_found.size()) / held["recall_night"].get<double>();
+    ASSERT_GT(shipped.night_found.size(), 20u);
+    const double night_persons = static_cast<double>(shipped.night_found.size()) / held["recall_night"].get<double>();
     EXPECT_GE(held["recall_night"].get<double>(), 0.82) << held.dump(1);
-    EXPECT_LT(static_cast<double>(night_found_above.size()) / night_persons, 0.82);
+    const Figures above = replay(
+        [&](int, bool night) { return night ? std::nextafter(night_threshold, std::numeric_limits<double>::infinity()) : day_threshold; }, every);
+    EXPECT_LT(static_cast<double>(above.night_found.size()) / night_persons, 0.82);
+    // Nested: each fold judged at thresholds set on the other folds, which keep those within the rate.
+    const nlohmann::json& nested = j["held_out_nested"];
+    ASSERT_EQ(nested["thresholds"].size(), 3u) << nested.dump(1);
+    auto nested_threshold = [&](int fold, bool night) {
+      return nested["thresholds"][static_cast<std::size_t>(fold)][night ? "night" : "day"].get<double>();
+    };
+    const Figures judged = replay(nested_threshold, every);
+    EXPECT_DOUBLE_EQ(static_cast<double>(judged.found.size()) / nested["persons"].get<double>(),
+                     nested["recall"].get<double>());
+    EXPECT_DOUBLE_EQ(judged.false_candidates / nested["images"].get<double>(), nested["false_per_image"].get<double>());
+    for (int f = 0; f < 3; ++f) {
+      const Figures others = replay([&](int, bool night) { return nested_threshold(f, night); },
+                                    [&](int fold) { return fold != f; });
+      const auto images = std::count_if(fold_of_image.begin(), fold_of_image.end(),
+                                        [&](const auto& image) { return image.second != f; });
+      EXPECT_LE(others.false_candidates / static_cast<double>(images), 9.5) << "fold " << f;
+    }
     // Folds: in name order, a flight's frames (same day/night, altitude and angle: the name's first
     // three fields) follow each other; with flights they share a fold, with images the next frame
     // is in the next fold.

@@ -144,7 +144,8 @@ LabelledRegions collect_regions(const std::filesystem::path& images, const std::
 }
 
 ThermalEvalReport report_regions(const LabelledRegions& set,
-                                 const std::function<detection::RejectReason(std::size_t)>& verdict) {
+                                 const std::function<detection::RejectReason(std::size_t)>& verdict,
+                                 const std::function<bool(std::size_t image)>& include) {
   ThermalEvalReport report;
   std::vector<EvalCounts> per_image(set.images.size());
   std::vector<std::vector<std::string>> why(set.images.size());
@@ -158,6 +159,7 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
   for (std::size_t k = 0; k < set.regions.size(); ++k) {
     const auto& g = set.regions[k];
     const auto image = static_cast<std::size_t>(g.image);
+    if (include && !include(image)) continue;
     const detection::RejectReason v = verdict(k);
     for (const int p : g.persons) {
       if (v == detection::RejectReason::none) found[image][static_cast<std::size_t>(p)] = true;
@@ -169,6 +171,7 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
     if (g.persons.empty() && !g.dont_care) ++per_image[image].false_candidates;  // DontCare is neither
   }
   for (std::size_t i = 0; i < set.images.size(); ++i) {
+    if (include && !include(i)) continue;
     for (std::size_t p = 0; p < found[i].size(); ++p) {
       per_image[i].found += found[i][p];
       if (!found[i][p]) ++report.missed_because[why[i][p]];
@@ -183,7 +186,7 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
       group->false_candidates += per_image[i].false_candidates;
     }
   }
-  report.ms_per_image = report.all.images ? set.detect_ms / report.all.images : 0.0;
+  report.ms_per_image = set.images.empty() ? 0.0 : set.detect_ms / static_cast<double>(set.images.size());
   return report;
 }
 

@@ -96,6 +96,26 @@ void write_scores(const std::string& file, const LabelledRegions& set, const std
   if (!out) throw InputError(file + ": writing the held-out scores failed");
 }
 
+using ImageFilter = std::function<bool(std::size_t image)>;
+
+struct Thresholds {
+  double day = 0, night = 0;
+};
+
+// The first of the sorted scores at which `holds` turns true (it must stay true above).
+std::optional<double> first_holding(const std::vector<double>& sorted, const std::function<bool(double)>& holds) {
+  std::size_t lo = 0, hi = sorted.size();
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (holds(sorted[mid]))
+      hi = mid;
+    else
+      lo = mid + 1;
+  }
+  if (lo == sorted.size()) return std::nullopt;
+  return sorted[lo];
+}
+
 int run(const TrainThermalOptions& o) {
   if (o.folds == 1) throw InputError("--folds: 0 (no held-out figures) or at least 2");
   if (o.folds == 0 && !o.scores_out.empty())
@@ -173,14 +193,18 @@ int run(const TrainThermalOptions& o) {
   for (const auto& e : failures)
     if (e) std::rethrow_exception(e);
   auto night_of = [&](const LabelledRegions::Region& g) { return set.images[static_cast<std::size_t>(g.image)].name.night; };
-  // The held-out figures when a region of fold f, by day or night, is kept at threshold(f, night).
-  auto held_out_at = [&](const std::function<double(int, bool)>& threshold) {
-    return report_regions(set, [&](std::size_t k) {
-      const auto& g = set.regions[k];
-      if (set.feature_row[k] < 0) return g.region.rejected;
-      return score[k] >= threshold(fold(g), night_of(g)) ? detection::RejectReason::none
-                                                          : detection::RejectReason::not_person_like;
-    });
+  // The held-out figures over the images `include` holds (all when empty) when a region of fold f,
+  // by day or night, is kept at threshold(f, night).
+  auto held_out_at = [&](const std::function<double(int, bool)>& threshold, const ImageFilter& include = {}) {
+    return report_regions(
+        set,
+        [&](std::size_t k) {
+          const auto& g = set.regions[k];
+          if (set.feature_row[k] < 0) return g.region.rejected;
+          return score[k] >= threshold(fold(g), night_of(g)) ? detection::RejectReason::none
+                                                              : detection::RejectReason::not_person_like;
+        },
+        include);
   };
   const ThermalEvalReport filters = report_regions(set, [&](std::size_t k) { return set.regions[k].region.rejected; });
   const ThermalEvalReport held_out =
@@ -194,40 +218,25 @@ int run(const TrainThermalOptions& o) {
                          {"recall_night", r.night.recall()},
                          {"false_per_image", r.all.false_per_image()}});
   }
-  // One threshold over every fold's held-out scores: the lowest that keeps the held-out false
-  // candidates per image at or below a rate. Deeper trees score training persons so far above
+  // Thresholds over the folds' held-out scores. Deeper trees score training persons so far above
   // unseen ones that a share of the training persons says little about unseen flights (depth 4:
   // keeping 0.995 of them kept 0.67 of the held-out persons, at 0.9 false/img); the fold models'
-  // scores on flights they did not see say what a threshold does there. Set on those scores, the
-  // figures at it are optimistic by that one number, over hundreds of images.
-  std::vector<double> held;
-  for (std::size_t k = 0; k < set.regions.size() && o.folds > 0; ++k)
-    if (set.feature_row[k] >= 0) held.push_back(score[k]);
-  std::sort(held.begin(), held.end());
-  // The first of the sorted held-out scores at which `holds` turns true (it must stay true above).
-  auto first_holding = [&](const std::function<bool(double)>& holds) -> std::optional<double> {
-    std::size_t lo = 0, hi = held.size();
-    while (lo < hi) {
-      const std::size_t mid = (lo + hi) / 2;
-      if (holds(held[mid]))
-        hi = mid;
-      else
-        lo = mid + 1;
-    }
-    if (lo == held.size()) return std::nullopt;
-    return held[lo];
+  // scores on flights they did not see say what a threshold does there.
+  auto held_scores = [&](const ImageFilter& include) {
+    std::vector<double> held;
+    for (std::size_t k = 0; k < set.regions.size(); ++k)
+      if (set.feature_row[k] >= 0 && (!include || include(static_cast<std::size_t>(set.regions[k].image))))
+        held.push_back(score[k]);
+    std::sort(held.begin(), held.end());
+    return held;
   };
-  // false/img falls as the threshold rises: the lowest threshold meeting the rate (the night one
-  // fixed at `night`, or the same threshold by night).
-  auto threshold_for_rate = [&](double rate, std::optional<double> night = std::nullopt) {
-    return first_holding([&](double t) {
-      return held_out_at([&](int, bool is_night) { return is_night && night ? *night : t; }).all.false_per_image() <=
-             rate;
-    });
-  };
+  const std::vector<double> all_held = o.folds > 0 ? held_scores({}) : std::vector<double>{};
+  // One threshold, the lowest keeping the held-out false candidates per image within a rate.
   nlohmann::json at_rate = nlohmann::json::array();
   for (const double rate : {5.0, 10.0, 15.0}) {
-    const auto t = threshold_for_rate(rate);
+    const auto t = first_holding(all_held, [&](double t) {
+      return held_out_at([&](int, bool) { return t; }).all.false_per_image() <= rate;
+    });
     if (!t) continue;
     const ThermalEvalReport r = held_out_at([&](int, bool) { return *t; });
     at_rate.push_back({{"false_per_image_at_most", rate},
@@ -236,39 +245,59 @@ int run(const TrainThermalOptions& o) {
                        {"recall_night", r.night.recall()},
                        {"false_per_image", r.all.false_per_image()}});
   }
-  // Two thresholds, day and night: on held-out flights one threshold reached 0.92 of the night
-  // persons only at 11.7 false/img, while by night a person stands out on cool ground and a lower
-  // threshold there buys more persons per false alarm than by day (docs/detection-config.md). So
-  // the night threshold is lowered from the one-threshold value until it keeps --night-recall of
-  // the night persons, and the day threshold rises to pay for it within the rate. When the rate
-  // cannot pay for that share (or the filters never reach it), one threshold serves both.
-  std::optional<double> shipped_threshold, shipped_night;
-  ThermalEvalReport held_out_shipped;
-  if (o.folds > 0 && o.held_out_false_rate > 0) {
-    shipped_threshold = threshold_for_rate(o.held_out_false_rate);
-    if (!shipped_threshold)
-      throw InputError("--held-out-false-rate " + std::to_string(o.held_out_false_rate) +
-                       ": no threshold gets the held-out false candidates that low");
-    shipped_night = shipped_threshold;
-    auto night_recall_at = [&](double t) {
-      return held_out_at([&](int, bool is_night) { return is_night ? t : std::numeric_limits<double>::infinity(); })
-          .night.recall();
+  // The written model's two thresholds, day and night, set on the held-out scores of the images
+  // `include` holds. On held-out flights one threshold reached 0.92 of the night persons only at
+  // 11.7 false/img, while by night a person stands out on cool ground and a lower threshold there
+  // buys more persons per false alarm than by day (docs/detection-config.md). So from the lowest
+  // threshold within the rate, the night one is lowered until it keeps --night-recall of the night
+  // persons, and the day one raised to stay within the rate. When the rate cannot pay for that
+  // share (or the filters never reach it), one threshold serves both.
+  auto choose_thresholds = [&](const ImageFilter& include) -> std::optional<Thresholds> {
+    const std::vector<double> held = held_scores(include);
+    auto at = [&](double day, double night) {
+      return held_out_at([&](int, bool is_night) { return is_night ? night : day; }, include);
     };
-    if (o.night_recall > 0 && night_recall_at(*shipped_threshold) < o.night_recall) {
+    const auto one = first_holding(held, [&](double t) { return at(t, t).all.false_per_image() <= o.held_out_false_rate; });
+    if (!one) return std::nullopt;
+    constexpr double kNothing = std::numeric_limits<double>::infinity();  // day: irrelevant to night recall
+    if (o.night_recall > 0 && at(kNothing, *one).night.recall() < o.night_recall) {
       // Night recall falls as its threshold rises: the highest threshold keeping the share is the
       // one before the first that loses it (none when even the lowest loses it, or no night persons).
-      const auto losing = first_holding([&](double t) { return night_recall_at(t) < o.night_recall; });
+      const auto losing = first_holding(held, [&](double t) { return at(kNothing, t).night.recall() < o.night_recall; });
       const auto below = std::lower_bound(held.begin(), held.end(), losing.value_or(held.front()));
       if (below != held.begin()) {
         const double night = *(below - 1);
-        if (const auto day = threshold_for_rate(o.held_out_false_rate, night)) {
-          shipped_threshold = day;
-          shipped_night = night;
-        }
+        const auto day =
+            first_holding(held, [&](double t) { return at(t, night).all.false_per_image() <= o.held_out_false_rate; });
+        if (day) return Thresholds{*day, night};
       }
     }
-    held_out_shipped = held_out_at([&](int, bool night) { return night ? *shipped_night : *shipped_threshold; });
-    final_model->set_thresholds(*shipped_threshold, *shipped_night);
+    return Thresholds{*one, *one};
+  };
+  std::optional<Thresholds> shipped;
+  ThermalEvalReport held_out_shipped, held_out_nested;
+  std::vector<Thresholds> nested;  // per fold: set on the other folds' held-out scores
+  if (o.folds > 0 && o.held_out_false_rate > 0) {
+    shipped = choose_thresholds({});
+    if (!shipped)
+      throw InputError("--held-out-false-rate " + std::to_string(o.held_out_false_rate) +
+                       ": no threshold gets the held-out false candidates that low");
+    held_out_shipped = held_out_at([&](int, bool night) { return night ? shipped->night : shipped->day; });
+    final_model->set_thresholds(shipped->day, shipped->night);
+    // The shipped figures are set on the images they are judged on, by two numbers. Set on the
+    // other folds and judged on each fold, they are what an unseen set would see.
+    for (int f = 0; f < o.folds; ++f) {
+      const auto t = choose_thresholds([&](std::size_t image) { return image_fold[image] != f; });
+      if (!t) break;
+      nested.push_back(*t);
+    }
+    if (static_cast<int>(nested.size()) == o.folds)
+      held_out_nested = held_out_at([&](int f, bool night) {
+        const Thresholds& t = nested[static_cast<std::size_t>(f)];
+        return night ? t.night : t.day;
+      });
+    else
+      nested.clear();
   }
 
   const detection::RegionModel& model = *final_model;
@@ -280,7 +309,7 @@ int run(const TrainThermalOptions& o) {
   j["threshold"] = model.threshold(false);
   j["threshold_night"] = model.threshold(true);
   j["night_recall"] = o.night_recall;
-  if (shipped_threshold) j["night_recall_met"] = held_out_shipped.night.recall() >= o.night_recall;
+  if (shipped) j["night_recall_met"] = held_out_shipped.night.recall() >= o.night_recall;
   j["trees"] = o.train.weak_count;
   j["depth"] = o.train.max_depth;
   j["training_regions"] = all.features.rows;
@@ -290,13 +319,17 @@ int run(const TrainThermalOptions& o) {
   j["flights"] = fold_of.size();
   j["folds_of"] = o.folds_of == FoldsOf::image ? "image" : "flight";
   j["filters_only"] = filters.to_json();
-  j["threshold_from"] = !shipped_threshold                   ? "keep"
-                        : *shipped_night != *shipped_threshold ? "held_out_false_rate_and_night_recall"
-                                                                : "held_out_false_rate";
-  const ThermalEvalReport& reported = shipped_threshold ? held_out_shipped : held_out;
+  j["threshold_from"] = !shipped                         ? "keep"
+                        : shipped->night != shipped->day ? "held_out_false_rate_and_night_recall"
+                                                         : "held_out_false_rate";
+  const ThermalEvalReport& reported = shipped ? held_out_shipped : held_out;
   if (o.folds > 0) j["held_out"] = reported.to_json();
   j["held_out_trade_off"] = trade_off;
   j["held_out_at_false_rate"] = at_rate;
+  if (!nested.empty()) {
+    j["held_out_nested"] = held_out_nested.to_json();
+    for (const Thresholds& t : nested) j["held_out_nested"]["thresholds"].push_back({{"day", t.day}, {"night", t.night}});
+  }
   if (o.json) {
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -309,11 +342,15 @@ int run(const TrainThermalOptions& o) {
               << reported.day.recall() << ", night " << reported.night.recall() << "), " << std::setprecision(1)
               << reported.all.false_per_image() << " false/img (" << o.folds
               << (o.folds_of == FoldsOf::image ? " folds of images; threshold " : " folds of whole flights; threshold ")
-              << (!shipped_threshold                    ? "keeping --keep of the training persons"
-                  : *shipped_night != *shipped_threshold ? "set for the held-out false/img, by night for --night-recall"
-                                                         : "set for the held-out false/img")
-              << ")\n"
-              << "held out, threshold keeping a share of the training persons:\n";
+              << (!shipped                         ? "keeping --keep of the training persons"
+                  : shipped->night != shipped->day ? "set for the held-out false/img, by night for --night-recall"
+                                                   : "set for the held-out false/img")
+              << ")\n";
+  if (!nested.empty())
+    std::cout << std::setprecision(3) << "  thresholds set on the other folds: recall " << held_out_nested.all.recall()
+              << " (day " << held_out_nested.day.recall() << ", night " << held_out_nested.night.recall() << "), "
+              << std::setprecision(1) << held_out_nested.all.false_per_image() << " false/img\n";
+  if (o.folds > 0) std::cout << "held out, threshold keeping a share of the training persons:\n";
   for (const auto& t : trade_off)
     std::cout << "  keep " << std::setprecision(3) << t["keep_person_fraction"].get<double>() << ": recall "
               << t["recall"].get<double>() << " (day " << t["recall_day"].get<double>() << ", night "

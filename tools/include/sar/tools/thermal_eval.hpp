@@ -86,9 +86,11 @@ struct LabelledRegions {
                                               const ThermalEvalOptions& options);
 
 /// Recall and false candidates when the regions for which `verdict` returns RejectReason::none are
-/// the candidates; the others' verdicts explain the misses.
+/// the candidates; the others' verdicts explain the misses. Over the images `include` holds (by
+/// index in set.images; all when empty).
 [[nodiscard]] ThermalEvalReport report_regions(
-    const LabelledRegions& set, const std::function<detection::RejectReason(std::size_t)>& verdict);
+    const LabelledRegions& set, const std::function<detection::RejectReason(std::size_t)>& verdict,
+    const std::function<bool(std::size_t image)>& include = {});
 
 /// collect_regions + report_regions with the detector's own verdicts.
 [[nodiscard]] ThermalEvalReport evaluate_thermal(const std::filesystem::path& images,
