@@ -149,6 +149,7 @@ Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vect
     const cv::Size min_size(static_cast<int>(native.width * lo), static_cast<int>(native.height * lo));
     const cv::Size max_size(static_cast<int>(std::ceil(native.width * hi)), static_cast<int>(std::ceil(native.height * hi)));
     std::vector<cv::Rect> hits;
+    ++result.scans;
     cascade.detectMultiScale(img, hits, config_.scale_factor, config_.min_neighbors, 0, min_size, max_size);
     return !hits.empty();
   };

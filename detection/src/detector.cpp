@@ -112,7 +112,8 @@ FrameResult Detector::process(const FramePair& pair) {
     t = Clock::now();
     if (c.colour_px && length_px > 0 && rig_.colour.in_image(*c.colour_px))
       c.classification = classifier_.classify(pair.colour, *c.colour_px, length_px, axis_rad);
-    result.timings.classification_ms += ms_since(t);
+    c.classification_ms = ms_since(t);
+    result.timings.classification_ms += c.classification_ms;
     result.candidates.push_back(c);
   }
   result.timings.total_ms = ms_since(t0);

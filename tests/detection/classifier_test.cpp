@@ -84,6 +84,47 @@ TEST_F(Cascades, QuietOnFlatAndNoiseTexture) {
   EXPECT_EQ(fired, 0) << fired << " of " << tried;
 }
 
+// A candidate no cascade fires on costs every scan: three cascades at both ends. One that is
+// recognised stops at the first cascade that fires (full, lower, upper body; upright, then flipped).
+TEST_F(Cascades, ScansStopAtTheFirstHitAndAllRunWhenNoneFires) {
+  const cv::Mat flat(300, 300, CV_8UC3, cv::Scalar(70, 110, 90));
+  EXPECT_EQ(classifier_->classify(flat, {150, 150}, 60, 0.4).scans, 6);
+  ClassifierConfig one_end;
+  one_end.try_both_ends = false;
+  EXPECT_EQ(BodyClassifier(BodyClassifier::default_cascade_dir(), one_end).classify(flat, {150, 150}, 60, 0.4).scans, 3);
+  ClassifierConfig no_upper;
+  no_upper.use_upperbody = false;
+  EXPECT_EQ(BodyClassifier(BodyClassifier::default_cascade_dir(), no_upper).classify(flat, {150, 150}, 60, 0.4).scans, 4);
+
+  ClassifierConfig every_scan;
+  every_scan.stop_at_first_hit = false;
+  every_scan.hog_verify = false;
+  BodyClassifier all(BodyClassifier::default_cascade_dir(), every_scan);
+  int recognised = 0, by_fullbody_upright = 0;
+  for (const auto& crop : sar::sim::pedestrian_crops(*video_, 0, 400, 60)) {
+    const double length_px = 0.75 * crop.bgr.rows;
+    const Eigen::Vector2d centre(crop.bgr.cols / 2.0, crop.bgr.rows / 2.0);
+    const Classification c = classifier_->classify(crop.bgr, centre, length_px, M_PI / 2);
+    // Without stopping, every cascade scans upright and, unless it fired there, flipped.
+    const Classification a = all.classify(crop.bgr, centre, length_px, M_PI / 2);
+    const int missed = !a.fullbody + !a.lowerbody + !a.upperbody;
+    EXPECT_GE(a.scans, 3 + missed);
+    EXPECT_LE(a.scans, 6);
+    if (!c.cascade_fired()) {
+      EXPECT_EQ(c.scans, 6);
+      continue;
+    }
+    ++recognised;
+    // The first hit ends the scans: exactly one cascade is marked, and the scans before it missed.
+    EXPECT_EQ(c.fullbody + c.lowerbody + c.upperbody, 1);
+    const int position = c.fullbody ? 1 : c.lowerbody ? 2 : 3;  // within its pass
+    EXPECT_TRUE(c.scans == position || c.scans == 3 + position) << c.scans;
+    by_fullbody_upright += c.fullbody && c.scans == 1;
+  }
+  EXPECT_GE(recognised, 10);
+  EXPECT_GE(by_fullbody_upright, 1);
+}
+
 TEST(BodyClassifier, MissingCascadeFolderIsNamed) {
   try {
     BodyClassifier c("/nonexistent/cascades", {});

@@ -83,6 +83,14 @@ TEST_P(Geolocation, CandidatesWithin10cmOfTruth) {
   }
   EXPECT_GT(r.timings.total_ms, 0.0);
   EXPECT_GE(r.timings.total_ms, r.timings.thermal_ms);
+  // Each candidate carries its share of the classification stage, and the shares make up the stage.
+  double shares_ms = 0;
+  for (const auto& c : r.candidates) {
+    EXPECT_GT(c.classification_ms, 0.0);
+    EXPECT_GE(c.classification.scans, 1);
+    shares_ms += c.classification_ms;
+  }
+  EXPECT_NEAR(shares_ms, r.timings.classification_ms, 1e-9);
 }
 
 INSTANTIATE_TEST_SUITE_P(NadirAndOblique, Geolocation,

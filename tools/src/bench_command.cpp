@@ -52,6 +52,19 @@ struct Measured {
   double thermal_ms = 0, classification_ms = 0;  // the detector's own per-stage timings, mean of a few calls
 };
 
+// Where a candidate's classification time goes, by its outcome: a candidate no cascade fires on
+// runs every scan (3 cascades, both ends), one that is recognised stops at the first hit.
+struct CandidateCost {
+  int candidates = 0;  // candidate classifications timed
+  double ms = 0;       // their wall time
+  int scans = 0;       // their cascade scans
+  [[nodiscard]] nlohmann::json json() const {
+    return {{"classifications", candidates},
+            {"ms_per_candidate", candidates ? ms / candidates : 0.0},
+            {"scans_per_candidate", candidates ? double(scans) / candidates : 0.0}};
+  }
+};
+
 int run(const BenchDetectOptions& o) {
   cv::setNumThreads(1);
   int argc = 1;
@@ -77,6 +90,7 @@ int run(const BenchDetectOptions& o) {
                      make_bench_scene({768, 576}, {768, 576}, 50.0, 40.0, bodies, crops, 7u + bodies), nullptr});
   cases.push_back({"hires_pipeline_3", make_bench_scene({640, 512}, {3840, 2160}, 50.0, 40.0, 3, crops, 10u), nullptr});
   std::map<std::string, Measured> measured;
+  CandidateCost recognised, not_recognised;  // pooled over the PAL scenes' timed calls
   detection::DetectorConfig config;
   if (!o.config_file.empty()) {
     const nlohmann::json j = read_json_file(o.config_file);
@@ -108,6 +122,14 @@ int run(const BenchDetectOptions& o) {
       const detection::FrameResult t = c.detector->process(c.scene.pair);
       m.thermal_ms += t.timings.thermal_ms / kTimedCalls;
       m.classification_ms += t.timings.classification_ms / kTimedCalls;
+      if (c.name.rfind("pal_", 0) != 0) continue;
+      for (const auto& cand : t.candidates) {
+        if (!cand.classification.ran) continue;
+        CandidateCost& cost = cand.classification.body() ? recognised : not_recognised;
+        ++cost.candidates;
+        cost.ms += cand.classification_ms;
+        cost.scans += cand.classification.scans;
+      }
     }
     configure(benchmark::RegisterBenchmark(c.name.c_str(), [&c](benchmark::State& state) {
       for (auto _ : state) benchmark::DoNotOptimize(c.detector->process(c.scene.pair));
@@ -148,6 +170,11 @@ int run(const BenchDetectOptions& o) {
     j["pal"]["classification_ms_by_bodies"][std::to_string(bodies)] = measured[name].classification_ms;
   }
   j["pal"]["pipeline_hz"] = hz("pal_pipeline_3");
+  j["pal"]["candidate_classification"]["recognised"] = recognised.json();
+  j["pal"]["candidate_classification"]["not_recognised"] = not_recognised.json();
+  // One scan's cost on a candidate that runs them all: a floor for every candidate the cascades miss.
+  j["pal"]["candidate_classification"]["ms_per_scan_not_recognised"] =
+      not_recognised.scans ? not_recognised.ms / not_recognised.scans : 0.0;
   j["pal"]["fullframe_haar_hz"] = hz("pal_fullframe_haar");
   j["pal"]["fullframe_hog_hz"] = hz("pal_fullframe_hog");
   j["pal"]["speedup_vs_haar"] = hz("pal_fullframe_haar") > 0 ? hz("pal_pipeline_3") / hz("pal_fullframe_haar") : 0.0;

@@ -48,6 +48,7 @@ struct Classification {
   /// Which cascades fired. With stop_at_first_hit, the ones after the first hit were not run.
   bool fullbody = false, upperbody = false, lowerbody = false;
   bool ran = false;      ///< false when the window left the colour image
+  int scans = 0;         ///< cascade scans run (detectMultiScale calls): 1 to 6, 6 when none fires
   bool hog_ran = false;  ///< the HOG check ran (a cascade fired and hog_verify is on)
   double hog_score = 0;  ///< its best SVM margin, when it ran (of the end the cascades fired on alone, when that passed)
   bool hog_rejected = false;  ///< a cascade fired but HOG said no person

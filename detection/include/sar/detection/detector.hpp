@@ -44,6 +44,7 @@ struct Candidate {
   double range_m = 0;
   std::optional<Eigen::Vector2d> colour_px;  ///< Eq. 6; nothing when behind the colour camera
   Classification classification;
+  double classification_ms = 0;  ///< wall time of this candidate's classification (its share of the stage)
 };
 
 /// Wall time of each stage, milliseconds.
