@@ -395,8 +395,9 @@ void add_train_commands(CLI::App& app, Action& action) {
                       "held-out scores (0: the threshold keeps --keep of the training persons)")
       ->check(CLI::Range(0.0, 1000.0));
   thermal->add_option("--night-recall", o->night_recall,
-                      "with --held-out-false-rate: the night threshold keeps this share of the held-out night persons "
-                      "and the day threshold takes the rest of the rate (0: one threshold for both)")
+                      "with --held-out-false-rate: when one threshold keeps less than this share of the held-out "
+                      "night persons, the night threshold is lowered until it keeps it and the day threshold raised "
+                      "to stay within the rate; if the rate cannot pay for it, one threshold (0: always one)")
       ->check(CLI::Range(0.0, 1.0));
   thermal->add_option("--negative-share", o->negative_share,
                       "share of the non-person regions trained on (every k-th; held-out figures use all)")
