@@ -53,7 +53,8 @@ struct Measured {
 };
 
 // Where a candidate's classification time goes, by its outcome: a candidate no cascade fires on
-// runs every scan (3 cascades, both ends), one that is recognised stops at the first hit.
+// runs every scan (3 cascades, both ends); one a cascade fires on stops at the first hit and runs
+// the HOG check (when on), which recognises it or turns it down.
 struct CandidateCost {
   int candidates = 0;  // candidate classifications timed
   double ms = 0;       // their wall time
@@ -90,7 +91,7 @@ int run(const BenchDetectOptions& o) {
                      make_bench_scene({768, 576}, {768, 576}, 50.0, 40.0, bodies, crops, 7u + bodies), nullptr});
   cases.push_back({"hires_pipeline_3", make_bench_scene({640, 512}, {3840, 2160}, 50.0, 40.0, 3, crops, 10u), nullptr});
   std::map<std::string, Measured> measured;
-  CandidateCost recognised, not_recognised;  // pooled over the PAL scenes' timed calls
+  CandidateCost recognised, hog_rejected, no_cascade;  // pooled over the PAL scenes' timed calls
   detection::DetectorConfig config;
   if (!o.config_file.empty()) {
     const nlohmann::json j = read_json_file(o.config_file);
@@ -125,10 +126,11 @@ int run(const BenchDetectOptions& o) {
       if (c.name.rfind("pal_", 0) != 0) continue;
       for (const auto& cand : t.candidates) {
         if (!cand.classification.ran) continue;
-        CandidateCost& cost = cand.classification.body() ? recognised : not_recognised;
+        const detection::Classification& k = cand.classification;
+        CandidateCost& cost = k.body() ? recognised : k.cascade_fired() ? hog_rejected : no_cascade;
         ++cost.candidates;
         cost.ms += cand.classification_ms;
-        cost.scans += cand.classification.scans;
+        cost.scans += k.scans;
       }
     }
     configure(benchmark::RegisterBenchmark(c.name.c_str(), [&c](benchmark::State& state) {
@@ -171,10 +173,11 @@ int run(const BenchDetectOptions& o) {
   }
   j["pal"]["pipeline_hz"] = hz("pal_pipeline_3");
   j["pal"]["candidate_classification"]["recognised"] = recognised.json();
-  j["pal"]["candidate_classification"]["not_recognised"] = not_recognised.json();
-  // One scan's cost on a candidate that runs them all: a floor for every candidate the cascades miss.
-  j["pal"]["candidate_classification"]["ms_per_scan_not_recognised"] =
-      not_recognised.scans ? not_recognised.ms / not_recognised.scans : 0.0;
+  j["pal"]["candidate_classification"]["hog_rejected"] = hog_rejected.json();
+  j["pal"]["candidate_classification"]["no_cascade_fired"] = no_cascade.json();
+  // One scan's cost where every scan runs and nothing else: what each candidate the cascades miss pays per scan.
+  j["pal"]["candidate_classification"]["ms_per_scan_no_cascade_fired"] =
+      no_cascade.scans ? no_cascade.ms / no_cascade.scans : 0.0;
   j["pal"]["fullframe_haar_hz"] = hz("pal_fullframe_haar");
   j["pal"]["fullframe_hog_hz"] = hz("pal_fullframe_hog");
   j["pal"]["speedup_vs_haar"] = hz("pal_fullframe_haar") > 0 ? hz("pal_pipeline_3") / hz("pal_fullframe_haar") : 0.0;
