@@ -14,16 +14,20 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(SAR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SAR_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SAR_WERROR "Treat warnings in the project's own code as errors (scripts/test turns it on)" OFF)
 
 # Warnings and sanitizers apply to the project's own targets only, through this interface target.
 add_library(sar_build_flags INTERFACE)
-target_compile_options(sar_build_flags INTERFACE -Wall -Wextra -Wpedantic -Werror)
+target_compile_options(sar_build_flags INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${SAR_WERROR}>:-Werror>)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12's maybe-uninitialized is a middle-end warning: after inlining it reports false positives
+  # inside Boost.Geometry (buffer, envelope of multi-geometries) and libstdc++'s <regex> at -O2/-O3
+  # and under the sanitizers, which the system-header rule does not silence. clang keeps the check.
+  target_compile_options(sar_build_flags INTERFACE -Wno-maybe-uninitialized)
+endif()
 if(SAR_SANITIZE)
   target_compile_options(sar_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-                                                   -fno-sanitize-recover=undefined
-                                                   # GCC 12 reports false maybe-uninitialized warnings
-                                                   # inside libstdc++'s <regex> under the sanitizers.
-                                                   -Wno-maybe-uninitialized)
+                                                   -fno-sanitize-recover=undefined)
   target_link_options(sar_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
@@ -41,6 +45,8 @@ find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(benchmark REQUIRED)
+find_package(GDAL CONFIG REQUIRED)          # elevation models (GeoTIFF)
+find_package(exiv2 CONFIG REQUIRED)         # DJI XMP in recorded stills
 
 # Where tests and benchmarks find the shared real data; SAR_DATA_DIR in the environment wins.
 set(SAR_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")
@@ -49,6 +55,7 @@ set(SAR_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_subdirectory(geo)
 add_subdirectory(db)
+add_subdirectory(flight)
 add_subdirectory(detection)
 add_subdirectory(planning)
 add_subdirectory(sim)

@@ -17,5 +17,3 @@ add_dependencies(sar_executive body_detector sim_platform)
 
 add_executable(sar src/main.cpp)
 target_link_libraries(sar PRIVATE sar::executive sar_build_flags)
-# GCC 12 reports a false maybe-uninitialized inside Boost.Geometry's multi-geometry algorithms.
-target_compile_options(sar_executive PRIVATE -Wno-maybe-uninitialized)

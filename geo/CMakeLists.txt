@@ -1,6 +1,7 @@
 # sar::geo: geodesy, frames and rotations, camera models, ray/ground intersection, polygons.
 add_library(sar_geo
   src/camera.cpp
+  src/dem.cpp
   src/geodesy.cpp
   src/geojson.cpp
   src/ground.cpp
@@ -14,4 +15,4 @@ target_include_directories(sar_geo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(sar_geo PUBLIC BOOST_ALLOW_DEPRECATED_HEADERS)
 target_link_libraries(sar_geo
   PUBLIC Eigen3::Eigen GeographicLib::GeographicLib Boost::headers nlohmann_json::nlohmann_json
-  PRIVATE sar_build_flags opencv_core opencv_calib3d)
+  PRIVATE sar_build_flags opencv_core opencv_calib3d GDAL::GDAL)

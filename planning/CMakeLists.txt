@@ -18,5 +18,3 @@ target_include_directories(sar_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
 target_link_libraries(sar_planning
   PUBLIC sar::geo nlohmann_json::nlohmann_json
   PRIVATE sar_build_flags ${OMPL_LIBRARIES} opencv_core opencv_imgproc)
-# GCC 12 reports a false maybe-uninitialized inside Boost.Geometry's envelope of multi-geometries.
-target_compile_options(sar_planning PRIVATE -Wno-maybe-uninitialized)

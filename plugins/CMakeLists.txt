@@ -23,4 +23,3 @@ target_link_libraries(body_detector PRIVATE sar::detection sar::db sar::geo)
 
 sar_add_plugin(sim_platform sim_platform/sim_platform.cpp)
 target_link_libraries(sim_platform PRIVATE sar::sim sar::geo)
-target_compile_options(sim_platform PRIVATE -Wno-maybe-uninitialized)

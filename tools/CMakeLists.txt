@@ -18,5 +18,3 @@ target_link_libraries(sar_tools
   PRIVATE sar_build_flags opencv_imgcodecs opencv_objdetect benchmark::benchmark)
 # The shipped region model and its filters (data/models) are what `sar eval thermal` measures by default.
 target_compile_definitions(sar_tools PRIVATE SAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-# GCC 12 reports a false maybe-uninitialized inside Boost.Geometry's envelope of multi-geometries.
-target_compile_options(sar_tools PRIVATE -Wno-maybe-uninitialized)

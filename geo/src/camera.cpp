@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -47,6 +48,28 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
   for (std::size_t i = 0; i < k.distortion.size(); ++i)
     require(std::isfinite(k.distortion[i]), "camera.distortion_coefficients[" + std::to_string(i) + "]",
             "not a finite number");
+  // Brown's radial polynomial r (1 + k1 r^2 + k2 r^4 + k3 r^6) turns back at some radius: beyond
+  // it two directions meet one pixel and projecting is ambiguous. A real lens is monotone over
+  // its image; a calibration that folds inside the image is wrong (or for another camera).
+  const double k1 = k.distortion[0], k2 = k.distortion[1], k3 = k.distortion[4];
+  auto slope = [&](double r) {
+    const double u = r * r;
+    return 1 + 3 * k1 * u + 5 * k2 * u * u + 7 * k3 * u * u * u;
+  };
+  for (double r = 0.0; r < 20.0; r += 0.001)
+    if (slope(r) <= 0) {
+      fold_radius_ = r;
+      break;
+    }
+  const double corner = std::max({std::hypot(k.cx_px + 0.5, k.cy_px + 0.5) , std::hypot(k.width_px - 0.5 - k.cx_px, k.cy_px + 0.5),
+                                  std::hypot(k.cx_px + 0.5, k.height_px - 0.5 - k.cy_px),
+                                  std::hypot(k.width_px - 0.5 - k.cx_px, k.height_px - 0.5 - k.cy_px)}) /
+                        std::min(k.fx_px, k.fy_px);
+  const double r = fold_radius_;
+  const double reach = std::isfinite(r) ? r * (1 + k1 * r * r + k2 * std::pow(r, 4) + k3 * std::pow(r, 6)) : INFINITY;
+  require(reach > corner, "camera.distortion_coefficients",
+          "the radial distortion turns back at " + std::to_string(r) + " (normalised radius), inside the image (corner " +
+              std::to_string(corner) + "): no real lens does; is the calibration for this camera?");
 }
 
 Camera Camera::load_yaml(const std::filesystem::path& file) {
@@ -143,6 +166,8 @@ Eigen::Vector3d Camera::ray_optical(const Eigen::Vector2d& pixel) const {
 
 std::optional<Eigen::Vector2d> Camera::project_optical(const Eigen::Vector3d& p) const {
   if (!(p.z() > 0.0) || !p.allFinite()) return std::nullopt;
+  // Beyond the fold of the distortion the pixel would be that of another direction.
+  if (std::hypot(p.x() / p.z(), p.y() / p.z()) >= fold_radius_) return std::nullopt;
   return distort_from_normalized({p.x() / p.z(), p.y() / p.z()});
 }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace sar::geo {
 namespace {
@@ -43,18 +44,23 @@ GroundHit intersect_plane(const Ray& ray, const Plane& plane, double max_range_m
 }
 
 TerrainGrid::TerrainGrid(Eigen::Vector2d south_west_ne_m, double spacing_m, int rows, int cols,
-                         std::vector<double> heights_up_m)
+                         std::vector<double> heights_up_m, Holes holes)
     : sw_ne_m_(south_west_ne_m), spacing_m_(spacing_m), rows_(rows), cols_(cols), up_m_(std::move(heights_up_m)) {
   if (!(spacing_m > 0.0) || !std::isfinite(spacing_m)) throw InputError("terrain.spacing_m: must be positive");
+  if (!south_west_ne_m.allFinite()) throw InputError("terrain: the south-west corner is not finite");
   if (rows < 2 || cols < 2) throw InputError("terrain: needs at least 2 x 2 posts");
   if (up_m_.size() != static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols))
     throw InputError("terrain.heights: expected rows * cols = " + std::to_string(rows * cols) + " values, got " +
                      std::to_string(up_m_.size()));
-  for (std::size_t i = 0; i < up_m_.size(); ++i)
+  min_up_m_ = std::numeric_limits<double>::infinity();
+  max_up_m_ = -min_up_m_;
+  for (std::size_t i = 0; i < up_m_.size(); ++i) {
+    if (std::isnan(up_m_[i]) && holes == Holes::allowed) continue;
     if (!std::isfinite(up_m_[i])) throw InputError("terrain.heights[" + std::to_string(i) + "]: not finite");
-  const auto [lo, hi] = std::minmax_element(up_m_.begin(), up_m_.end());
-  min_up_m_ = *lo;
-  max_up_m_ = *hi;
+    min_up_m_ = std::min(min_up_m_, up_m_[i]);
+    max_up_m_ = std::max(max_up_m_, up_m_[i]);
+  }
+  if (!std::isfinite(min_up_m_)) throw InputError("terrain: no post holds a height");
 }
 
 bool TerrainGrid::contains(double north_m, double east_m) const {
@@ -75,41 +81,77 @@ double TerrainGrid::height_up_m(double north_m, double east_m) const {
          fr * ((1 - fc) * at(r0 + 1, c0) + fc * at(r0 + 1, c0 + 1));
 }
 
+Eigen::Vector2d TerrainGrid::north_east_corner_m() const {
+  return sw_ne_m_ + spacing_m_ * Eigen::Vector2d(rows_ - 1, cols_ - 1);
+}
+
 GroundHit intersect_terrain(const Ray& ray, const TerrainGrid& terrain, double max_range_m, double tolerance_m) {
   if (!valid_ray(ray)) return miss(GroundStatus::invalid_input, "ray holds NaN or a zero direction");
   const Eigen::Vector3d dir = ray.direction_ned.normalized();
+  const double up0 = -ray.origin_ned_m.z();
+  if (dir.z() <= 0.0 && up0 >= terrain.max_height_up_m())
+    return miss(GroundStatus::away, "the ray points away from the ground (above the horizon)");
+  // The part of the ray that can meet the ground: inside the grid's rectangle, below its highest
+  // post and within range (slabs on north and east; the start skips the air above every post).
+  double t_lo = 0.0, t_hi = max_range_m;
+  if (dir.z() > 0.0) t_lo = std::max(t_lo, (up0 - terrain.max_height_up_m()) / dir.z());
+  const Eigen::Vector2d lo = terrain.south_west_corner_m(), hi = terrain.north_east_corner_m();
+  for (int axis = 0; axis < 2; ++axis) {
+    const double o = ray.origin_ned_m[axis], d = dir[axis];
+    if (std::abs(d) < 1e-15) {
+      if (o < lo[axis] || o > hi[axis])
+        return miss(GroundStatus::outside_terrain, "the ray runs outside the terrain grid");
+      continue;
+    }
+    const double a = (lo[axis] - o) / d, b = (hi[axis] - o) / d;
+    t_lo = std::max(t_lo, std::min(a, b));
+    t_hi = std::min(t_hi, std::max(a, b));
+  }
+  if (t_lo > t_hi) {
+    if (t_lo >= max_range_m)
+      return miss(GroundStatus::beyond_range, "the ray does not meet the terrain within " +
+                                                  std::to_string(max_range_m) + " m");
+    return miss(GroundStatus::outside_terrain, "the ray misses the terrain grid");
+  }
   // Height above the terrain along the ray; positive while the ray is above ground.
   auto clearance = [&](double t) {
     const Eigen::Vector3d p = ray.origin_ned_m + t * dir;
-    return -p.z() - terrain.height_up_m(p.x(), p.y());
+    const Eigen::Vector2d q = p.head<2>().cwiseMax(lo).cwiseMin(hi);  // the slab ends, rounded
+    return -p.z() - terrain.height_up_m(q.x(), q.y());
   };
-  const double start = clearance(0.0);
-  if (std::isnan(start)) return miss(GroundStatus::outside_terrain, "the ray starts outside the terrain grid");
-  if (start < 0.0) return miss(GroundStatus::invalid_input, "the ray starts below the terrain");
-  if (dir.z() <= 0.0 && -ray.origin_ned_m.z() >= terrain.max_height_up_m())
-    return miss(GroundStatus::away, "the ray points away from the ground (above the horizon)");
+  const double start = clearance(t_lo);
+  if (std::isnan(start)) return miss(GroundStatus::outside_terrain, "the ray meets a hole (no data) in the terrain");
+  if (start < 0.0) {
+    if (t_lo == 0.0) return miss(GroundStatus::invalid_input, "the ray starts below the terrain");
+    return miss(GroundStatus::outside_terrain, "the ray enters the terrain grid below its surface (at its edge)");
+  }
 
   const double step_m = 0.5 * terrain.spacing_m();
-  double t_prev = 0.0;
-  for (double t = step_m;; t += step_m) {
-    const double t_now = std::min(t, max_range_m);
+  double t_prev = t_lo;
+  for (double t = t_lo + step_m;; t += step_m) {
+    const double t_now = std::min(t, t_hi);
     const double c = clearance(t_now);
-    if (std::isnan(c)) return miss(GroundStatus::outside_terrain, "the ray leaves the terrain grid before meeting it");
+    if (std::isnan(c)) return miss(GroundStatus::outside_terrain, "the ray meets a hole (no data) in the terrain");
     if (c <= 0.0) {
-      double lo = t_prev, hi = t_now;  // clearance(lo) > 0 >= clearance(hi)
-      while (hi - lo > tolerance_m) {
-        const double mid = 0.5 * (lo + hi);
-        (clearance(mid) > 0.0 ? lo : hi) = mid;
+      double lo_t = t_prev, hi_t = t_now;  // clearance(lo_t) > 0 >= clearance(hi_t)
+      while (hi_t - lo_t > tolerance_m) {
+        const double mid = 0.5 * (lo_t + hi_t);
+        const double cm = clearance(mid);
+        if (std::isnan(cm)) return miss(GroundStatus::outside_terrain, "the ray meets a hole (no data) in the terrain");
+        (cm > 0.0 ? lo_t : hi_t) = mid;
       }
       GroundHit hit;
       hit.status = GroundStatus::ok;
-      hit.range_m = 0.5 * (lo + hi);
+      hit.range_m = 0.5 * (lo_t + hi_t);
       hit.point_ned_m = ray.origin_ned_m + hit.range_m * dir;
       return hit;
     }
-    if (t_now >= max_range_m)
-      return miss(GroundStatus::beyond_range, "the ray does not meet the terrain within " +
-                                                  std::to_string(max_range_m) + " m");
+    if (t_now >= t_hi) {
+      if (t_hi >= max_range_m)
+        return miss(GroundStatus::beyond_range, "the ray does not meet the terrain within " +
+                                                    std::to_string(max_range_m) + " m");
+      return miss(GroundStatus::outside_terrain, "the ray leaves the terrain grid before meeting it");
+    }
     t_prev = t_now;
   }
 }

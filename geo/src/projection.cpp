@@ -26,8 +26,13 @@ GroundHit locate_on_terrain(const Camera& camera, const CameraPose& pose, const 
   return intersect_terrain(pixel_ray(camera, pose, pixel), terrain, max_range_m);
 }
 
-Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const Plane& ground, int samples_per_edge,
-                           double max_range_m, double inset_px) {
+namespace {
+
+// The image border (inset by inset_px), sampled and met with the ground by `intersect`; a border
+// ray that misses is cut at max_range_m horizontally.
+template <typename Intersect>
+Polygon footprint_with(const Camera& camera, const CameraPose& pose, int samples_per_edge, double max_range_m,
+                       double inset_px, Intersect&& intersect) {
   const double w = camera.width_px() - 1.0, h = camera.height_px() - 1.0;
   const double m = std::clamp(inset_px, 0.0, 0.45 * std::min(w, h));
   const int n = std::max(1, samples_per_edge);
@@ -40,7 +45,7 @@ Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const P
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector2d pixel = a + (b - a) * (static_cast<double>(i) / n);
       const Ray ray = pixel_ray(camera, pose, pixel);
-      const GroundHit hit = intersect_plane(ray, ground, max_range_m);
+      const GroundHit hit = intersect(ray);
       Eigen::Vector3d p;
       if (hit) {
         p = hit.point_ned_m;
@@ -58,6 +63,20 @@ Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const P
   if (!polygon.outer().empty()) polygon.outer().push_back(polygon.outer().front());
   boost::geometry::correct(polygon);
   return polygon;
+}
+
+}  // namespace
+
+Polygon footprint_on_plane(const Camera& camera, const CameraPose& pose, const Plane& ground, int samples_per_edge,
+                           double max_range_m, double inset_px) {
+  return footprint_with(camera, pose, samples_per_edge, max_range_m, inset_px,
+                        [&](const Ray& ray) { return intersect_plane(ray, ground, max_range_m); });
+}
+
+Polygon footprint_on_terrain(const Camera& camera, const CameraPose& pose, const TerrainGrid& terrain,
+                             int samples_per_edge, double max_range_m, double inset_px) {
+  return footprint_with(camera, pose, samples_per_edge, max_range_m, inset_px,
+                        [&](const Ray& ray) { return intersect_terrain(ray, terrain, max_range_m); });
 }
 
 double GroundSampling::mean_m_per_px() const { return std::sqrt(along_u_m_per_px * along_v_m_per_px); }

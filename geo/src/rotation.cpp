@@ -69,4 +69,22 @@ CameraPose camera_pose(const VehiclePose& vehicle, const PtuAngles& ptu, const C
   return pose;
 }
 
+void validate_gimbal(const GimbalAttitude& g, const std::string& what) {
+  validate_attitude({g.roll_rad, g.pitch_rad, g.yaw_rad}, what);
+}
+
+Eigen::Matrix3d rotation_ned_from_gimbal(const GimbalAttitude& g) {
+  return rotation_ned_from_body({g.roll_rad, g.pitch_rad, g.yaw_rad});
+}
+
+CameraPose camera_pose_from_gimbal(const VehiclePose& vehicle, const GimbalAttitude& gimbal_world,
+                                   const CameraMounting& mounting) {
+  const Eigen::Matrix3d ned_from_gimbal = rotation_ned_from_gimbal(gimbal_world);
+  CameraPose pose;
+  pose.rotation_ned_from_camera = ned_from_gimbal * mounting.rotation_ptu_from_camera;
+  pose.position_ned_m = vehicle.position_ned_m + rotation_ned_from_body(vehicle.attitude) * mounting.ptu_position_body_m +
+                        ned_from_gimbal * mounting.camera_offset_ptu_m;
+  return pose;
+}
+
 }  // namespace sar::geo

@@ -20,4 +20,3 @@ sar_add_test(executive_tests LABEL executive
 target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>"
   SAR_TEST_PLUGIN_DIR="${SAR_TEST_PLUGIN_DIR}" SAR_PLUGIN_DIR="${SAR_PLUGIN_DIR}")
 add_dependencies(executive_tests sar faulty_detector bad_version null_function no_entry)
-target_compile_options(executive_tests PRIVATE -Wno-maybe-uninitialized)

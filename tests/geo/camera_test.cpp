@@ -154,5 +154,22 @@ TEST(Camera, PinholeHandCase) {
   EXPECT_FALSE(camera.in_image({768.0, 10}));
 }
 
+// A distortion no real lens has (it turns back inside the image) is refused; a valid one's fold
+// outside the image still refuses to project what lies beyond it.
+TEST(Camera, DistortionThatFoldsInsideTheImageIsRefused) {
+  CameraIntrinsics k = CameraIntrinsics::from_hfov(640, 480, 60.0 * M_PI / 180.0);
+  k.distortion = {-2.0, 0, 0, 0, 0};  // r (1 - 2 r^2) turns back at r = 0.41; the corner is at 0.72
+  try {
+    (void)Camera(k);
+    FAIL() << "folding distortion accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("distortion_coefficients"), std::string::npos) << e.what();
+  }
+  k.distortion = {-0.2, 0, 0, 0, 0};  // folds at r = 1.29, beyond the corner (distorted 0.69)
+  const Camera c(k);
+  EXPECT_TRUE(c.project_optical({0.5, 0.3, 1.0}).has_value());
+  EXPECT_FALSE(c.project_optical({1.5, 0.0, 1.0}).has_value());  // beyond the fold: would land inside
+}
+
 }  // namespace
 }  // namespace sar::geo

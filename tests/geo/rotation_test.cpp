@@ -102,6 +102,51 @@ TEST(CameraPose, MountingMisalignmentRotatesTheAxis) {
   expect_vec(pose.optical_axis_ned(), {std::cos(deg_to_rad(1)), std::sin(deg_to_rad(1)), 0});
 }
 
+// A world-frame gimbal (DJI's Gimbal{Roll,Pitch,Yaw}Degree), checked by hand: its yaw is a
+// heading whatever the airframe does, pitch -90 is nadir with the image top towards the heading.
+TEST(Gimbal, NadirLooksDownWithTheImageTopTowardsTheHeading) {
+  VehiclePose v;
+  v.attitude = {deg_to_rad(3), deg_to_rad(-2), deg_to_rad(40)};  // the airframe does not matter
+  const CameraPose pose = camera_pose_from_gimbal(v, {0, deg_to_rad(-90), 0}, {});
+  expect_vec(pose.optical_axis_ned(), {0, 0, 1});
+  expect_vec(pose.rotation_ned_from_camera * Eigen::Vector3d::UnitY(), {0, 1, 0});   // image right: east
+  expect_vec(pose.rotation_ned_from_camera * Eigen::Vector3d::UnitZ(), {-1, 0, 0});  // image down: south
+}
+
+TEST(Gimbal, ObliqueAxisIsTheHeadingAndTheDepression) {
+  // The H20N still: pitch -32.9, yaw -106.6 (west-south-west, looking down 32.9 deg).
+  const double p = deg_to_rad(-32.9), y = deg_to_rad(-106.6);
+  const CameraPose pose = camera_pose_from_gimbal({}, {0, p, y}, {});
+  expect_vec(pose.optical_axis_ned(), {std::cos(p) * std::cos(y), std::cos(p) * std::sin(y), -std::sin(p)});
+  EXPECT_NEAR(pose.optical_axis_ned().x(), -0.2399, 1e-4);
+  EXPECT_NEAR(pose.optical_axis_ned().y(), -0.8046, 1e-4);
+  EXPECT_NEAR(pose.optical_axis_ned().z(), 0.5432, 1e-4);
+  // Roll turns the image about the optical axis: at roll 90 (level, north) image right is down.
+  const CameraPose rolled = camera_pose_from_gimbal({}, {deg_to_rad(90), 0, 0}, {});
+  expect_vec(rolled.optical_axis_ned(), {1, 0, 0});
+  expect_vec(rolled.rotation_ned_from_camera * Eigen::Vector3d::UnitY(), {0, 0, 1});
+}
+
+TEST(Gimbal, EqualsAPtuOnALevelVehicleAlongTheHeading) {
+  const double yaw = deg_to_rad(123.4), pitch = deg_to_rad(-57.0);
+  VehiclePose level;
+  level.attitude = {0, 0, yaw};
+  const CameraPose ptu = camera_pose(level, {0, pitch}, {});
+  const CameraPose gimbal = camera_pose_from_gimbal(level, {0, pitch, yaw}, {});
+  EXPECT_LT((ptu.rotation_ned_from_camera - gimbal.rotation_ned_from_camera).norm(), kEps);
+  // Lever arms: the gimbal's centre rides on the airframe, the camera's offset on the gimbal head.
+  VehiclePose v;
+  v.position_ned_m = {5, 6, -30};
+  v.attitude = {0, 0, deg_to_rad(90)};  // heading east
+  CameraMounting mount;
+  mount.ptu_position_body_m = {1.0, 0.0, 0.5};
+  mount.camera_offset_ptu_m = {0.0, 0.2, 0.0};  // on the head, to the image's right
+  const CameraPose at = camera_pose_from_gimbal(v, {0, deg_to_rad(-90), 0}, mount);  // gimbal heading north
+  expect_vec(at.position_ned_m, {5, 6 + 1.0 + 0.2, -30 + 0.5});
+  EXPECT_THROW(validate_gimbal({0, deg_to_rad(-95), 0}, "gimbal"), InputError);
+  EXPECT_THROW(validate_gimbal({std::nan(""), 0, 0}, "gimbal"), InputError);
+}
+
 TEST(ValidateAttitude, RejectsNaNAndPitchBeyond90) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   try {

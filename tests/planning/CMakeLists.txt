@@ -1,4 +1,3 @@
 sar_add_test(planning_tests LABEL planning
   SOURCES scan_test.cpp delivery_test.cpp path_test.cpp files_test.cpp
   LIBS sar::planning sar::tools)
-target_compile_options(planning_tests PRIVATE -Wno-maybe-uninitialized)

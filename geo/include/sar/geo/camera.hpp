@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <optional>
 
@@ -29,7 +30,8 @@ struct CameraIntrinsics {
 class Camera {
  public:
   /// Validates: positive size, positive finite focal lengths, finite principal point and
-  /// distortion (sar::InputError naming the field).
+  /// distortion, and a radial distortion that does not turn back inside the image
+  /// (sar::InputError naming the field).
   explicit Camera(const CameraIntrinsics& intrinsics);
 
   /// Reads OpenCV calibration YAML (keys image_width, image_height, camera_matrix,
@@ -51,7 +53,8 @@ class Camera {
 
   /// @return the unit viewing ray of a pixel in the OpenCV optical frame (z forward).
   [[nodiscard]] Eigen::Vector3d ray_optical(const Eigen::Vector2d& pixel) const;
-  /// @return the pixel of a point in the optical frame, or nothing when it is behind the camera.
+  /// @return the pixel of a point in the optical frame, or nothing when it is behind the camera or
+  /// beyond the radius where the lens's radial distortion turns back.
   [[nodiscard]] std::optional<Eigen::Vector2d> project_optical(const Eigen::Vector3d& point_optical) const;
 
   /// @return whether a pixel lies inside the image (pixel centres from 0 to size - 1, +/- 0.5).
@@ -59,6 +62,7 @@ class Camera {
 
  private:
   CameraIntrinsics k_;
+  double fold_radius_ = INFINITY;  ///< normalised radius where the radial distortion turns back
 };
 
 }  // namespace sar::geo

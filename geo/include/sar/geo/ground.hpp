@@ -55,17 +55,28 @@ inline constexpr double kDefaultMaxRange_m = 10'000.0;
 /// metres relative to the local frame's origin (the negative of NED down).
 class TerrainGrid {
  public:
+  /// Whether posts may be NaN: holes where an elevation model has no data (a ray meeting one
+  /// meets no ground).
+  enum class Holes { refused, allowed };
+
   /// @param south_west_ne_m position (north, east) of post (0, 0)
   /// @param spacing_m distance between posts, both axes
   /// @param rows posts along north; @param cols posts along east
-  /// @param heights_up_m row-major (row = north index), rows * cols values, all finite
+  /// @param heights_up_m row-major (row = north index), rows * cols values, finite (or NaN for a
+  /// hole when `holes` allows; at least one post must hold a height)
   TerrainGrid(Eigen::Vector2d south_west_ne_m, double spacing_m, int rows, int cols,
-              std::vector<double> heights_up_m);
+              std::vector<double> heights_up_m, Holes holes = Holes::refused);
 
   /// @return whether (north, east) lies on the grid.
   [[nodiscard]] bool contains(double north_m, double east_m) const;
-  /// @return the interpolated height (up, metres) at (north, east); NaN outside the grid.
+  /// @return the interpolated height (up, metres) at (north, east); NaN outside the grid or next
+  /// to a hole.
   [[nodiscard]] double height_up_m(double north_m, double east_m) const;
+  /// (north, east) of post (0, 0) and of the last post.
+  [[nodiscard]] Eigen::Vector2d south_west_corner_m() const { return sw_ne_m_; }
+  [[nodiscard]] Eigen::Vector2d north_east_corner_m() const;
+  [[nodiscard]] int rows() const { return rows_; }
+  [[nodiscard]] int cols() const { return cols_; }
   [[nodiscard]] double spacing_m() const { return spacing_m_; }
   [[nodiscard]] double max_height_up_m() const { return max_up_m_; }
   [[nodiscard]] double min_height_up_m() const { return min_up_m_; }
@@ -78,8 +89,9 @@ class TerrainGrid {
   double min_up_m_, max_up_m_;
 };
 
-/// First intersection of a ray with the terrain: march in steps of at most half a grid spacing,
-/// then bisect the bracketing step to `tolerance_m`.
+/// First intersection of a ray with the terrain: from where the ray comes down to the highest post
+/// inside the grid, march in steps of half a grid spacing, then bisect the bracketing step to
+/// `tolerance_m`. A ray that starts outside the grid may enter it.
 [[nodiscard]] GroundHit intersect_terrain(const Ray& ray, const TerrainGrid& terrain,
                                           double max_range_m = kDefaultMaxRange_m,
                                           double tolerance_m = 1e-6);

@@ -37,6 +37,12 @@ namespace sar::geo {
                                          int samples_per_edge = 8, double max_range_m = 1'000.0,
                                          double inset_px = 0.0);
 
+/// The same on a terrain grid: each border sample ray-cast on the terrain (a ray that leaves the
+/// grid, meets a hole in it or goes beyond `max_range_m` is cut at that range horizontally).
+[[nodiscard]] Polygon footprint_on_terrain(const Camera& camera, const CameraPose& pose, const TerrainGrid& terrain,
+                                           int samples_per_edge = 8, double max_range_m = 1'000.0,
+                                           double inset_px = 0.0);
+
 /// Ground sampling distance at a pixel on a plane: the ground length covered by one pixel step.
 struct GroundSampling {
   double along_u_m_per_px = 0.0;  ///< one pixel to the right

@@ -73,6 +73,31 @@ struct CameraPose {
 [[nodiscard]] CameraPose camera_pose(const VehiclePose& vehicle, const PtuAngles& ptu,
                                      const CameraMounting& mounting);
 
+/// A stabilised gimbal's attitude in the world (local NED) frame, as DJI and most gimbals report
+/// it (`Gimbal{Roll,Pitch,Yaw}Degree`): aerospace ZYX like the vehicle's, applied to the camera
+/// frame. yaw is the optical axis's heading (clockwise from north, not relative to the airframe),
+/// pitch its elevation (-90 deg = straight down, image top towards the heading), roll turns the
+/// image about the optical axis.
+struct GimbalAttitude {
+  double roll_rad = 0.0;
+  double pitch_rad = 0.0;  ///< [-pi/2, pi/2]
+  double yaw_rad = 0.0;
+};
+
+/// Throws sar::InputError naming `what` when an angle is NaN/inf or |pitch| > 90 deg.
+void validate_gimbal(const GimbalAttitude& gimbal, const std::string& what);
+
+/// @return R such that v_ned = R * v_camera for a gimbal pointed in the world frame:
+/// Rz(yaw) * Ry(pitch) * Rx(roll) (the same as a PTU on a level vehicle heading `yaw` with pan 0,
+/// tilt `pitch`, then the roll about the optical axis).
+[[nodiscard]] Eigen::Matrix3d rotation_ned_from_gimbal(const GimbalAttitude& gimbal);
+
+/// The camera pose from a world-frame gimbal: R_ned_from_gimbal * P_mount. The camera centre is
+/// the gimbal's centre (the PTU position, carried by the vehicle's attitude) plus the camera's
+/// offset on the gimbal head (turned by the gimbal).
+[[nodiscard]] CameraPose camera_pose_from_gimbal(const VehiclePose& vehicle, const GimbalAttitude& gimbal_world,
+                                                 const CameraMounting& mounting);
+
 [[nodiscard]] constexpr double deg_to_rad(double deg) { return deg * 0.017453292519943295; }
 [[nodiscard]] constexpr double rad_to_deg(double rad) { return rad * 57.29577951308232; }
 

@@ -1,0 +1,203 @@
+// The project's flight folder: what the recorder writes reads back exactly, and every kind of bad
+// row is a dropped frame naming the file, line and column, while a bad folder is an error.
+#include <sar/flight/recorder.hpp>
+#include <sar/flight/source.hpp>
+#include <sar/geo/error.hpp>
+
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
+
+namespace sar::flight {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kPal = fs::path(SAR_SOURCE_DIR) / "data/cameras/pal-50deg.yaml";
+
+cv::Mat thermal_frame(int k) {
+  cv::Mat m(576, 768, CV_8UC1);
+  cv::randu(m, cv::Scalar(0), cv::Scalar(255));
+  m.at<uchar>(0, 0) = static_cast<uchar>(k);
+  return m;
+}
+
+RecordingHeader header() {
+  RecordingHeader h;
+  h.vehicle_id = "uav7";
+  h.thermal_calibration = kPal;
+  h.colour_calibration = kPal;
+  h.colour_offset_m = {0, 0.12, 0};
+  h.origin = {55.703, 13.405, 60.0};
+  h.ground_alt_m = 60.0;
+  h.mission = {{"name", "test"}};
+  return h;
+}
+
+void write_text(const fs::path& f, const std::string& text) {
+  std::ofstream out(f);
+  out << text;
+}
+
+TEST(FlightFolder, WhatTheRecorderWritesReadsBackExactly) {
+  const fs::path dir = sar::test::scratch_dir("flight-roundtrip") / "uav7";
+  std::vector<cv::Mat> thermal, colour;
+  {
+    FlightWriter w(dir, header());
+    for (int k = 0; k < 3; ++k) {
+      thermal.push_back(thermal_frame(k));
+      colour.push_back(cv::Mat(576, 768, CV_8UC3, cv::Scalar(k, 2 * k, 3 * k)));
+      // Numbers no decimal text of fewer than 17 digits carries exactly.
+      w.add(0.1 * k + 1.0 / 3.0, thermal.back(), colour.back(), {55.703 + 1e-7 / 3 * k, 13.405 + 1e-7 / 7, 100.0 / 3},
+            {0.01 * k, -0.02, 2.0 / 3.0}, {0.1, -M_PI / 2 + 1e-3}, {});
+    }
+    EXPECT_EQ(w.frames(), 3);
+    EXPECT_THROW(FlightWriter(dir, header()), InputError);  // not empty
+  }
+  const Flight f = read_flight(dir);
+  EXPECT_EQ(f.kind, "sar-flight");
+  EXPECT_EQ(f.vehicle_id, "uav7");
+  EXPECT_EQ(f.pointing, Pointing::ptu);
+  ASSERT_TRUE(f.colour_camera.has_value());
+  EXPECT_DOUBLE_EQ(f.colour_offset_m.y(), 0.12);
+  ASSERT_TRUE(f.origin && f.ground_alt_m);
+  EXPECT_EQ(f.mission.value("name", ""), "test");
+  ASSERT_EQ(f.frames.size(), 3u);
+  for (int k = 0; k < 3; ++k) {
+    const FrameRecord& r = f.frames[static_cast<std::size_t>(k)];
+    EXPECT_TRUE(r.problem.empty()) << r.problem;
+    EXPECT_EQ(r.t_s, 0.1 * k + 1.0 / 3.0);
+    EXPECT_EQ(r.position.lat_deg, 55.703 + 1e-7 / 3 * k);
+    EXPECT_EQ(r.position.alt_m, 100.0 / 3);
+    EXPECT_NEAR(r.vehicle.yaw_rad, 2.0 / 3.0, 1e-15);
+    EXPECT_NEAR(r.ptu.tilt_rad, -M_PI / 2 + 1e-3, 1e-15);
+  }
+  FrameSource source(f);
+  EXPECT_EQ(source.expected_frames(), 3);
+  for (int k = 0; k < 3; ++k) {
+    const auto frame = source.next();
+    ASSERT_TRUE(frame.has_value());
+    EXPECT_TRUE(frame->dropped.empty()) << frame->dropped;
+    EXPECT_EQ(cv::norm(frame->thermal, thermal[static_cast<std::size_t>(k)], cv::NORM_INF), 0.0);  // lossless
+    EXPECT_EQ(cv::norm(frame->colour, colour[static_cast<std::size_t>(k)], cv::NORM_INF), 0.0);
+  }
+  EXPECT_FALSE(source.next().has_value());
+  fs::remove_all(dir.parent_path());
+}
+
+// A folder with flight.json and a frames.csv of the given rows (the images: two real files).
+fs::path folder_with_rows(const std::string& name, const std::string& header_line, const std::vector<std::string>& rows,
+                          const std::string& flight_extra = "") {
+  const fs::path dir = sar::test::scratch_dir(name);
+  fs::copy_file(kPal, dir / "thermal.yaml");
+  cv::imwrite((dir / "a.png").string(), thermal_frame(1));
+  write_text(dir / "flight.json", R"({"format": "sar-flight", "version": 1, "pointing": "ptu", "ground_alt_m": 0,
+    "cameras": {"thermal": {"calibration": "thermal.yaml"}})" + flight_extra + "}");
+  std::string text = header_line + "\n";
+  for (const auto& r : rows) text += r + "\n";
+  write_text(dir / "frames.csv", text);
+  return dir;
+}
+
+const std::string kHeader = "t_s,thermal_file,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,yaw_deg,pan_deg,tilt_deg";
+
+TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
+  const fs::path dir = folder_with_rows("flight-bad-rows", kHeader,
+                                        {"0.0,a.png,55.7,13.4,100,0,0,0,0,-90",      // good
+                                         "0.1,a.png,55.7,13.4,100,nan,0,0,0,-90",    // NaN roll
+                                         "0.2,a.png,55.7,13.4,100,0,0,abc,0,-90",    // not a number
+                                         "0.3,a.png,55.7,13.4,100,0,0,0,0,-90",      // good
+                                         "0.25,a.png,55.7,13.4,100,0,0,0,0,-90",     // time going backwards
+                                         "0.4,a.png,95.0,13.4,100,0,0,0,0,-90",      // latitude out of range
+                                         "0.5,missing.png,55.7,13.4,100,0,0,0,0,-90",  // no image
+                                         "0.6,a.png,55.7,13.4,100,0,120,0,0,-90",    // pitch beyond 90
+                                         "0.7,a.png,55.7,13.4,100,0,0,0,0,-90"});    // good
+  const Flight f = read_flight(dir);
+  ASSERT_EQ(f.frames.size(), 9u);
+  const std::vector<std::string> expect = {"",
+                                           "frames.csv line 3, column roll_deg: not finite",
+                                           "frames.csv line 4, column yaw_deg: 'abc' is not a number",
+                                           "",
+                                           "frames.csv line 6, column t_s:",
+                                           "frames.csv line 7, column lat_deg:",
+                                           "",
+                                           "frames.csv line 9, column pitch_deg:",
+                                           ""};
+  for (std::size_t i = 0; i < expect.size(); ++i) {
+    if (expect[i].empty()) {
+      EXPECT_TRUE(f.frames[i].problem.empty()) << i << ": " << f.frames[i].problem;
+    } else {
+      EXPECT_EQ(f.frames[i].problem.rfind(expect[i], 0), 0u) << i << ": " << f.frames[i].problem;
+    }
+  }
+  FrameSource source(f);
+  int used = 0, dropped = 0;
+  std::string missing;
+  while (const auto frame = source.next()) {
+    if (frame->dropped.empty()) {
+      ++used;
+      EXPECT_EQ(frame->thermal.type(), CV_8UC1);
+    } else {
+      ++dropped;
+      if (frame->index == 6) missing = frame->dropped;
+    }
+  }
+  EXPECT_EQ(used, 3);
+  EXPECT_EQ(dropped, 6);
+  EXPECT_NE(missing.find("missing.png"), std::string::npos) << missing;
+  fs::remove_all(dir);
+}
+
+TEST(FlightFolder, ABadFolderIsAnErrorNamingTheFileAndKey) {
+  auto message = [](const fs::path& dir) {
+    try {
+      (void)read_flight(dir);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(read)");
+  };
+  const std::string good_row = "0.0,a.png,55.7,13.4,100,0,0,0,0,-90";
+  // A column the pointing needs is missing; an unknown column; a repeated one; a short row.
+  EXPECT_NE(message(folder_with_rows("f1", "t_s,thermal_file,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,yaw_deg,pan_deg",
+                                     {"0,a.png,55.7,13.4,100,0,0,0,0"}))
+                .find("column tilt_deg is missing"),
+            std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f2", kHeader + ",speed", {good_row + ",3"})).find("column speed"), std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f3", kHeader + ",t_s", {good_row + ",0"})).find("appears twice"), std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f4", kHeader, {"0.0,a.png,55.7"})).find("line 2: 3 cells"), std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f5", kHeader, {"0.0,\"a.png,55.7"})).find("quote"), std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f6", kHeader, {good_row}, R"(, "version": 2)")).find("version"), std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f7", kHeader, {good_row}, R"(, "pointing": "sideways")")).find("pointing"),
+            std::string::npos);
+  EXPECT_NE(message(folder_with_rows("f8", kHeader, {good_row}, R"(, "speed": 3)")).find("flight.speed: unknown key"),
+            std::string::npos);
+  const fs::path empty = sar::test::scratch_dir("f9");
+  write_text(empty / "flight.json", "{\"format\": \"sar-flight\",");
+  EXPECT_NE(message(empty).find("not valid JSON"), std::string::npos);
+  EXPECT_NE(message(empty / "nothing-here").find("no such file"), std::string::npos);
+}
+
+TEST(FlightFolder, SeveralFlightsInOneRecording) {
+  const fs::path root = sar::test::scratch_dir("flight-several");
+  {
+    RecordingHeader h = header();
+    FlightWriter a(root / "uav1", h);
+    h.vehicle_id = "uav2";
+    FlightWriter b(root / "uav2", h);
+  }
+  fs::create_directories(root / "other");
+  const auto found = flights_in(root);
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[0].filename(), "uav1");
+  EXPECT_TRUE(flights_in(root / "uav1").empty());  // a flight itself
+  EXPECT_EQ(read_flight(found[1]).vehicle_id, "uav2");
+  EXPECT_TRUE(read_flight(found[1]).frames.empty());
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace sar::flight
