@@ -31,6 +31,9 @@
 --                     the location's mean (north_m, east_m) lies inside its box; the box is
 --                     written 0.5 m around the mean and rewritten only when the mean leaves it
 --                     (older files hold points, min = max, which keep the invariant).
+--                     colour_checked: 1 when a colour check was made on the location (the
+--                     classifier's verdict is its T_body), 0 when every observation came from a
+--                     thermal-only frame (T_body is then thermal evidence: docs/detection-config.md).
 --   observations      geolocated candidates as seen: location_id, frame_id, t_s, north_m,
 --                     east_m, body (1 when the colour classifier said body). Bounded retention:
 --                     at most map_settings.observations_per_location + 31 rows per location
@@ -94,3 +97,7 @@ ALTER TABLE locations ADD COLUMN m2_ee REAL NOT NULL DEFAULT 0;
 CREATE INDEX observations_by_location ON observations(location_id, id);
 CREATE TABLE map_settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 INSERT INTO map_settings VALUES ('observations_per_location', '200');
+
+-- migration 3
+-- Thermal-only flights: whether a location's T_body comes from the colour classifier.
+ALTER TABLE locations ADD COLUMN colour_checked INTEGER NOT NULL DEFAULT 1 CHECK (colour_checked IN (0, 1));

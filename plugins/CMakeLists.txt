@@ -23,3 +23,6 @@ target_link_libraries(body_detector PRIVATE sar::detection sar::db sar::geo)
 
 sar_add_plugin(sim_platform sim_platform/sim_platform.cpp)
 target_link_libraries(sim_platform PRIVATE sar::sim sar::geo)
+
+sar_add_plugin(replay replay/replay_platform.cpp)
+target_link_libraries(replay PRIVATE sar::flight sar::geo)

@@ -113,8 +113,8 @@ struct Database::Statements {
   explicit Statements(sqlite3* db)
       : in_box(db,
                "SELECT l.id, l.north_m, l.east_m, l.lat_deg, l.lon_deg, l.n_obs, l.t_frame_s, l.t_body_s, "
-               "l.first_seen_s, l.last_seen_s, l.status, l.m2_nn, l.m2_ne, l.m2_ee, r.min_north_m, r.max_north_m, "
-               "r.min_east_m, r.max_east_m FROM locations_rtree r JOIN locations l ON l.id = r.id WHERE "
+               "l.first_seen_s, l.last_seen_s, l.status, l.m2_nn, l.m2_ne, l.m2_ee, l.colour_checked, r.min_north_m, "
+               "r.max_north_m, r.min_east_m, r.max_east_m FROM locations_rtree r JOIN locations l ON l.id = r.id WHERE "
                "r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND r.min_east_m <= ?3 AND r.max_east_m >= ?4 AND "
                "l.north_m <= ?1 AND l.north_m >= ?2 AND l.east_m <= ?3 AND l.east_m >= ?4"),
         add_time(db,
@@ -122,12 +122,13 @@ struct Database::Statements {
                  "'candidate' WHEN t_body_s / (t_frame_s + ?1) > ?3 THEN 'confirmed' ELSE 'rejected' END WHERE id = ?4"),
         insert_location(db,
                         "INSERT INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, "
-                        "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)"),
+                        "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked) VALUES "
+                        "(?,?,?,?,?,?,?,?,?,?,?,?,?,?)"),
         insert_location_rtree(db, "INSERT INTO locations_rtree VALUES (?, ?, ?, ?, ?)"),
         update_location(db,
                         "UPDATE locations SET north_m = ?, east_m = ?, lat_deg = ?, lon_deg = ?, n_obs = ?, "
                         "t_frame_s = ?, t_body_s = ?, first_seen_s = ?, last_seen_s = ?, status = ?, m2_nn = ?, "
-                        "m2_ne = ?, m2_ee = ? WHERE id = ?"),
+                        "m2_ne = ?, m2_ee = ?, colour_checked = ? WHERE id = ?"),
         update_location_rtree(db,
                               "UPDATE locations_rtree SET min_north_m = ?2, max_north_m = ?3, min_east_m = ?4, "
                               "max_east_m = ?5 WHERE id = ?1"),
@@ -165,7 +166,8 @@ Location read_location(const Statement& s) {
   l.m2_nn = s.d(11);
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);
-  if (s.columns() > 14) l.index_box = Location::IndexBox{s.d(14), s.d(15), s.d(16), s.d(17)};
+  l.colour_checked = s.i(14) != 0;
+  if (s.columns() > 15) l.index_box = Location::IndexBox{s.d(15), s.d(16), s.d(17), s.d(18)};
   return l;
 }
 
@@ -525,7 +527,8 @@ void bind_location_columns(Statement& s, const Location& l, const geo::Geodetic&
       .bind(l.status)
       .bind(l.m2_nn)
       .bind(l.m2_ne)
-      .bind(l.m2_ee);
+      .bind(l.m2_ee)
+      .bind(l.colour_checked ? 1 : 0);
 }
 
 }  // namespace
@@ -576,7 +579,7 @@ void Database::insert_observation(std::int64_t location_id, std::int64_t frame_i
 
 std::vector<Location> Database::locations(const std::string& status) const {
   Statement s(db_, "SELECT id, north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
-                   "last_seen_s, status, m2_nn, m2_ne, m2_ee FROM locations" +
+                   "last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked FROM locations" +
                        std::string(status.empty() ? "" : " WHERE status = ?") + " ORDER BY id");
   if (!status.empty()) s.bind(status);
   std::vector<Location> out;
@@ -650,6 +653,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     m.n_obs = static_cast<int>(n);
     m.first_seen_s = std::min(m.first_seen_s, l.first_seen_s);
     m.last_seen_s = std::max(m.last_seen_s, l.last_seen_s);
+    m.colour_checked = m.colour_checked || l.colour_checked;
     auto same = std::find_if(stretches[into].begin(), stretches[into].end(), [&](const Stretch& s) {
       return s.source == source && s.first_s <= l.last_seen_s && l.first_seen_s <= s.last_s;
     });

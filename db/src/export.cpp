@@ -27,10 +27,14 @@ std::vector<geo::Geodetic> ellipse_outline(const Location& l, const geo::LocalFr
   return out;
 }
 
+// How a location's T_body was earned: by the colour classifier, or from thermal evidence alone.
+const char* evidence(const Location& l) { return l.colour_checked ? "thermal+colour" : "thermal_only"; }
+
 nlohmann::json properties(const Location& l) {
   const ErrorEllipse e = l.error_ellipse_95();
   return {{"id", l.id},
           {"status", l.status},
+          {"evidence", evidence(l)},
           {"p_body", l.p_body()},
           {"t_frame_s", l.t_frame_s},
           {"t_body_s", l.t_body_s},
@@ -67,7 +71,8 @@ std::string to_kml(const std::vector<Location>& locations, const geo::LocalFrame
     << "<name>sar bodies</name>\n";
   for (const auto& l : locations) {
     const ErrorEllipse e = l.error_ellipse_95();
-    k << "<Placemark>\n<name>location " << l.id << " (" << l.status << ")</name>\n<description>p_body "
+    k << "<Placemark>\n<name>location " << l.id << " (" << l.status << (l.colour_checked ? "" : ", thermal only")
+      << ")</name>\n<description>p_body "
       << l.p_body() << ", seen " << l.t_frame_s << " s, body " << l.t_body_s << " s, " << l.n_obs
       << " observations, 95% ellipse " << e.semi_major_m << " x " << e.semi_minor_m << " m at "
       << e.major_azimuth_deg << " deg</description>\n<ExtendedData>";
@@ -87,11 +92,11 @@ std::string to_kml(const std::vector<Location>& locations, const geo::LocalFrame
 std::string to_csv(const std::vector<Location>& locations) {
   std::ostringstream c;
   c << std::setprecision(10);
-  c << "id,status,lat_deg,lon_deg,north_m,east_m,p_body,t_frame_s,t_body_s,observations,first_seen_s,last_seen_s,"
-       "ellipse95_semi_major_m,ellipse95_semi_minor_m,ellipse95_major_azimuth_deg\n";
+  c << "id,status,evidence,lat_deg,lon_deg,north_m,east_m,p_body,t_frame_s,t_body_s,observations,first_seen_s,"
+       "last_seen_s,ellipse95_semi_major_m,ellipse95_semi_minor_m,ellipse95_major_azimuth_deg\n";
   for (const auto& l : locations) {
     const ErrorEllipse e = l.error_ellipse_95();
-    c << l.id << "," << l.status << "," << l.lat_deg << "," << l.lon_deg << "," << l.north_m << "," << l.east_m << ","
+    c << l.id << "," << l.status << "," << evidence(l) << "," << l.lat_deg << "," << l.lon_deg << "," << l.north_m << "," << l.east_m << ","
       << l.p_body() << "," << l.t_frame_s << "," << l.t_body_s << "," << l.n_obs << "," << l.first_seen_s << ","
       << l.last_seen_s << "," << e.semi_major_m << "," << e.semi_minor_m << "," << e.major_azimuth_deg << "\n";
   }

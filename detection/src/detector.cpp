@@ -30,6 +30,10 @@ const char* to_string(FrameStatus status) {
   return "?";
 }
 
+geo::CameraPose FramePair::camera_pose(const geo::CameraMounting& mount) const {
+  return gimbal_world ? geo::camera_pose_from_gimbal(vehicle, *gimbal_world, mount) : geo::camera_pose(vehicle, ptu, mount);
+}
+
 Detector::Detector(CameraRig rig, const geo::LocalFrame& frame, geo::Plane ground, DetectorConfig config,
                    const std::filesystem::path& cascade_dir)
     : rig_(std::move(rig)),
@@ -45,12 +49,12 @@ Detector::Detector(CameraRig rig, const geo::LocalFrame& frame, geo::Plane groun
 FrameResult Detector::process(const FramePair& pair) {
   const auto t0 = Clock::now();
   if (pair.thermal.empty()) return fail(FrameStatus::empty_frame, "thermal frame is empty");
-  if (pair.colour.empty()) return fail(FrameStatus::empty_frame, "colour frame is empty");
+  const bool colour = !pair.colour.empty();
   const int want = config_.encoding == ThermalEncoding::gray8 ? CV_8UC1 : CV_16UC1;
   if (pair.thermal.type() != want)
     return fail(FrameStatus::wrong_type, std::string("thermal frame must be ") +
                                              (want == CV_8UC1 ? "8-bit single-channel" : "16-bit single-channel"));
-  if (pair.colour.type() != CV_8UC3 && pair.colour.type() != CV_8UC1)
+  if (colour && pair.colour.type() != CV_8UC3 && pair.colour.type() != CV_8UC1)
     return fail(FrameStatus::wrong_type, "colour frame must be 8-bit BGR or grey");
   auto size_ok = [](const cv::Mat& m, const geo::Camera& c) { return m.cols == c.width_px() && m.rows == c.height_px(); };
   if (!size_ok(pair.thermal, rig_.thermal))
@@ -58,7 +62,7 @@ FrameResult Detector::process(const FramePair& pair) {
                                                 std::to_string(pair.thermal.rows) + ", calibration says " +
                                                 std::to_string(rig_.thermal.width_px()) + "x" +
                                                 std::to_string(rig_.thermal.height_px()));
-  if (!size_ok(pair.colour, rig_.colour))
+  if (colour && !size_ok(pair.colour, rig_.colour))
     return fail(FrameStatus::size_mismatch, "colour frame is " + std::to_string(pair.colour.cols) + "x" +
                                                 std::to_string(pair.colour.rows) + ", calibration says " +
                                                 std::to_string(rig_.colour.width_px()) + "x" +
@@ -67,13 +71,14 @@ FrameResult Detector::process(const FramePair& pair) {
     if (!pair.vehicle.position_ned_m.allFinite()) throw InputError("state.position: not finite");
     geo::validate_attitude(pair.vehicle.attitude, "state.attitude");
     geo::validate_ptu(pair.ptu, "state.ptu");
+    if (pair.gimbal_world) geo::validate_gimbal(*pair.gimbal_world, "state.gimbal");
   } catch (const InputError& e) {
     return fail(FrameStatus::invalid_pose, e.what());
   }
 
   FrameResult result;
-  View thermal_view{&rig_.thermal, geo::camera_pose(pair.vehicle, pair.ptu, rig_.thermal_mount), ground_, terrain_};
-  View colour_view{&rig_.colour, geo::camera_pose(pair.vehicle, pair.ptu, rig_.colour_mount), ground_, terrain_};
+  View thermal_view{&rig_.thermal, pair.camera_pose(rig_.thermal_mount), ground_, terrain_};
+  View colour_view{&rig_.colour, pair.camera_pose(rig_.colour_mount), ground_, terrain_};
 
   auto t = Clock::now();
   ThermalResult found = thermal_.detect(pair.thermal, thermal_view);
@@ -89,7 +94,7 @@ FrameResult Detector::process(const FramePair& pair) {
     c.position_ned_m = hit.point_ned_m;
     c.range_m = hit.range_m;
     c.position = frame_.to_geodetic(hit.point_ned_m);
-    c.colour_px = geo::project_to_pixel(rig_.colour, colour_view.pose, hit.point_ned_m);
+    if (colour) c.colour_px = geo::project_to_pixel(rig_.colour, colour_view.pose, hit.point_ned_m);
     // The body's axis in the colour image: project the ground ends of the thermal major axis.
     double axis_rad = c.region.orientation_rad, length_px = 0;
     if (c.colour_px) {

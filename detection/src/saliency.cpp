@@ -62,6 +62,7 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
     if (near) {
       const std::string before = near->status;
       near->add_observation(c->north_m, c->east_m);
+      near->colour_checked = near->colour_checked || c->colour_checked;
       if (c->body) near->t_body_s = std::min(near->t_frame_s, near->t_body_s + u.dt_s);
       near->last_seen_s = t_s;
       near->status = rule.status(near->t_frame_s, near->t_body_s);
@@ -80,6 +81,7 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
       l.n_obs = 1;
       l.t_frame_s = u.dt_s;
       l.t_body_s = c->body ? u.dt_s : 0.0;
+      l.colour_checked = c->colour_checked;
       l.first_seen_s = l.last_seen_s = t_s;
       l.status = rule.status(l.t_frame_s, l.t_body_s);
       id = db_.insert_location(l);

@@ -1,3 +1,4 @@
+// A camera over the ground, for the detector: pixel to ground, sampling distance, footprint.
 #include <sar/detection/view.hpp>
 
 namespace sar::detection {
@@ -22,6 +23,19 @@ std::optional<double> View::gsd_m_per_px(const Eigen::Vector2d& pixel) const {
   const auto dv = ground_distance_m(pixel - Eigen::Vector2d(0, 0.5), pixel + Eigen::Vector2d(0, 0.5));
   if (!du || !dv) return std::nullopt;
   return std::sqrt(*du * *dv);
+}
+
+geo::Polygon View::footprint(double inset_px, int samples_per_edge, double max_range_m) const {
+  return terrain ? geo::footprint_on_terrain(*camera, pose, *terrain, samples_per_edge, max_range_m, inset_px)
+                 : geo::footprint_on_plane(*camera, pose, ground, samples_per_edge, max_range_m, inset_px);
+}
+
+geo::Polygon observed_footprint(const View& view, double body_length_m, double margin_m) {
+  // Half the colour window's default height (ClassifierConfig::window_height_share 1.4).
+  constexpr double kHalfWindowBodyLengths = 0.7;
+  const auto gsd = view.gsd_m_per_px({0.5 * (view.camera->width_px() - 1), 0.5 * (view.camera->height_px() - 1)});
+  const double inset_px = gsd ? (kHalfWindowBodyLengths * body_length_m + margin_m) / *gsd : 0.0;
+  return view.footprint(inset_px);
 }
 
 }  // namespace sar::detection

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   sar::executive::add_db_commands(app, action);
   sar::executive::add_plan_commands(app, action);
   sar::executive::add_mission_commands(app, action);
+  sar::executive::add_detect_command(app, action);
   sar::tools::add_eval_commands(app, action);
   sar::tools::add_train_commands(app, action);
   sar::tools::add_bench_commands(app, action);

@@ -77,15 +77,14 @@ const std::set<std::string> kCameraKeys = {"thermal_camera", "colour_camera", "c
 Mission parse_mission(const nlohmann::json& doc, const std::string& source, const fs::path& base_dir) {
   const Node m(doc, source + ": mission");
   m.only({"name", "origin", "search_area", "excluded_regions", "vehicles", "scan", "detection", "saliency",
-          "platform", "detector", "plugin_dirs", "delivery"});
+          "platform", "detector", "plugin_dirs", "delivery", "terrain"});
   Mission out;
   out.name = m.string("name", "mission");
   out.origin = geodetic(m.object("origin"), true);
   const geo::LocalFrame frame(out.origin);
 
-  // Search area and excluded regions.
-  if (!m.has("search_area")) throw InputError(m.at("search_area") + ": missing");
-  {
+  // Search area (a platform that flies routes needs it: the plan stage says so) and excluded regions.
+  if (m.has("search_area")) {
     std::string where;
     const std::string text = geojson_text(m.json()["search_area"], m.at("search_area"), base_dir, where);
     for (auto& f : geo::parse_polygon_features(text, where, frame))
@@ -150,6 +149,21 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     out.vehicles.push_back(mv);
   }
 
+  if (m.has("terrain")) {
+    const Node t = m.object("terrain");
+    t.only({"file", "altitude_datum", "geoid_offset_m", "spacing_m"});
+    TerrainChoice c;
+    c.file = existing_file(t, "file", base_dir);
+    c.datum = {geo::vertical_datum_kind(t.string("altitude_datum", "ellipsoid"), t.at("altitude_datum")),
+               t.number("geoid_offset_m", -200, 200, 0.0)};
+    if (t.has("spacing_m")) c.spacing_m = t.number("spacing_m", 0.05, 1000);
+    try {
+      (void)geo::load_dem(c.file, frame, c.datum, c.spacing_m);  // checked before anything moves
+    } catch (const InputError& e) {
+      throw InputError(t.at("file") + ": " + e.what());
+    }
+    out.terrain = c;
+  }
   if (m.has("scan")) out.scan = scan_config(m.object("scan"));
   if (m.has("detection")) {
     out.detection = m.json()["detection"];
@@ -203,13 +217,17 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   return out;
 }
 
+std::string onboard_map_name(const std::string& vehicle_id) { return "saliency-" + vehicle_id + ".sqlite"; }
+
 Mission read_mission(const fs::path& file) {
+  std::error_code ec;
+  if (fs::is_directory(file, ec)) throw InputError(file.string() + ": a folder, not a mission file");
   std::ifstream in(file);
   if (!in) throw InputError(file.string() + ": cannot read the mission file");
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers like 1e999 that overflow
     throw InputError(file.string() + ": not valid JSON: " + e.what());
   }
   Mission m = parse_mission(doc, file.string(), fs::absolute(file).parent_path());

@@ -2,6 +2,7 @@
 // the file and the key path, and is a sar::InputError (exit code 2).
 #pragma once
 
+#include <sar/geo/dem.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/geo/polygon.hpp>
 #include <sar/geo/rotation.hpp>
@@ -23,6 +24,13 @@ struct MissionVehicle {
   double frame_rate_hz = 25.0;
 };
 
+/// A real elevation model under the detector (mission key `terrain`).
+struct TerrainChoice {
+  std::filesystem::path file;  ///< absolute
+  geo::VerticalDatum datum;
+  std::optional<double> spacing_m;  ///< posts of the local grid; default the file's resolution
+};
+
 struct PluginChoice {
   std::string name;       ///< file <name>.so in a plugin directory
   nlohmann::json config;  ///< handed to the plugin (the host adds base_dir for a platform)
@@ -37,6 +45,7 @@ struct Mission {
   nlohmann::json excluded_geojson;   ///< every excluded region, one FeatureCollection
   geo::MultiPolygon no_fly;          ///< excluded regions of kind no_fly (the planner avoids them)
   std::vector<MissionVehicle> vehicles;
+  std::optional<TerrainChoice> terrain;  ///< none: flat ground at each vehicle's home
   planning::ScanConfig scan;
   nlohmann::json detection = nlohmann::json::object();  ///< body_detector keys (validated by it)
   nlohmann::json saliency = nlohmann::json::object();
@@ -50,6 +59,9 @@ struct Mission {
   };
   std::optional<Delivery> delivery;
 };
+
+/// The onboard map file of a vehicle in a run's output folder.
+[[nodiscard]] std::string onboard_map_name(const std::string& vehicle_id);
 
 /// Parses a mission document; relative file names are relative to `base_dir`.
 [[nodiscard]] Mission parse_mission(const nlohmann::json& doc, const std::string& source,

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <cstddef>
 #include <cstring>
 
 namespace sar::executive {
@@ -15,12 +16,36 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr std::size_t kMessageSize = 512;
+constexpr std::size_t kPlatformAbi1Size = offsetof(sar_platform_api, info);
 
-void refuse_if_writable_by_all(const fs::path& p, const fs::path& file) {
-  struct stat st {};
-  if (::stat(p.c_str(), &st) != 0) throw InputError(file.string() + ": cannot stat " + p.string());
-  if (st.st_mode & S_IWOTH)
-    throw InputError(file.string() + ": refused: " + p.string() + " is writable by every user");
+// A function of a table, or NULL when an older plugin's shorter table has no such entry.
+template <typename Table, typename Fn>
+Fn optional_entry(const Table* table, Fn Table::*member) {
+  const std::size_t end = reinterpret_cast<const char*>(&(table->*member)) - reinterpret_cast<const char*>(table) + sizeof(Fn);
+  return table->struct_size >= end ? table->*member : nullptr;
+}
+
+// Whoever can change the file or any folder on its resolved path can change the code we run:
+// each must be owned by root or by us and not writable by others (a folder with the sticky bit,
+// like /tmp, keeps others from replacing what they do not own).
+void refuse_unless_trusted(const fs::path& file) {
+  std::error_code ec;
+  const fs::path real = fs::canonical(file, ec);
+  if (ec) throw InputError(file.string() + ": cannot resolve (" + ec.message() + ")");
+  const uid_t me = ::geteuid();
+  for (fs::path p = real;; p = p.parent_path()) {
+    struct stat st {};
+    if (::lstat(p.c_str(), &st) != 0) throw InputError(file.string() + ": cannot stat " + p.string());
+    const bool folder = S_ISDIR(st.st_mode);
+    const std::string what = p == real ? "the plugin file" : "the folder " + p.string();
+    if ((st.st_mode & S_IWOTH) && !(folder && (st.st_mode & S_ISVTX)))
+      throw InputError(file.string() + ": refused: " + (p == real ? real.string() : p.string()) +
+                       " is writable by every user" + (real != fs::absolute(file) ? " (the link resolves to " + real.string() + ")" : ""));
+    if (st.st_uid != 0 && st.st_uid != me && !(folder && (st.st_mode & S_ISVTX)))
+      throw InputError(file.string() + ": refused: " + what + " belongs to another user (uid " +
+                       std::to_string(st.st_uid) + ")");
+    if (p == p.parent_path()) break;
+  }
 }
 
 void sink(void* context, const sar_event* event) noexcept {
@@ -46,10 +71,11 @@ PluginLibrary::~PluginLibrary() {
 std::shared_ptr<PluginLibrary> PluginLibrary::load(const fs::path& file, sar_plugin_kind kind) {
   if (file.is_relative()) throw InputError(file.string() + ": refused: plugins load from absolute paths only");
   if (!fs::is_regular_file(file)) throw InputError(file.string() + ": no such plugin file");
-  refuse_if_writable_by_all(file, file);
-  refuse_if_writable_by_all(file.parent_path(), file);
+  refuse_unless_trusted(file);
   ::dlerror();
-  void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+  // The resolved path: what was checked is what is loaded.
+  const fs::path real = fs::canonical(file);
+  void* handle = ::dlopen(real.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) {
     const char* why = ::dlerror();
     throw InputError(file.string() + ": not a loadable plugin: " + (why ? why : "dlopen failed"));
@@ -59,9 +85,9 @@ std::shared_ptr<PluginLibrary> PluginLibrary::load(const fs::path& file, sar_plu
   if (!entry) throw InputError(file.string() + ": no " SAR_PLUGIN_ENTRY_SYMBOL " symbol: not a sar plugin");
   const sar_plugin_descriptor* d = entry(SAR_PLUGIN_ABI_VERSION);
   if (!d) throw InputError(file.string() + ": " SAR_PLUGIN_ENTRY_SYMBOL " returned no descriptor");
-  if (d->abi_version != SAR_PLUGIN_ABI_VERSION)
+  if (d->abi_version < SAR_PLUGIN_ABI_OLDEST || d->abi_version > SAR_PLUGIN_ABI_VERSION)
     throw InputError(file.string() + ": plugin ABI version " + std::to_string(d->abi_version) + ", this host speaks " +
-                     std::to_string(SAR_PLUGIN_ABI_VERSION));
+                     std::to_string(SAR_PLUGIN_ABI_OLDEST) + " to " + std::to_string(SAR_PLUGIN_ABI_VERSION));
   if (d->struct_size < sizeof(sar_plugin_descriptor))
     throw InputError(file.string() + ": descriptor is " + std::to_string(d->struct_size) + " bytes, expected at least " +
                      std::to_string(sizeof(sar_plugin_descriptor)));
@@ -84,15 +110,14 @@ std::shared_ptr<PluginLibrary> PluginLibrary::load(const fs::path& file, sar_plu
     need(reinterpret_cast<const void*>(d->detector->finish), "detector.finish");
   } else {
     need(d->platform, "platform table");
-    if (d->platform->struct_size < sizeof(sar_platform_api))
+    // ABI 1's table ends with true_position; what came later is optional.
+    if (d->platform->struct_size < kPlatformAbi1Size)
       throw InputError(file.string() + ": platform table is " + std::to_string(d->platform->struct_size) +
-                       " bytes, expected at least " + std::to_string(sizeof(sar_platform_api)));
+                       " bytes, expected at least " + std::to_string(kPlatformAbi1Size));
     need(reinterpret_cast<const void*>(d->platform->create), "platform.create");
     need(reinterpret_cast<const void*>(d->platform->destroy), "platform.destroy");
     need(reinterpret_cast<const void*>(d->platform->add_vehicle), "platform.add_vehicle");
     need(reinterpret_cast<const void*>(d->platform->next_frame), "platform.next_frame");
-    need(reinterpret_cast<const void*>(d->platform->truth_bodies), "platform.truth_bodies");
-    need(reinterpret_cast<const void*>(d->platform->true_position), "platform.true_position");
   }
   lib->descriptor_ = d;
   return lib;
@@ -167,16 +192,44 @@ int PlatformInstance::add_vehicle(const sar_platform_vehicle& vehicle) {
 
 CallStatus PlatformInstance::next_frame(int vehicle, sar_frame& frame) {
   std::array<char, kMessageSize> msg{};
+  // Defaults for what an older platform does not write (plugin_api.h).
+  frame = sar_frame{};
+  frame.struct_size = sizeof(sar_frame);
   const sar_status s = api_->next_frame(instance_, vehicle, &frame, msg.data(), msg.size());
   return {s, s == SAR_OK || s == SAR_END ? std::string() : message_of(msg)};
 }
 
+bool PlatformInstance::flies_routes() {
+  const auto fn = optional_entry(api_, &sar_platform_api::info);
+  if (!fn) return true;
+  std::array<char, kMessageSize> msg{};
+  sar_platform_info info{};
+  info.struct_size = sizeof info;
+  info.flies_routes = 1;
+  if (fn(instance_, &info, msg.data(), msg.size()) != SAR_OK)
+    throw InputError(library_->file().string() + ": info: " + message_of(msg));
+  return info.flies_routes != 0;
+}
+
+long PlatformInstance::frames_expected(int vehicle) {
+  const auto fn = optional_entry(api_, &sar_platform_api::vehicle_info);
+  if (!fn) return -1;
+  std::array<char, kMessageSize> msg{};
+  sar_vehicle_info info{};
+  info.struct_size = sizeof info;
+  info.frames_expected = -1;
+  if (fn(instance_, vehicle, &info, msg.data(), msg.size()) != SAR_OK) return -1;
+  return static_cast<long>(info.frames_expected);
+}
+
 std::vector<PlatformInstance::TruthBody> PlatformInstance::truth() {
+  if (!api_->truth_bodies) return {};  // a platform without truth: nothing to evaluate against
   std::array<char, kMessageSize> msg{};
   std::vector<sar_truth_body> buffer(256);
   std::size_t n = 0;
   if (api_->truth_bodies(instance_, buffer.data(), buffer.size(), &n, msg.data(), msg.size()) != SAR_OK)
     throw RuntimeFault(library_->file().string() + ": truth_bodies: " + message_of(msg));
+  if (n > 1'000'000) throw RuntimeFault(library_->file().string() + ": truth_bodies: " + std::to_string(n) + " bodies");
   if (n > buffer.size()) {
     buffer.resize(n);
     if (api_->truth_bodies(instance_, buffer.data(), buffer.size(), &n, msg.data(), msg.size()) != SAR_OK)

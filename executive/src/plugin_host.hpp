@@ -21,8 +21,9 @@ class PluginLibrary {
   [[nodiscard]] const std::filesystem::path& file() const { return file_; }
   [[nodiscard]] const sar_plugin_descriptor& descriptor() const { return *descriptor_; }
 
-  /// dlopen(RTLD_NOW | RTLD_LOCAL) of an absolute path that is a regular file in a directory,
-  /// neither world-writable; then sar_plugin_entry and the checks for `kind`.
+  /// dlopen(RTLD_NOW | RTLD_LOCAL) of an absolute path that is a regular file whose resolved path
+  /// (links followed) and every folder on it are owned by root or this user and writable by no
+  /// one else (a sticky folder excepted); then sar_plugin_entry and the checks for `kind`.
   [[nodiscard]] static std::shared_ptr<PluginLibrary> load(const std::filesystem::path& file, sar_plugin_kind kind);
 
  private:
@@ -73,12 +74,18 @@ class PlatformInstance {
   PlatformInstance(const PlatformInstance&) = delete;
   PlatformInstance& operator=(const PlatformInstance&) = delete;
   int add_vehicle(const sar_platform_vehicle& vehicle);  ///< sar::InputError naming the plugin on failure
+  /// The next frame; `frame` is reset to the defaults first (an older plugin writes less).
   CallStatus next_frame(int vehicle, sar_frame& frame);
+  /// Whether the vehicles fly the routes handed in (false: recorded tracks are replayed).
+  [[nodiscard]] bool flies_routes();
+  /// Frame pairs the platform will deliver for a vehicle; -1 when it does not say.
+  [[nodiscard]] long frames_expected(int vehicle);
   struct TruthBody {
     std::string id;
     double north_m, east_m, lat_deg, lon_deg;
     bool dummy;
   };
+  /// The platform's truth; empty when it has none (its truth_bodies is NULL).
   [[nodiscard]] std::vector<TruthBody> truth();
 
  private:

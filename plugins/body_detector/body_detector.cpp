@@ -5,6 +5,7 @@
 #include <sar/detection/region_model.hpp>
 #include <sar/detection/saliency.hpp>
 #include <sar/detection/view.hpp>
+#include <sar/geo/dem.hpp>
 #include <sar/geo/json_node.hpp>
 #include <sar/geo/projection.hpp>
 #include <sar/plugin_sdk.hpp>
@@ -52,32 +53,30 @@ class BodyDetector {
     const auto t0 = Clock::now();
     detection::FramePair pair;
     pair.thermal = wrap(f.thermal, "thermal");
-    pair.colour = wrap(f.colour, "colour");
+    if (f.colour.data) pair.colour = wrap(f.colour, "colour");  // none: a thermal-only frame
     pair.vehicle.position_ned_m = {f.state.north_m, f.state.east_m, f.state.down_m};
     pair.vehicle.attitude = {f.state.roll_rad, f.state.pitch_rad, f.state.yaw_rad};
     pair.ptu = {f.state.pan_rad, f.state.tilt_rad};
     pair.t_s = f.state.t_s;
     if (!std::isfinite(pair.t_s)) throw plugin::BadInput("state.t_s: not finite");
+    if (f.gimbal_world) pair.gimbal_world = geo::GimbalAttitude{f.gimbal_roll_rad, f.gimbal_pitch_rad, f.gimbal_yaw_rad};
     const detection::FrameResult found = detector_->process(pair);
     // An invalid frame (NaN pose, wrong size) never reaches the map: no location from a bad state.
     if (!found) throw plugin::BadInput(std::string(detection::to_string(found.status)) + ": " + found.reason);
 
     const auto t_map = Clock::now();
-    const geo::CameraPose pose = geo::camera_pose(pair.vehicle, pair.ptu, detector_->rig().thermal_mount);
-    // T_frame counts only where a body could be seen whole and classified: the thermal frame inset
-    // by the colour window's half-height (0.7 body lengths at the image centre's scale). Counting
-    // the frame's rim too would let a body sliding out of view lose p_body it could never earn.
-    // footprint_margin_m shrinks it further by the expected position error: the footprint comes
-    // from the measured pose, the pixels from the true one.
-    const detection::View view{&detector_->rig().thermal, pose, ground_, nullptr};
-    const auto gsd = view.gsd_m_per_px({0.5 * (detector_->rig().thermal.width_px() - 1),
-                                        0.5 * (detector_->rig().thermal.height_px() - 1)});
-    const double inset_px = gsd ? (0.7 * body_length_m_ + footprint_margin_m_) / *gsd : 0.0;
-    const geo::Polygon footprint = geo::footprint_on_plane(detector_->rig().thermal, pose, ground_, 8, 1000.0, inset_px);
+    const detection::View view{&detector_->rig().thermal, pair.camera_pose(detector_->rig().thermal_mount), ground_,
+                               terrain_ ? &*terrain_ : nullptr};
+    const geo::Polygon footprint = detection::observed_footprint(view, body_length_m_, footprint_margin_m_);
+    // Without a colour frame the thermal evidence is all there is: a candidate that passed the
+    // thermal stage (its filters, and the region model when one is given) counts as body time
+    // (docs/detection-config.md, "Thermal-only flights").
+    const bool colour = !pair.colour.empty();
     std::vector<detection::SaliencyObservation> obs;
     for (const auto& c : found.candidates) {
-      obs.push_back({c.position_ned_m.x(), c.position_ned_m.y(), c.classification.body()});
-      r.classified_body += c.classification.body() ? 1 : 0;
+      const bool body = colour ? c.classification.body() : true;
+      obs.push_back({c.position_ned_m.x(), c.position_ned_m.y(), body, colour});
+      r.classified_body += colour && body ? 1 : 0;
     }
     const detection::SaliencyUpdate u = map_->update(pair.t_s, footprint, obs);
     r.candidates = static_cast<int32_t>(found.candidates.size());
@@ -97,10 +96,10 @@ class BodyDetector {
 
  private:
   void configure(const geo::Node& n) {
-    n.only({"vehicle_id", "mission", "database", "origin", "ground_down_m", "thermal_camera", "colour_camera",
-            "colour_offset_m", "excluded_regions", "thermal", "classifier", "encoding", "body_length_m", "saliency",
-            "cascade_dir", "footprint_margin_m", "thermal_model"});
-    footprint_margin_m_ = n.number("footprint_margin_m", 0.0, 50.0, 0.0);
+    n.only({"vehicle_id", "mission", "database", "origin", "ground_down_m", "terrain", "thermal_camera",
+            "colour_camera", "colour_offset_m", "excluded_regions", "thermal", "classifier", "encoding", "body_length_m",
+            "saliency", "cascade_dir", "footprint_margin_m", "thermal_model"});
+    footprint_margin_m_ = n.number("footprint_margin_m", 0.0, 50.0, kDefaultFootprintMargin_m);
     const geo::Node o = n.object("origin");
     o.only({"lat", "lon", "alt_m"});
     const geo::Geodetic origin{o.number("lat", -90, 90), o.number("lon", -180, 180), o.number("alt_m", -500, 9000)};
@@ -130,6 +129,21 @@ class BodyDetector {
     const std::string cascades = n.string("cascade_dir", detection::BodyClassifier::default_cascade_dir().string());
     const geo::LocalFrame frame(origin);
     detector_ = std::make_unique<detection::Detector>(rig, frame, ground_, dc, cascades);
+    if (n.has("terrain")) {
+      // A real elevation model: every candidate is located by casting its ray on it.
+      const geo::Node t = n.object("terrain");
+      t.only({"file", "altitude_datum", "geoid_offset_m", "spacing_m"});
+      const geo::VerticalDatum datum{geo::vertical_datum_kind(t.string("altitude_datum", "ellipsoid"), t.at("altitude_datum")),
+                                     t.number("geoid_offset_m", -200, 200, 0.0)};
+      const std::optional<double> spacing =
+          t.has("spacing_m") ? std::optional<double>(t.number("spacing_m", 0.05, 1000)) : std::nullopt;
+      try {
+        terrain_.emplace(geo::load_dem(t.string("file"), frame, datum, spacing));
+      } catch (const InputError& e) {
+        throw InputError(t.at("file") + ": " + e.what());
+      }
+      detector_->set_terrain(&*terrain_);
+    }
     if (n.has("thermal_model")) {
       try {
         detector_->set_region_model(
@@ -167,8 +181,11 @@ class BodyDetector {
 
   plugin::EventSink sink_;
   geo::Plane ground_ = geo::Plane::level(0.0);
+  std::optional<geo::TerrainGrid> terrain_;
   double body_length_m_ = 1.8;
-  double footprint_margin_m_ = 0.0;
+  // The expected position error of the paper's rig (uncorrected GPS, about 2 m of bias).
+  static constexpr double kDefaultFootprintMargin_m = 2.0;
+  double footprint_margin_m_ = kDefaultFootprintMargin_m;
   std::unique_ptr<detection::Detector> detector_;
   std::unique_ptr<db::Database> db_;
   std::unique_ptr<detection::SaliencyMap> map_;
@@ -179,4 +196,4 @@ const sar_plugin_descriptor kDescriptor = {SAR_PLUGIN_ABI_VERSION, sizeof(sar_pl
 
 }  // namespace
 
-SAR_PLUGIN_EXPORT const sar_plugin_descriptor* sar_plugin_entry(uint32_t /*host_abi_version*/) { return &kDescriptor; }
+SAR_PLUGIN_DEFINE_ENTRY(kDescriptor)

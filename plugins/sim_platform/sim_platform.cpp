@@ -233,12 +233,22 @@ class SimPlatform {
 
  private:
   void configure(const geo::Node& n) {
-    n.only({"world", "seed", "thermal_encoding", "render", "faults", "base_dir", "cascade_dir"});
+    n.only({"world", "seed", "thermal_encoding", "render", "faults", "base_dir", "cascade_dir", "origin"});
     std::filesystem::path world_file = n.string("world");
     if (world_file.is_relative()) world_file = std::filesystem::path(n.string("base_dir", ".")) / world_file;
     if (!std::filesystem::is_regular_file(world_file))
       throw InputError(n.at("world") + ": " + world_file.string() + ": no such file");
     world_ = sim::read_world(world_file);
+    if (n.has("origin")) {
+      // Every state this platform reports is in the world's local frame; the mission's must be it.
+      const geo::Node o = n.object("origin");
+      o.only({"lat", "lon", "alt_m"});
+      const geo::Geodetic mission{o.number("lat", -90, 90), o.number("lon", -180, 180), o.number("alt_m", -1000, 20000)};
+      const Eigen::Vector3d off = geo::LocalFrame(world_.origin).to_ned(mission);
+      if (off.norm() > 0.01)
+        throw InputError(n.at("origin") + ": the mission's origin is " + std::to_string(off.norm()) + " m from the world's (" +
+                         world_file.string() + "); give both the same origin");
+    }
     seed_ = static_cast<std::uint32_t>(n.integer("seed", 0, 4294967295L, world_.seed));
     world_.seed = seed_;
     render_.radiometric = geo::enum_of<bool>({{false, "gray8"}, {true, "radiometric16"}},
@@ -324,4 +334,4 @@ const sar_plugin_descriptor kDescriptor = {SAR_PLUGIN_ABI_VERSION, sizeof(sar_pl
                                            SAR_PLUGIN_PLATFORM, nullptr, plugin::platform_table<SimPlatform>()};
 }  // namespace
 
-SAR_PLUGIN_EXPORT const sar_plugin_descriptor* sar_plugin_entry(uint32_t /*host_abi_version*/) { return &kDescriptor; }
+SAR_PLUGIN_DEFINE_ENTRY(kDescriptor)

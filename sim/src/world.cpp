@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 
+#include "sar/geo/dem.hpp"
 #include "sar/geo/error.hpp"
 #include "sar/geo/geojson.hpp"
 #include "sar/geo/json_node.hpp"
@@ -78,7 +79,7 @@ CoverClass World::cover_at(double north_m, double east_m) const {
   return background;
 }
 
-World parse_world(const nlohmann::json& doc, const std::string& source) {
+World parse_world(const nlohmann::json& doc, const std::string& source, const std::filesystem::path& base_dir) {
   const Node root(doc, source + ": world");
   root.only({"origin", "terrain", "ground_cover", "bodies", "distractors", "error_model", "wind", "seed"});
   World w;
@@ -112,8 +113,30 @@ World parse_world(const nlohmann::json& doc, const std::string& source) {
                                         t.number("south_west_east_m", -1e6, 1e6)),
                         t.number("spacing_m", 0.01, 1000), static_cast<int>(rows), static_cast<int>(cols),
                         std::move(heights));
+    } else if (type == "dem") {
+      // The same GeoTIFF a mission gives its detector (docs/world-format.md).
+      t.only({"type", "file", "altitude_datum", "geoid_offset_m", "spacing_m"});
+      std::filesystem::path file = t.string("file");
+      if (file.is_relative()) file = base_dir / file;
+      const geo::VerticalDatum datum{geo::vertical_datum_kind(t.string("altitude_datum", "ellipsoid"), t.at("altitude_datum")),
+                                     t.number("geoid_offset_m", -200, 200, 0.0)};
+      const std::optional<double> spacing =
+          t.has("spacing_m") ? std::optional<double>(t.number("spacing_m", 0.05, 1000)) : std::nullopt;
+      try {
+        geo::TerrainGrid dem = geo::load_dem(file, frame, datum, spacing);
+        // The simulator draws every post: a hole in the model is a hole in the world.
+        const Eigen::Vector2d sw = dem.south_west_corner_m();
+        for (int r = 0; r < dem.rows(); ++r)
+          for (int c = 0; c < dem.cols(); ++c)
+            if (!std::isfinite(dem.height_up_m(sw.x() + r * dem.spacing_m(), sw.y() + c * dem.spacing_m())))
+              throw InputError("no height at post (" + std::to_string(r) + ", " + std::to_string(c) +
+                               "): a world needs heights everywhere on its grid");
+        w.terrain.emplace(std::move(dem));
+      } catch (const InputError& e) {
+        throw InputError(t.at("file") + ": " + e.what());
+      }
     } else {
-      throw InputError(t.at("type") + ": '" + type + "' is not flat or grid");
+      throw InputError(t.at("type") + ": '" + type + "' is not flat, grid or dem");
     }
   }
 
@@ -216,7 +239,7 @@ World read_world(const std::filesystem::path& file) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file.string() + ": not JSON (" + e.what() + ")");
   }
-  return parse_world(doc, file.string());
+  return parse_world(doc, file.string(), file.parent_path());
 }
 
 }  // namespace sar::sim

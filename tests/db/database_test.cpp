@@ -299,7 +299,7 @@ TEST(Export, GeojsonKmlCsv) {
   EXPECT_NE(kml.find("<Polygon>"), std::string::npos);
   const std::string csv = to_csv(all);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2);
-  EXPECT_EQ(csv.rfind("id,status,lat_deg,lon_deg", 0), 0u);
+  EXPECT_EQ(csv.rfind("id,status,evidence,lat_deg,lon_deg", 0), 0u);
 }
 
 }  // namespace

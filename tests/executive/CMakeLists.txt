@@ -14,9 +14,20 @@ target_compile_definitions(null_function PRIVATE BROKEN_KIND=2)
 sar_test_plugin(no_entry plugins/broken_plugins.cpp)
 target_compile_definitions(no_entry PRIVATE BROKEN_KIND=0)
 
+# Built against the frozen ABI-1 header, not plugins/api: plugins as they were before ABI 2.
+function(sar_abi1_plugin name kind)
+  add_library(${name} MODULE plugins/abi1_plugins.cpp)
+  set_target_properties(${name} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY ${SAR_TEST_PLUGIN_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/plugins/abi1)
+  target_compile_definitions(${name} PRIVATE ABI1_KIND=${kind})
+  target_link_libraries(${name} PRIVATE sar_build_flags)
+endfunction()
+sar_abi1_plugin(abi1_platform 1)
+sar_abi1_plugin(abi1_detector 2)
+
 sar_add_test(executive_tests LABEL executive
-  SOURCES cli_test.cpp mission_test.cpp
+  SOURCES abi_test.cpp cli_test.cpp mission_test.cpp replay_test.cpp
   LIBS sar::db sar::tools nlohmann_json::nlohmann_json)
 target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>"
   SAR_TEST_PLUGIN_DIR="${SAR_TEST_PLUGIN_DIR}" SAR_PLUGIN_DIR="${SAR_PLUGIN_DIR}")
-add_dependencies(executive_tests sar faulty_detector bad_version null_function no_entry)
+add_dependencies(executive_tests sar faulty_detector bad_version null_function no_entry abi1_platform abi1_detector)

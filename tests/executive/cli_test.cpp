@@ -52,6 +52,24 @@ TEST(GeoLocate, BadInputExitsWith2AndSaysWhy) {
   EXPECT_NE(missing.output.find("/nonexistent.yaml"), std::string::npos) << missing.output;
 }
 
+// A still instead of typed angles: the H20N's XMP pose and EXIF camera; its centre lands on the
+// laser rangefinder's target (the geometry is checked in tests/flight/dji_test.cpp).
+TEST(GeoLocate, FromADjiStillsXmpOntoItsLaserTarget) {
+  SAR_REQUIRE_SHARED_DATA("dji-m300-h20n");
+  const std::string still = (sar::test::shared_data_dir() / "dji-m300-h20n/DJI_0006_R.JPG").string();
+  const CommandResult flat = sar_run("geo locate --image " + still);
+  ASSERT_EQ(flat.exit_code, 0) << flat.output;
+  const auto j = nlohmann::json::parse(flat.output);
+  EXPECT_LT(j["from_laser_target_m"].get<double>(), 2.0);
+  EXPECT_NE(j["intrinsics"].get<std::string>().find("EXIF"), std::string::npos);
+  const CommandResult at_target = sar_run("geo locate --image " + still + " --ground-alt 47.0");
+  ASSERT_EQ(at_target.exit_code, 0) << at_target.output;
+  EXPECT_LT(nlohmann::json::parse(at_target.output)["from_laser_target_m"].get<double>(), 0.5);
+  const CommandResult not_a_still = sar_run("geo locate --image " + kCamera);
+  EXPECT_EQ(not_a_still.exit_code, 2) << not_a_still.output;
+  EXPECT_NE(not_a_still.output.find(kCamera), std::string::npos) << not_a_still.output;
+}
+
 TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("cli-export");
   {

@@ -2,11 +2,13 @@
 // sensor faults, detector faults, broken plugins and malformed missions.
 #include <sar/db/database.hpp>
 #include <sar/detection/region_model.hpp>
+#include <sar/geo/dem.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/sim/pedestrians.hpp>
 #include <sar/tools/mission_eval.hpp>
 
 #include "run_sar.hpp"
+#include "small_mission.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
@@ -22,72 +24,12 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using sar::test::CommandResult;
 using sar::test::sar_run;
-
-const sar::geo::Geodetic kOrigin{55.7030, 13.4050, 60.0};
-const std::string kCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/pal-50deg.yaml";
-
-json lat_lon(double north_m, double east_m) {
-  const sar::geo::Geodetic g = sar::geo::LocalFrame(kOrigin).to_geodetic({north_m, east_m, 0.0});
-  return {{"lat", g.lat_deg}, {"lon", g.lon_deg}};
-}
-
-json ring(const std::vector<std::pair<double, double>>& ne) {
-  json r = json::array();
-  for (const auto& [n, e] : ne) {
-    const json p = lat_lon(n, e);
-    r.push_back({p["lon"], p["lat"]});
-  }
-  r.push_back(r.front());
-  return {r};
-}
-
-void write(const fs::path& file, const json& j) { std::ofstream(file) << j.dump(1); }
-
-// Two persons on grass beside a gravel track, a warm car; a 30 x 36 m area flown at 30 m.
-struct SmallMission {
-  fs::path dir, world, mission;
-  json doc;
-  explicit SmallMission(const std::string& name) : dir(sar::test::scratch_dir(name)) {
-    json b1 = lat_lon(12, 10), b2 = lat_lon(21, 26), car = lat_lon(6, 30);
-    b1["heading_deg"] = 40;
-    b2["heading_deg"] = 200;
-    car["kind"] = "car";
-    car["heading_deg"] = 90;
-    world = dir / "world.json";
-    write(world, {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
-                  {"ground_cover",
-                   {{{"class", "gravel"}, {"polygon", {{"type", "Polygon"}, {"coordinates", ring({{-10, 17}, {-10, 20}, {40, 20}, {40, 17}})}}}}}},
-                  {"bodies", {b1, b2}},
-                  {"distractors", {car}},
-                  {"seed", 3}});
-    json home = lat_lon(-6, 0);
-    home["alt_m"] = kOrigin.alt_m;
-    doc = {{"name", name},
-           {"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
-           {"search_area", {{"type", "Polygon"}, {"coordinates", ring({{0, 0}, {0, 36}, {30, 36}, {30, 0}})}}},
-           {"vehicles",
-            {{{"id", "uav1"},
-              {"home", home},
-              {"altitude_m", 30.0},
-              {"thermal_camera", kCamera},
-              {"colour_camera", kCamera},
-              {"colour_offset_m", {0.0, 0.12, 0.0}}}}},
-           {"detection", {{"thermal", {{"contrast_sigma", 5.0}}}, {"classifier", {{"min_neighbors", 0}, {"scale_factor", 1.1}}}}},
-           {"platform", {{"plugin", "sim_platform"}, {"config", {{"world", "world.json"}}}}},
-           {"detector", {{"plugin", "body_detector"}, {"config", {{"footprint_margin_m", 2.0}}}}},
-           {"delivery", {{"base", home}}}};
-    mission = dir / "mission.json";
-  }
-  CommandResult run(const std::string& out = "out") {
-    write(mission, doc);
-    return sar_run("mission run " + mission.string() + " --out " + (dir / out).string() + " --quiet");
-  }
-  json report(const std::string& out = "out") const {
-    std::ifstream in(dir / out / "report.json");
-    return json::parse(in);
-  }
-  void use_test_plugins() { doc["plugin_dirs"] = {SAR_TEST_PLUGIN_DIR, SAR_PLUGIN_DIR}; }
-};
+using sar::test::SmallMission;
+using sar::test::kCamera;
+using sar::test::kOrigin;
+using sar::test::lat_lon;
+using sar::test::ring;
+using sar::test::write;
 
 std::string text_of(const fs::path& file) { return sar::test::read_text(file); }
 
@@ -217,25 +159,39 @@ TEST(MissionRun, TheThermalModelOfTheMissionIsUsedByTheDetector) {
   EXPECT_EQ(m.report("strict-night")["true_positives"], 2) << m.report("strict-night").dump(1);
 }
 
-TEST(MissionRun, OnTerrainTheFlatGroundDetectorStillFindsTheBodies) {
-  // A height grid under the same search (a slope of 5 % to the east and a 2 m rise in the north),
-  // rendered by ray casting; the detector keeps the paper's flat-ground assumption, so the terrain
-  // is one more error source (PAPER-NOTES: the flat-ground assumption against true terrain).
+// A hill under the same search (6 m high, over the bodies), the world's terrain a GeoTIFF: the
+// detector on the flat ground of its home still finds the bodies, placed metres off; given the
+// same GeoTIFF as its terrain, it ray-casts every candidate onto the hill and places them closer.
+TEST(MissionRun, OnAHillTheDemPlacesTheBodiesWhereFlatGroundDoesNot) {
   if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
   SmallMission m("mission-terrain");
+  std::vector<double> up;
+  for (int r = 0; r < 31; ++r)
+    for (int c = 0; c < 31; ++c) {
+      const double n = -50 + 5.0 * r, e = -50 + 5.0 * c;
+      up.push_back(6.0 * std::exp(-((n - 16) * (n - 16) + (e - 18) * (e - 18)) / (2 * 14.0 * 14.0)));
+    }
+  const sar::geo::TerrainGrid hill({-50, -50}, 5.0, 31, 31, up);
+  sar::geo::save_dem_geotiff(m.dir / "hill.tif", hill, sar::geo::LocalFrame(kOrigin));
   json world = json::parse(text_of(m.world));
-  json heights = json::array();
-  for (int r = 0; r < 27; ++r)
-    for (int c = 0; c < 27; ++c) heights.push_back(0.05 * 5.0 * c + 2.0 * std::max(0.0, std::min(1.0, (5.0 * r - 60.0) / 40.0)));
-  world["terrain"] = {{"type", "grid"}, {"south_west_north_m", -50.0}, {"south_west_east_m", -50.0},
-                      {"spacing_m", 5.0}, {"rows", 27}, {"cols", 27}, {"heights_m", heights}};
+  world["terrain"] = {{"type", "dem"}, {"file", "hill.tif"}};
   write(m.world, world);
-  const CommandResult r = m.run();
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json rep = m.report();
-  EXPECT_EQ(rep["true_positives"], 2) << rep.dump(1);
-  EXPECT_LE(rep["false_positives"].get<int>(), 1);
-  EXPECT_LT(rep["geolocation"]["max_m"].get<double>(), 4.0);
+  const CommandResult flat = m.run("flat");
+  ASSERT_EQ(flat.exit_code, 0) << flat.output;
+  m.doc["terrain"] = {{"file", "hill.tif"}};
+  const CommandResult dem = m.run("dem");
+  ASSERT_EQ(dem.exit_code, 0) << dem.output;
+  const json on_flat = m.report("flat"), on_dem = m.report("dem");
+  EXPECT_EQ(on_dem["true_positives"], 2) << on_dem.dump(1);
+  EXPECT_LE(on_dem["false_positives"].get<int>(), 1);
+  EXPECT_LT(on_dem["geolocation"]["max_m"].get<double>(), 3.0);
+  if (on_flat["true_positives"] == 2) {
+    EXPECT_LT(on_dem["geolocation"]["mean_m"].get<double>(), on_flat["geolocation"]["mean_m"].get<double>());
+  }
+  std::cout << "on the hill: flat ground found " << on_flat["true_positives"] << " (mean "
+            << on_flat["geolocation"]["mean_m"] << " m), the DEM " << on_dem["true_positives"] << " (mean "
+            << on_dem["geolocation"]["mean_m"] << " m, max " << on_dem["geolocation"]["max_m"] << " m)\n";
+  EXPECT_EQ(on_dem["terrain"].get<std::string>().find("hill.tif") == std::string::npos, false);
 }
 
 TEST(MissionRun, SensorFaultsSkipFramesAndCreateNothingFromInvalidStates) {
@@ -373,7 +329,7 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
 }
 
 TEST(Plugins, ExportOnlyTheEntrySymbol) {
-  for (const char* name : {"body_detector.so", "sim_platform.so"}) {
+  for (const char* name : {"body_detector.so", "sim_platform.so", "replay.so"}) {
     const std::string cmd = "nm -D --defined-only " + (fs::path(SAR_PLUGIN_DIR) / name).string() + " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     ASSERT_NE(p, nullptr);

@@ -40,7 +40,7 @@ const geo::PtuAngles kDown{0.0, -M_PI / 2};
 geo::CameraPose nadir_pose(int k, double altitude_m) { return geo::camera_pose(vehicle_at(k, altitude_m), kDown, {}); }
 detection::FramePair render_pair(sim::Renderer& renderer, const geo::Camera& pal, int k, double altitude_m) {
   const geo::CameraPose pose = nadir_pose(k, altitude_m);
-  return {renderer.thermal(pal, pose), renderer.colour(pal, pose), vehicle_at(k, altitude_m), kDown, 0.04 * k};
+  return {renderer.thermal(pal, pose), renderer.colour(pal, pose), vehicle_at(k, altitude_m), kDown, 0.04 * k, {}};
 }
 
 }  // namespace

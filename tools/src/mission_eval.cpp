@@ -64,20 +64,24 @@ nlohmann::json read_json(const fs::path& file) {
   }
 }
 
-void draw_map(const fs::path& outdir, const geo::LocalFrame& frame, const std::vector<TruthPoint>& truth,
-              const std::vector<TruthPoint>& est, const std::vector<Match>& matches) {
-  geo::MultiPolygon area, excluded;
+// The paper's Fig. 8: search area, excluded regions (shaded), the ground the cameras covered
+// (shaded), routes or recorded tracks per vehicle, true bodies, estimates with their 95 % ellipses.
+// Without truth (`has_truth` false) every estimate is a confirmed body, drawn as such.
+void draw_map(const fs::path& outdir, const db::Database& map, const std::vector<TruthPoint>& truth,
+              const std::vector<TruthPoint>& est, const std::vector<Match>& matches, bool has_truth) {
+  const geo::LocalFrame& frame = map.frame();
+  geo::MultiPolygon area, excluded, covered;
   if (fs::exists(outdir / "search-area.geojson"))
     for (auto& f : geo::read_polygon_features(outdir / "search-area.geojson", frame)) area.insert(area.end(), f.shape.begin(), f.shape.end());
   if (fs::exists(outdir / "excluded.geojson"))
     for (auto& f : geo::read_polygon_features(outdir / "excluded.geojson", frame))
       excluded.insert(excluded.end(), f.shape.begin(), f.shape.end());
   std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> routes;  // kind, (north, east)
-  // Held in a local: a range-for over a member of a temporary reads freed memory (ASan found it).
-  const nlohmann::json scan_routes =
-      fs::exists(outdir / "scan-routes.geojson") ? read_json(outdir / "scan-routes.geojson") : nlohmann::json::object();
-  if (scan_routes.contains("features"))
-    for (const auto& f : scan_routes["features"]) {
+  auto read_lines = [&](const fs::path& file) {
+    // Held in a local: a range-for over a member of a temporary reads freed memory (ASan found it).
+    const nlohmann::json doc = fs::exists(file) ? read_json(file) : nlohmann::json::object();
+    if (!doc.contains("features")) return;
+    for (const auto& f : doc["features"]) {
       if (f["geometry"]["type"] != "LineString") continue;
       std::vector<Eigen::Vector2d> line;
       for (const auto& c : f["geometry"]["coordinates"]) {
@@ -86,6 +90,18 @@ void draw_map(const fs::path& outdir, const geo::LocalFrame& frame, const std::v
       }
       routes.emplace_back(f["properties"].value("kind", ""), line);
     }
+  };
+  read_lines(outdir / "scan-routes.geojson");
+  const bool planned = !routes.empty();
+  if (!planned) read_lines(outdir / "track.geojson");  // a replayed flight: the track it flew
+  if (fs::exists(outdir / "track.geojson")) {
+    const nlohmann::json doc = read_json(outdir / "track.geojson");
+    for (const auto& f : doc.value("features", nlohmann::json::array())) {
+      if (f["properties"].value("kind", "") != "covered") continue;
+      for (auto& c : geo::parse_polygon_features(f.dump(), (outdir / "track.geojson").string(), frame))
+        covered.insert(covered.end(), c.shape.begin(), c.shape.end());
+    }
+  }
   Picture p{1e9, 1e9, -1e9, -1e9, 3.0, {}};
   auto grow = [&](double n, double e) {
     p.min_n = std::min(p.min_n, n - 15);
@@ -93,43 +109,60 @@ void draw_map(const fs::path& outdir, const geo::LocalFrame& frame, const std::v
     p.min_e = std::min(p.min_e, e - 15);
     p.max_e = std::max(p.max_e, e + 15);
   };
-  for (const auto& poly : area)
-    for (const auto& q : poly.outer()) grow(q.y(), q.x());
+  for (const auto& mp : {&area, &covered})
+    for (const auto& poly : *mp)
+      for (const auto& q : poly.outer()) grow(q.y(), q.x());
   for (const auto& [_, line] : routes)
     for (const auto& q : line) grow(q.x(), q.y());
   for (const auto& t : truth) grow(t.north_m, t.east_m);
+  for (const auto& e : est) grow(e.north_m, e.east_m);
   if (p.min_n > p.max_n) return;
-  p.px_per_m = std::clamp(1400.0 / std::max(p.max_n - p.min_n, p.max_e - p.min_e), 0.5, 6.0);
+  p.px_per_m = std::clamp(1400.0 / std::max(p.max_n - p.min_n, p.max_e - p.min_e), 0.05, 6.0);
   p.img = cv::Mat(static_cast<int>((p.max_n - p.min_n) * p.px_per_m) + 1, static_cast<int>((p.max_e - p.min_e) * p.px_per_m) + 1,
                   CV_8UC3, cv::Scalar(245, 245, 245));
-  cv::polylines(p.img, rings(area, p), true, cv::Scalar(60, 60, 60), 2, cv::LINE_AA);
   cv::Mat shade = p.img.clone();
+  cv::fillPoly(shade, rings(covered, p), cv::Scalar(235, 215, 190));
+  cv::addWeighted(shade, 0.7, p.img, 0.3, 0, p.img);
+  cv::polylines(p.img, rings(area, p), true, cv::Scalar(60, 60, 60), 2, cv::LINE_AA);
+  shade = p.img.clone();
   cv::fillPoly(shade, rings(excluded, p), cv::Scalar(200, 170, 140));
   cv::addWeighted(shade, 0.6, p.img, 0.4, 0, p.img);
   const cv::Scalar colours[] = {{200, 120, 30}, {30, 140, 220}, {120, 60, 160}, {40, 160, 40}};
   for (std::size_t r = 0; r < routes.size(); ++r) {
     std::vector<cv::Point> pts;
     for (const auto& q : routes[r].second) pts.push_back(p.at(q.x(), q.y()));
-    const bool sweep = routes[r].first == "sweep" || routes[r].first == "connect";
+    const bool sweep = routes[r].first == "sweep" || routes[r].first == "connect" || routes[r].first == "track";
     cv::polylines(p.img, pts, false, colours[r % 4], sweep ? 2 : 1, cv::LINE_AA);
   }
   for (const auto& t : truth) cv::circle(p.img, p.at(t.north_m, t.east_m), 6, cv::Scalar(0, 150, 0), 2, cv::LINE_AA);
+  const auto confirmed = map.locations("confirmed");
   for (const auto& m : matches) {
     if (m.estimate < 0) continue;
     const auto& e = est[static_cast<std::size_t>(m.estimate)];
     const cv::Point c = p.at(e.north_m, e.east_m);
-    if (m.truth < 0) {
+    if (has_truth && m.truth < 0) {
       cv::drawMarker(p.img, c, cv::Scalar(0, 0, 230), cv::MARKER_TILTED_CROSS, 14, 2);
     } else {
       cv::drawMarker(p.img, c, cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 10, 2);
     }
+    // Its 95 % error ellipse (azimuth from north, clockwise; the picture is north up).
+    const auto& l = confirmed[static_cast<std::size_t>(m.estimate)];
+    const db::ErrorEllipse el = l.error_ellipse_95();
+    const int a = std::max(1, static_cast<int>(el.semi_major_m * p.px_per_m)),
+              b = std::max(1, static_cast<int>(el.semi_minor_m * p.px_per_m));
+    cv::ellipse(p.img, c, {a, b}, el.major_azimuth_deg - 90.0, 0, 360, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+    if (!has_truth)
+      cv::putText(p.img, std::to_string(l.id), c + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                  cv::LINE_AA);
   }
   for (const auto& m : matches)
     if (m.estimate < 0 && m.truth >= 0) {
       const auto& t = truth[static_cast<std::size_t>(m.truth)];
       cv::circle(p.img, p.at(t.north_m, t.east_m), 12, cv::Scalar(0, 0, 230), 2, cv::LINE_AA);
     }
-  cv::putText(p.img, "o truth  + estimate  x false positive  (O) missed   routes per vehicle, excluded shaded",
+  const std::string legend = has_truth ? "o truth  + estimate  x false positive  (O) missed   "
+                                       : "+ confirmed body (id) with its 95% ellipse   ";
+  cv::putText(p.img, legend + (planned ? "routes" : "tracks") + " per vehicle, covered and excluded ground shaded",
               {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   cv::imwrite((outdir / "map.png").string(), p.img);
 }
@@ -299,7 +332,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
     }
   }
   std::sort(bodies.begin(), bodies.end(), [](const auto& a, const auto& b) { return a["id"] < b["id"]; });
-  draw_map(outdir, frame, truth, est, matches);
+  draw_map(outdir, map, truth, est, matches, true);
   draw_errors(outdir, matches);
   return {{"match_radius_m", match_radius_m},
           {"bodies_truth", truth.size()},
@@ -310,6 +343,19 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
           {"geolocation", geolocation_stats(matches)},
           {"bodies", bodies},
           {"false_positive_locations", false_positives}};
+}
+
+void draw_mission_map(const fs::path& outdir) {
+  const fs::path merged = outdir / "merged.sqlite";
+  if (!fs::exists(merged)) throw InputError(merged.string() + ": missing (is this a run's output directory?)");
+  const db::Database map = db::Database::open_existing(merged, {.read_only = true});
+  std::vector<TruthPoint> est;
+  std::vector<Match> matches;
+  for (const auto& l : map.locations("confirmed")) {
+    matches.push_back({-1, static_cast<int>(est.size()), 0, 0});
+    est.push_back({std::to_string(l.id), l.north_m, l.east_m});
+  }
+  draw_map(outdir, map, {}, est, matches, false);
 }
 
 void add_eval_mission_command(CLI::App& eval, std::function<int()>& action) {

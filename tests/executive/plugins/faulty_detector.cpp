@@ -33,4 +33,4 @@ const sar_plugin_descriptor kDescriptor = {SAR_PLUGIN_ABI_VERSION, sizeof(sar_pl
 
 }  // namespace
 
-SAR_PLUGIN_EXPORT const sar_plugin_descriptor* sar_plugin_entry(uint32_t) { return &kDescriptor; }
+SAR_PLUGIN_DEFINE_ENTRY(kDescriptor)

@@ -71,6 +71,8 @@ struct Location {
   double first_seen_s = 0, last_seen_s = 0;
   std::string status = "candidate";
   double m2_nn = 0, m2_ne = 0, m2_ee = 0;  ///< Welford sums (m^2)
+  /// False when no observation came with a colour frame: T_body is thermal evidence alone.
+  bool colour_checked = true;
 
   /// The location's box in the R*Tree (local metres). The mean always lies inside it; it is
   /// written kIndexSlack_m around the mean and rewritten only when the mean leaves it.
@@ -93,7 +95,7 @@ struct Location {
 
 class Database {
  public:
-  static constexpr int kSchemaVersion = 2;
+  static constexpr int kSchemaVersion = 3;
 
   /// Opens a map file, creating it with `origin` when absent and migrating an older schema
   /// forward. sar::InputError (file untouched) for a file that is not SQLite or whose schema is
@@ -194,7 +196,8 @@ class Database {
 /// within radius_m are one body; t_frame and t_body summed over the maps and over separate
 /// stretches of time, but two locations of one map in view over the same stretch (a body the
 /// online merge split in two) count their shared frames once (the longer times stand); positions
-/// and covariances combined by observation count, status re-derived. Excluded regions are copied.
+/// and covariances combined by observation count, status re-derived; colour-checked when any of
+/// the merged locations was. Excluded regions are copied.
 /// @return locations written.
 int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& output,
                double radius_m, const ConfirmRule& rule);

@@ -17,8 +17,8 @@
 namespace sar::detection {
 
 struct ClassifierConfig {
-  double scale_factor = 1.2;  ///< between cascade scans (the paper's 1.2)
-  int min_neighbors = 1;      ///< the paper's weakest setting, to minimise false negatives
+  double scale_factor = 1.1;  ///< between cascade scans (the paper's 1.2 missed half the frames)
+  int min_neighbors = 0;      ///< any hit counts (the HOG check behind it rejects the weak ones)
   double body_to_native = 1.25;  ///< expected body length / cascade native height after resampling
   double scale_span = 1.6;    ///< largest / smallest scanned object size
   double window_width_share = 0.9;   ///< window width / expected body length (after resampling)

@@ -30,10 +30,14 @@ struct DetectorConfig {
 /// One measured vehicle state and its frame pair.
 struct FramePair {
   cv::Mat thermal;  ///< CV_8UC1 (gray8) or CV_16UC1 (radiometric16), the thermal camera's size
-  cv::Mat colour;   ///< CV_8UC3 BGR or CV_8UC1, the colour camera's size
+  cv::Mat colour;   ///< CV_8UC3 BGR or CV_8UC1, the colour camera's size; empty: thermal-only
   geo::VehiclePose vehicle;
-  geo::PtuAngles ptu;
-  double t_s = 0;  ///< capture time, seconds
+  geo::PtuAngles ptu;  ///< the camera's pointing relative to the body...
+  double t_s = 0;      ///< capture time, seconds
+  std::optional<geo::GimbalAttitude> gimbal_world;  ///< ...unless a gimbal reports it in the world frame
+
+  /// The pose of a camera on the rig: through the PTU angles, or the world-frame gimbal.
+  [[nodiscard]] geo::CameraPose camera_pose(const geo::CameraMounting& mount) const;
 };
 
 /// A geolocated, classified candidate.
@@ -78,8 +82,11 @@ class Detector {
            const std::filesystem::path& cascade_dir = BodyClassifier::default_cascade_dir());
   /// Uses the terrain grid instead of the plane (kept by reference: it must outlive the detector).
   void set_terrain(const geo::TerrainGrid* terrain) { terrain_ = terrain; }
+  [[nodiscard]] const geo::TerrainGrid* terrain() const { return terrain_; }
+  [[nodiscard]] const geo::Plane& ground() const { return ground_; }
 
-  /// Never throws for bad frames: they come back as a status with a reason.
+  /// Never throws for bad frames: they come back as a status with a reason. A pair without a
+  /// colour frame is thermal-only: candidates are found and located, none is classified.
   [[nodiscard]] FrameResult process(const FramePair& pair);
 
   [[nodiscard]] const CameraRig& rig() const { return rig_; }

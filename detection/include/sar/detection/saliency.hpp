@@ -30,7 +30,8 @@ struct SaliencyConfig {
 /// One geolocated candidate of a frame.
 struct SaliencyObservation {
   double north_m = 0, east_m = 0;
-  bool body = false;  ///< the colour classifier fired
+  bool body = false;           ///< the colour classifier fired (thermal-only: the thermal evidence held)
+  bool colour_checked = true;  ///< false: no colour frame, `body` is thermal evidence alone
 };
 
 /// What one frame did to the map.

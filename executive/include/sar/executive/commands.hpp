@@ -20,6 +20,9 @@ void add_db_commands(CLI::App& app, Action& action);
 /// `sar mission run`: the whole search mission.
 void add_mission_commands(CLI::App& app, Action& action);
 
+/// `sar detect FLIGHT... --out DIR`: the detector over recorded flights, after landing.
+void add_detect_command(CLI::App& app, Action& action);
+
 /// `sar plan ...`: scan, delivery.
 void add_plan_commands(CLI::App& app, Action& action);
 

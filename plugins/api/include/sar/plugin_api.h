@@ -4,11 +4,21 @@
  * Rules (docs/plugins.md):
  * - A plugin exports one symbol, sar_plugin_entry, returning its descriptor. The descriptor and
  *   every function table start with their own size, so a newer host can tell an older plugin's
- *   shorter table; fields and function pointers are only ever appended.
+ *   shorter table; fields and function pointers are only ever appended. A host accepts a plugin
+ *   of any ABI from SAR_PLUGIN_ABI_OLDEST to its own: what an older plugin's table lacks, it does
+ *   without (every function appended since ABI 1 is optional).
+ * - A struct that crosses in both directions (sar_frame) carries its size after its ABI-1 fields:
+ *   the host fills the whole struct with defaults and sets struct_size to its own sizeof before it
+ *   hands it to a plugin; a plugin writes no more than struct_size bytes and sets struct_size to
+ *   what it wrote. An ABI-1 plugin writes only the ABI-1 fields, and the defaults stand.
  * - Every call returns a sar_status; on anything but SAR_OK the plugin writes a NUL-terminated
  *   reason into the caller's message buffer (truncated to its size).
  * - Image views, strings and arrays a plugin hands out stay valid until the next call on the same
- *   instance. Instances are not shared between threads; distinct instances may run concurrently.
+ *   instance (for a platform: the next call for the same vehicle).
+ * - Threads: a detector instance is called from one thread at a time. A platform instance's
+ *   next_frame may be called concurrently for different vehicles, never twice at once for one
+ *   vehicle; its other functions are called from one thread while no next_frame runs. Distinct
+ *   instances may run concurrently.
  * - Units are in the names: local NED metres around the mission origin, radians, seconds. */
 #ifndef SAR_PLUGIN_API_H
 #define SAR_PLUGIN_API_H
@@ -20,7 +30,8 @@
 extern "C" {
 #endif
 
-#define SAR_PLUGIN_ABI_VERSION 1u
+#define SAR_PLUGIN_ABI_VERSION 2u  /* 2: sar_frame's size and gimbal, platform info, optional hooks */
+#define SAR_PLUGIN_ABI_OLDEST 1u   /* the oldest ABI a host of this header loads */
 #define SAR_PLUGIN_ENTRY_SYMBOL "sar_plugin_entry"
 
 typedef enum sar_status {
@@ -61,7 +72,12 @@ typedef struct sar_frame {
   int64_t frame_index;
   sar_vehicle_state state;
   sar_image_view thermal;
-  sar_image_view colour;
+  sar_image_view colour;  /* data NULL: no colour frame (a thermal-only camera, or this frame) */
+  /* ABI 2 */
+  uint32_t struct_size;   /* see the rules above; 0 never written by a host */
+  int32_t gimbal_world;   /* 1: the camera is pointed by gimbal_*_rad in the world frame (aerospace
+                           * ZYX of the camera, yaw a heading); state.pan_rad/tilt_rad are unused */
+  double gimbal_roll_rad, gimbal_pitch_rad, gimbal_yaw_rad;
 } sar_frame;
 
 typedef enum sar_event_kind {
@@ -103,6 +119,19 @@ typedef struct sar_detector_api {
   /* Flushes the onboard database (checkpoint); called once after the last frame. */
   sar_status (*finish)(void* instance, char* message, size_t message_size);
 } sar_detector_api;
+
+/* What a platform is (ABI 2). */
+typedef struct sar_platform_info {
+  uint32_t struct_size;
+  int32_t flies_routes;  /* 1: vehicles fly the routes handed to add_vehicle (a simulator, a real
+                          * vehicle); 0: recorded tracks are replayed and routes are ignored */
+} sar_platform_info;
+
+/* What a platform knows of one vehicle (ABI 2). */
+typedef struct sar_vehicle_info {
+  uint32_t struct_size;
+  int64_t frames_expected;  /* frame pairs it will deliver; -1 unknown */
+} sar_vehicle_info;
 
 /* A true body, for evaluation only (simulated platforms). */
 typedef struct sar_truth_body {
@@ -146,12 +175,18 @@ typedef struct sar_platform_api {
   /* The next frame pair of one vehicle: SAR_OK, SAR_NO_FRAME (tick skipped; *frame has the time),
    * SAR_END (landed). Different vehicles may be asked from different threads. */
   sar_status (*next_frame)(void* instance, int32_t vehicle, sar_frame* frame, char* message, size_t message_size);
-  /* Ground truth, when the platform knows it (simulation): writes up to capacity bodies. */
+  /* Ground truth, when the platform knows it (simulation): writes up to capacity bodies. NULL in
+   * a platform without truth (a real vehicle). */
   sar_status (*truth_bodies)(void* instance, sar_truth_body* bodies, size_t capacity, size_t* count, char* message,
                              size_t message_size);
-  /* The vehicle's true position at its last frame (evaluation; NaN when unknown). */
+  /* The vehicle's true position at its last frame (evaluation; NaN when unknown). May be NULL. */
   sar_status (*true_position)(void* instance, int32_t vehicle, double* north_m, double* east_m, double* down_m,
                               char* message, size_t message_size);
+  /* ABI 2, optional (NULL or absent: flies_routes 1). */
+  sar_status (*info)(void* instance, sar_platform_info* info, char* message, size_t message_size);
+  /* ABI 2, optional (NULL or absent: frames_expected -1). */
+  sar_status (*vehicle_info)(void* instance, int32_t vehicle, sar_vehicle_info* info, char* message,
+                             size_t message_size);
 } sar_platform_api;
 
 typedef struct sar_plugin_descriptor {

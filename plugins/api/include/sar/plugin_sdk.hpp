@@ -6,6 +6,8 @@
 #include <sar/plugin_api.h>
 
 #include <algorithm>
+#include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <exception>
 #include <memory>
@@ -15,6 +17,48 @@
 #define SAR_PLUGIN_EXPORT extern "C" __attribute__((visibility("default")))
 
 namespace sar::plugin {
+
+/// The ABI of the host that loaded this plugin (what it passed to sar_plugin_entry).
+inline std::uint32_t& host_abi() {
+  static std::uint32_t version = 1;
+  return version;
+}
+
+}  // namespace sar::plugin
+
+/// Defines the plugin's one exported entry: remembers the host's ABI, returns the descriptor.
+#define SAR_PLUGIN_DEFINE_ENTRY(descriptor)                                                   \
+  SAR_PLUGIN_EXPORT const sar_plugin_descriptor* sar_plugin_entry(uint32_t host_abi_version) { \
+    ::sar::plugin::host_abi() = host_abi_version;                                             \
+    return &(descriptor);                                                                     \
+  }
+
+namespace sar::plugin {
+
+/// The bytes of sar_frame an ABI-1 side knows.
+inline constexpr std::size_t kFrameAbi1Size = offsetof(sar_frame, struct_size);
+
+/// A frame from the host as this plugin's sar_frame: the host's own when it is as large, else its
+/// ABI-1 part with the later fields at their defaults (an older host).
+inline sar_frame frame_from_host(const sar_frame& in) {
+  sar_frame out{};
+  const std::size_t have = host_abi() >= 2 ? std::min<std::size_t>(in.struct_size, sizeof(sar_frame)) : kFrameAbi1Size;
+  std::memcpy(&out, &in, std::max(have, kFrameAbi1Size));
+  out.struct_size = sizeof(sar_frame);
+  return out;
+}
+
+/// Hands a frame to the host: no more than its buffer holds, with struct_size set to what was
+/// written (an ABI-1 host's buffer has no struct_size).
+inline void frame_to_host(const sar_frame& frame, sar_frame& out) {
+  if (host_abi() < 2) {
+    std::memcpy(&out, &frame, kFrameAbi1Size);
+    return;
+  }
+  const std::size_t n = std::max(kFrameAbi1Size, std::min<std::size_t>(out.struct_size, sizeof(sar_frame)));
+  std::memcpy(&out, &frame, n);
+  out.struct_size = static_cast<uint32_t>(n);
+}
 
 /// Thrown inside a plugin for bad configuration or bad data: becomes SAR_BAD_INPUT.
 struct BadInput : std::runtime_error {
@@ -27,6 +71,12 @@ inline void write_message(char* message, std::size_t size, const std::string& te
   std::memcpy(message, text.data(), n);
   message[n] = '\0';
 }
+
+/// Thrown by a platform's next_frame for a tick without a usable frame: becomes SAR_NO_FRAME with
+/// the reason (the frame's time, as set before the throw, still reaches the host).
+struct NoFrame : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 /// Runs f, mapping exceptions to statuses. f returns a sar_status.
 template <typename F>
@@ -81,7 +131,7 @@ const sar_detector_api* detector_table() {
       [](void* instance, const sar_frame* frame, sar_frame_result* result, char* msg, std::size_t n) {
         return guarded(msg, n, [&] {
           *result = sar_frame_result{};
-          static_cast<T*>(instance)->process(*frame, *result);
+          static_cast<T*>(instance)->process(frame_from_host(*frame), *result);
           return SAR_OK;
         });
       },
@@ -96,10 +146,59 @@ const sar_detector_api* detector_table() {
 }
 
 /// A platform class T: T(const std::string& config_json, EventSink), int add_vehicle(const
-/// sar_platform_vehicle&), sar_status next_frame(int, sar_frame&), std::size_t truth(sar_truth_body*,
-/// std::size_t capacity), void true_position(int, double[3]).
+/// sar_platform_vehicle&), sar_status next_frame(int, sar_frame&); and where it has them (else the
+/// table's entry is NULL): std::size_t truth(sar_truth_body*, std::size_t capacity), void
+/// true_position(int, double[3]), bool flies_routes(), long frames_expected(int).
 template <typename T>
 const sar_platform_api* platform_table() {
+  using TruthFn = decltype(sar_platform_api::truth_bodies);
+  using PositionFn = decltype(sar_platform_api::true_position);
+  using InfoFn = decltype(sar_platform_api::info);
+  using VehicleInfoFn = decltype(sar_platform_api::vehicle_info);
+  TruthFn truth = nullptr;
+  if constexpr (requires(T& t, sar_truth_body* b) { t.truth(b, std::size_t{}); })
+    truth = [](void* instance, sar_truth_body* bodies, std::size_t capacity, std::size_t* count, char* msg,
+               std::size_t n) {
+      return guarded(msg, n, [&] {
+        *count = static_cast<T*>(instance)->truth(bodies, capacity);
+        return SAR_OK;
+      });
+    };
+  PositionFn position = nullptr;
+  if constexpr (requires(T& t, double* p) { t.true_position(0, p); })
+    position = [](void* instance, int32_t vehicle, double* north_m, double* east_m, double* down_m, char* msg,
+                  std::size_t n) {
+      return guarded(msg, n, [&] {
+        double p[3];
+        static_cast<T*>(instance)->true_position(vehicle, p);
+        *north_m = p[0];
+        *east_m = p[1];
+        *down_m = p[2];
+        return SAR_OK;
+      });
+    };
+  InfoFn info = nullptr;
+  if constexpr (requires(T& t) { t.flies_routes(); })
+    info = [](void* instance, sar_platform_info* out, char* msg, std::size_t n) {
+      return guarded(msg, n, [&] {
+        sar_platform_info i{};
+        i.struct_size = sizeof i;
+        i.flies_routes = static_cast<T*>(instance)->flies_routes() ? 1 : 0;
+        std::memcpy(out, &i, std::min<std::size_t>(out->struct_size, sizeof i));
+        return SAR_OK;
+      });
+    };
+  VehicleInfoFn vehicle_info = nullptr;
+  if constexpr (requires(T& t) { t.frames_expected(0); })
+    vehicle_info = [](void* instance, int32_t vehicle, sar_vehicle_info* out, char* msg, std::size_t n) {
+      return guarded(msg, n, [&] {
+        sar_vehicle_info i{};
+        i.struct_size = sizeof i;
+        i.frames_expected = static_cast<T*>(instance)->frames_expected(vehicle);
+        std::memcpy(out, &i, std::min<std::size_t>(out->struct_size, sizeof i));
+        return SAR_OK;
+      });
+    };
   static const sar_platform_api table = {
       sizeof(sar_platform_api),
       [](const char* config, sar_event_sink sink, void* ctx, void** instance, char* msg, std::size_t n) {
@@ -116,24 +215,24 @@ const sar_platform_api* platform_table() {
         });
       },
       [](void* instance, int32_t vehicle, sar_frame* frame, char* msg, std::size_t n) {
-        return guarded(msg, n, [&] { return static_cast<T*>(instance)->next_frame(vehicle, *frame); });
-      },
-      [](void* instance, sar_truth_body* bodies, std::size_t capacity, std::size_t* count, char* msg, std::size_t n) {
         return guarded(msg, n, [&] {
-          *count = static_cast<T*>(instance)->truth(bodies, capacity);
-          return SAR_OK;
+          sar_frame mine{};
+          mine.struct_size = sizeof mine;
+          sar_status s = SAR_OK;
+          try {
+            s = static_cast<T*>(instance)->next_frame(vehicle, mine);
+          } catch (const NoFrame& e) {
+            write_message(msg, n, e.what());
+            s = SAR_NO_FRAME;
+          }
+          frame_to_host(mine, *frame);
+          return s;
         });
       },
-      [](void* instance, int32_t vehicle, double* north_m, double* east_m, double* down_m, char* msg, std::size_t n) {
-        return guarded(msg, n, [&] {
-          double p[3];
-          static_cast<T*>(instance)->true_position(vehicle, p);
-          *north_m = p[0];
-          *east_m = p[1];
-          *down_m = p[2];
-          return SAR_OK;
-        });
-      },
+      truth,
+      position,
+      info,
+      vehicle_info,
   };
   return &table;
 }

@@ -98,7 +98,9 @@ struct World {
 /// Parses a world document. Unknown keys, wrong types, out-of-range or missing values, a body or
 /// distractor off the terrain grid throw sar::InputError naming `source` and the key path
 /// (`world.json: bodies[3].heading_deg: ...`).
-[[nodiscard]] World parse_world(const nlohmann::json& doc, const std::string& source);
+/// A DEM terrain's file is relative to `base_dir`.
+[[nodiscard]] World parse_world(const nlohmann::json& doc, const std::string& source,
+                                const std::filesystem::path& base_dir = ".");
 [[nodiscard]] World read_world(const std::filesystem::path& file);
 
 }  // namespace sar::sim

@@ -1,0 +1,548 @@
+// The stages of a run (mission_run.hpp): a live mission, a replayed one and a post-flight
+// detection are the same stages over different platforms.
+#include "mission_run.hpp"
+
+#include "delivery_bodies.hpp"
+
+#include <sar/db/database.hpp>
+#include <sar/db/export.hpp>
+#include <sar/geo/dem.hpp>
+#include <sar/geo/error.hpp>
+#include <sar/planning/plan_files.hpp>
+#include <sar/tools/mission_eval.hpp>
+
+#include <malloc.h>
+#include <unistd.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+namespace sar::executive {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+void write_json(const fs::path& file, const nlohmann::json& j) { db::write_text(file, j.dump(2) + "\n"); }
+
+nlohmann::json truth_geojson(const std::vector<PlatformInstance::TruthBody>& bodies) {
+  nlohmann::json features = nlohmann::json::array();
+  for (const auto& b : bodies)
+    features.push_back({{"type", "Feature"},
+                        {"properties", {{"id", b.id}, {"kind", b.dummy ? "dummy" : "person"}}},
+                        {"geometry", {{"type", "Point"}, {"coordinates", {b.lon_deg, b.lat_deg}}}}});
+  return {{"type", "FeatureCollection"}, {"features", features}};
+}
+
+nlohmann::json origin_json(const geo::Geodetic& g) { return {{"lat", g.lat_deg}, {"lon", g.lon_deg}, {"alt_m", g.alt_m}}; }
+
+// The ground the cameras covered: the footprints rasterised at a resolution that keeps the
+// raster under 4000 px a side, its area and its outline (local metres).
+struct Covered {
+  double area_m2 = 0;
+  geo::MultiPolygon outline;
+};
+
+Covered covered_ground(const std::vector<std::unique_ptr<VehicleRun>>& vehicles) {
+  Covered out;
+  geo::Box box;
+  bool any = false;
+  for (const auto& v : vehicles)
+    for (const auto& p : v->covered) {
+      if (p.outer().size() < 4) continue;
+      const geo::Box b = geo::bounding_box(p);
+      if (!any) box = b;
+      boost::geometry::expand(box, b);
+      any = true;
+    }
+  if (!any) return out;
+  const double w_m = box.max_corner().x() - box.min_corner().x(), h_m = box.max_corner().y() - box.min_corner().y();
+  const double cell_m = std::max({0.25, w_m / 4000.0, h_m / 4000.0});
+  const int cols = static_cast<int>(std::ceil(w_m / cell_m)) + 2, rows = static_cast<int>(std::ceil(h_m / cell_m)) + 2;
+  cv::Mat raster = cv::Mat::zeros(rows, cols, CV_8UC1);
+  auto px = [&](const geo::PointEN& q) {
+    return cv::Point(static_cast<int>(std::lround((q.x() - box.min_corner().x()) / cell_m)) + 1,
+                     static_cast<int>(std::lround((box.max_corner().y() - q.y()) / cell_m)) + 1);
+  };
+  for (const auto& v : vehicles)
+    for (const auto& p : v->covered) {
+      std::vector<cv::Point> ring;
+      for (const auto& q : p.outer()) ring.push_back(px(q));
+      if (ring.size() >= 3) cv::fillPoly(raster, std::vector<std::vector<cv::Point>>{ring}, cv::Scalar(255));
+    }
+  out.area_m2 = cv::countNonZero(raster) * cell_m * cell_m;
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(raster, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  for (const auto& c : contours) {
+    std::vector<cv::Point> simple;
+    cv::approxPolyDP(c, simple, 1.5, true);
+    if (simple.size() < 3) continue;
+    geo::Polygon poly;
+    for (const auto& q : simple)
+      poly.outer().emplace_back(box.min_corner().x() + (q.x - 1) * cell_m, box.max_corner().y() - (q.y - 1) * cell_m);
+    poly.outer().push_back(poly.outer().front());
+    boost::geometry::correct(poly);
+    out.outline.push_back(poly);
+  }
+  return out;
+}
+
+// track.geojson: each vehicle's measured track and the ground the cameras covered.
+nlohmann::json track_geojson(const std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Covered& covered,
+                             const geo::LocalFrame& frame) {
+  auto lon_lat = [&](double n, double e) {
+    const geo::Geodetic g = frame.to_geodetic({n, e, 0.0});
+    return nlohmann::json::array({g.lon_deg, g.lat_deg});
+  };
+  nlohmann::json features = nlohmann::json::array();
+  for (const auto& v : vehicles) {
+    nlohmann::json line = nlohmann::json::array();
+    for (const auto& q : v->track_ne_m)
+      if (q.allFinite()) line.push_back(lon_lat(q.x(), q.y()));
+    if (line.size() >= 2)
+      features.push_back({{"type", "Feature"},
+                          {"properties", {{"kind", "track"}, {"vehicle", v->id}}},
+                          {"geometry", {{"type", "LineString"}, {"coordinates", line}}}});
+  }
+  nlohmann::json polys = nlohmann::json::array();
+  for (const auto& p : covered.outline) {
+    nlohmann::json ring = nlohmann::json::array();
+    for (const auto& q : p.outer()) ring.push_back(lon_lat(q.y(), q.x()));
+    polys.push_back({ring});
+  }
+  if (!polys.empty())
+    features.push_back({{"type", "Feature"},
+                        {"properties", {{"kind", "covered"}, {"area_m2", covered.area_m2}}},
+                        {"geometry", {{"type", "MultiPolygon"}, {"coordinates", polys}}}});
+  return {{"type", "FeatureCollection"}, {"features", features}};
+}
+
+void print_summary(const nlohmann::json& report, const nlohmann::json& vehicles, const fs::path& out,
+                   const RunOptions& o, std::size_t vehicle_count) {
+  std::printf("\n%-10s %10s %10s %9s %10s %9s\n", "vehicle", "processed", "dropped", "bodies", "detector", "flight");
+  for (const auto& v : vehicles)
+    std::printf("%-10s %10ld %10ld %9ld %10s %8.0fs\n", v["id"].get<std::string>().c_str(), v["frames_processed"].get<long>(),
+                v["frames_dropped"].get<long>(), v["bodies_confirmed_onboard"].get<long>(),
+                v["detector"].get<std::string>().c_str(), v["flight_s"].get<double>());
+  if (report.contains("true_positives")) {
+    const auto& g = report["geolocation"];
+    std::printf("\nfound %d of %d bodies, %d false positives, %d missed\n", report["true_positives"].get<int>(),
+                report["bodies_truth"].get<int>(), report["false_positives"].get<int>(), report["missed"].get<int>());
+    if (!g["mean_m"].is_null())
+      std::printf("geolocation error: mean %.2f m, median %.2f m, p95 %.2f m, max %.2f m; bias N %+.2f E %+.2f m; spread %.2f m\n",
+                  g["mean_m"].get<double>(), g["median_m"].get<double>(), g["p95_m"].get<double>(),
+                  g["max_m"].get<double>(), g["bias_north_m"].get<double>(), g["bias_east_m"].get<double>(),
+                  g["spread_m"].get<double>());
+  } else {
+    std::printf("\n%d bodies confirmed over %.3f km2 covered\n", report["bodies_confirmed"].get<int>(),
+                report["covered_km2"].get<double>());
+  }
+  std::printf("%ld frame pairs processed (%ld dropped) in %.1f s wall: %.0f Hz; %.0f s of flight\n",
+              report["frames_processed"].get<long>(), report["frames_dropped"].get<long>(),
+              report["wall_s"].get<double>(), report["processing_hz"].get<double>(), report["sim_time_s"].get<double>());
+  std::printf("outputs in %s\n", out.string().c_str());
+  if (!o.beside_paper || !report.contains("true_positives")) return;
+  // Rudol & Doherty 2008, the flight test this mission simulates (../shared/docs/PAPER-NOTES.md).
+  const auto& g = report["geolocation"];
+  auto num = [](const nlohmann::json& v) { return v.is_null() ? NAN : v.get<double>(); };
+  std::printf("\n%-18s %-22s %s\n", "", "paper (2008)", "this run");
+  std::printf("%-18s %-22s %d/%d\n", "bodies found", "11/11", report["true_positives"].get<int>(),
+              report["bodies_truth"].get<int>());
+  std::printf("%-18s %-22s %d\n", "false positives", "3", report["false_positives"].get<int>());
+  std::printf("%-18s %-22s %.1f m (north %+.1f, east %+.1f)\n", "position bias", "about 2 m", num(g["bias_m"]),
+              num(g["bias_north_m"]), num(g["bias_east_m"]));
+  std::printf("%-18s %-22s %.1f m\n", "position spread", "about 2.5 m", num(g["spread_m"]));
+  std::printf("%-18s %-22s %.1f m / %.1f m\n", "error p95 / max", "-", num(g["p95_m"]), num(g["max_m"]));
+  std::printf("%-18s %-22s %.0f Hz through detection, %zu vehicles\n", "frame rate", "25 Hz per vehicle",
+              report["processing_hz"].get<double>(), vehicle_count);
+  std::printf("%-18s %-22s %.0f s wall for %.0f s of flight\n", "time", "about 10 min flight",
+              report["wall_s"].get<double>(), report["sim_time_s"].get<double>());
+}
+
+}  // namespace
+
+OutputFolder::OutputFolder(const std::string& path) {
+  if (path.empty()) throw InputError("--out: an empty folder name");
+  dir_ = fs::absolute(path);
+  std::error_code ec;
+  if (fs::exists(dir_, ec) && !(fs::is_directory(dir_, ec) && fs::is_empty(dir_, ec)))
+    throw InputError(dir_.string() + ": exists and is not an empty directory (outputs of an earlier run?)");
+  created_ = !fs::exists(dir_, ec);
+  fs::create_directories(dir_, ec);
+  if (ec) throw InputError(dir_.string() + ": cannot create the output folder (" + ec.message() + ")");
+}
+
+OutputFolder::~OutputFolder() {
+  if (keep_) return;
+  std::error_code ec;
+  if (created_) {
+    fs::remove_all(dir_, ec);
+  } else {  // it was empty before
+    for (const auto& e : fs::directory_iterator(dir_, ec)) fs::remove_all(e.path(), ec);
+  }
+}
+
+Plugins load_plugins(const Mission& m, const RunOptions& o, EventHandler* platform_events) {
+  const std::vector<fs::path> dirs = m.plugin_dirs.empty() ? std::vector<fs::path>{default_plugin_dir()} : m.plugin_dirs;
+  Plugins p;
+  p.platform_library = PluginLibrary::load(find_plugin(m.platform.name, dirs), SAR_PLUGIN_PLATFORM);
+  p.detector_library = PluginLibrary::load(find_plugin(m.detector.name, dirs), SAR_PLUGIN_DETECTOR);
+  nlohmann::json config = m.platform.config;
+  if (m.file.has_parent_path()) config["base_dir"] = m.file.parent_path().string();
+  config["origin"] = origin_json(m.origin);
+  if (o.seed) config["seed"] = *o.seed;
+  p.platform = std::make_unique<PlatformInstance>(p.platform_library, config.dump(), platform_events);
+  p.flies_routes = p.platform->flies_routes();
+  if (!p.flies_routes && o.seed)
+    throw InputError("--seed: the platform '" + m.platform.name + "' replays recordings and draws nothing at random");
+  return p;
+}
+
+std::optional<planning::ScanPlan> plan(const Mission& m, const Plugins& plugins, const fs::path& out) {
+  if (!plugins.flies_routes) return std::nullopt;
+  if (m.area.empty()) throw InputError(m.file.string() + ": mission.search_area: needed to plan a scan");
+  planning::ScanProblem problem(geo::LocalFrame(m.origin), geo::Camera::load_yaml(m.vehicles.front().thermal_camera));
+  problem.area = m.area;
+  problem.no_fly = m.no_fly;
+  problem.ptu = m.vehicles.front().ptu;
+  for (const auto& v : m.vehicles) problem.vehicles.push_back(v.spec);
+  planning::ScanPlan p = planning::plan_scan(problem, m.scan);
+  planning::evaluate_coverage(p, problem, m.scan);
+  planning::write_scan_files(out, p, problem);
+  return p;
+}
+
+std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const std::optional<planning::ScanPlan>& plan,
+                                                      Plugins& plugins, const fs::path& out, const RunOptions& o,
+                                                      MissionLog& log, const geo::LocalFrame& frame,
+                                                      const geo::TerrainGrid* terrain) {
+  const nlohmann::json truth = [&] {
+    const auto t = plugins.platform->truth();
+    return t.empty() ? nlohmann::json() : truth_geojson(t);
+  }();
+  std::vector<std::unique_ptr<VehicleRun>> runs;
+  for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
+    const MissionVehicle& mv = m.vehicles[i];
+    auto run = std::make_unique<VehicleRun>();
+    run->id = mv.spec.id;
+    run->log = &log;
+    run->frame = &frame;
+    run->flies_route = plugins.flies_routes;
+    const Eigen::Vector3d home = frame.to_ned(mv.spec.home);
+    nlohmann::json dc = m.detection;
+    for (const auto& [k, v] : m.detector.config.items()) dc[k] = v;  // the plugin's own keys
+    dc["vehicle_id"] = mv.spec.id;
+    dc["mission"] = m.name;
+    dc["database"] = (out / onboard_map_name(mv.spec.id)).string();
+    dc["origin"] = origin_json(m.origin);
+    dc["ground_down_m"] = home.z();
+    if (m.terrain)
+      dc["terrain"] = {{"file", m.terrain->file.string()},
+                       {"altitude_datum", m.terrain->datum.kind == geo::VerticalDatum::Kind::ellipsoid ? "ellipsoid" : "orthometric"},
+                       {"geoid_offset_m", m.terrain->datum.geoid_offset_m}};
+    dc["thermal_camera"] = mv.thermal_camera.string();
+    dc["colour_camera"] = mv.colour_camera.string();
+    dc["colour_offset_m"] = {mv.colour_offset_m.x(), mv.colour_offset_m.y(), mv.colour_offset_m.z()};
+    dc["excluded_regions"] = {(out / "excluded.geojson").string()};
+    dc["saliency"] = m.saliency;
+    run->detector = std::make_unique<DetectorInstance>(plugins.detector_library, dc.dump(), run.get());
+    run->coverage.thermal = geo::Camera::load_yaml(mv.thermal_camera);
+    run->coverage.ground_down_m = home.z();
+    run->coverage.terrain = terrain;
+
+    std::vector<sar_waypoint> route;
+    sar_platform_vehicle pv{};
+    if (plan) {
+      const planning::VehicleScan& vs = plan->vehicles[i];
+      run->scan_start = vs.scan_start;
+      run->scan_end = vs.scan_end;
+      run->route_points = vs.route.points.size();
+      for (std::size_t k = 0; k < vs.route.points.size(); ++k)
+        route.push_back({vs.route.points[k].y(), vs.route.points[k].x(), home.z() - mv.spec.altitude_m,
+                         k == 0 ? vs.route.segments.front().speed_mps : vs.route.segments[k - 1].speed_mps, 0.0});
+      pv.record_after_index = static_cast<int32_t>(vs.scan_start);
+      pv.record_until_index = static_cast<int32_t>(vs.scan_end);
+    } else {
+      // A replayed track: the route is only where the vehicle took off.
+      route.push_back({home.x(), home.y(), home.z(), mv.spec.max_speed_mps, 0.0});
+      route.push_back(route.front());
+    }
+    pv.id = run->id.c_str();
+    pv.home_north_m = home.x();
+    pv.home_east_m = home.y();
+    pv.home_down_m = home.z();
+    pv.route = route.data();
+    pv.route_size = route.size();
+    const std::string thermal = mv.thermal_camera.string(), colour = mv.colour_camera.string();
+    pv.thermal_camera_yaml = thermal.c_str();
+    pv.colour_camera_yaml = colour.c_str();
+    for (int k = 0; k < 3; ++k) pv.colour_offset_m[k] = mv.colour_offset_m[k];
+    pv.max_speed_mps = mv.spec.max_speed_mps;
+    pv.max_accel_mps2 = mv.spec.max_accel_mps2;
+    pv.max_yaw_rate_dps = mv.spec.max_yaw_rate_dps;
+    pv.climb_rate_mps = mv.spec.climb_rate_mps;
+    pv.frame_rate_hz = mv.frame_rate_hz;
+    run->platform_index = plugins.platform->add_vehicle(pv);
+    run->frames_expected = plugins.platform->frames_expected(run->platform_index);
+    if (!o.record.empty()) {
+      RecordPlan r;
+      r.dir = fs::absolute(o.record) / mv.spec.id;
+      r.header.vehicle_id = mv.spec.id;
+      r.header.thermal_calibration = mv.thermal_camera;
+      r.header.colour_calibration = mv.colour_camera;
+      r.header.colour_offset_m = mv.colour_offset_m;
+      r.header.origin = m.origin;
+      // The flat ground the detector assumes, as a height at the origin: replayed, it is the
+      // same plane to the last digit.
+      r.header.ground_alt_m = m.origin.alt_m - home.z();
+      r.header.mission = {{"name", m.name},
+                          {"search_area", m.area_geojson},
+                          {"excluded_regions", m.excluded_geojson},
+                          {"detection", m.detection},
+                          {"detector", m.detector.config},
+                          {"saliency", m.saliency}};
+      r.header.truth = truth;
+      run->record = r;
+    }
+    runs.push_back(std::move(run));
+  }
+  return runs;
+}
+
+double fly(std::vector<std::unique_ptr<VehicleRun>>& runs, PlatformInstance& platform, const RunOptions& o) {
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  long expected = 0;
+  for (const auto& r : runs) expected = r->frames_expected < 0 || expected < 0 ? -1 : expected + r->frames_expected;
+  const auto fly0 = Clock::now();
+  std::atomic<bool> done{false};
+  std::thread progress([&] {
+    if (o.quiet) return;
+    auto last_plain = Clock::now();
+    while (!done) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+      double t = 0;
+      long frames = 0, seen = 0, confirmed = 0;
+      for (const auto& r : runs) {
+        t = std::max(t, r->sim_t_s.load());
+        frames += r->frames_processed;
+        seen += r->frames_processed + r->frames_dropped;
+        confirmed += r->confirmed;
+      }
+      std::string phases;
+      for (const auto& r : runs) phases += " " + r->id + ":" + to_string(r->phase.load());
+      if (tty && expected > 0) {
+        const double share = std::min(1.0, static_cast<double>(seen) / static_cast<double>(expected));
+        const int filled = static_cast<int>(share * 30);
+        std::fprintf(stderr, "\r\033[K [%s%s] %3.0f%% %ld/%ld frames | %ld bodies confirmed", std::string(filled, '#').c_str(),
+                     std::string(30 - filled, '.').c_str(), 100 * share, seen, expected, confirmed);
+      } else if (tty) {
+        std::fprintf(stderr, "\r\033[K sim %6.1f s | %7ld frames | %3ld bodies confirmed |%s", t, frames, confirmed,
+                     phases.c_str());
+      } else if (Clock::now() - last_plain > std::chrono::seconds(10)) {
+        last_plain = Clock::now();
+        std::fprintf(stderr, "sim %.1f s, %ld frames, %ld bodies confirmed;%s\n", t, frames, confirmed, phases.c_str());
+      }
+    }
+    if (tty) std::fprintf(stderr, "\r\033[K");
+  });
+  std::vector<std::thread> threads;
+  for (auto& r : runs) threads.emplace_back([&, rp = r.get()] { rp->fly(platform, o.realtime); });
+  for (auto& t : threads) t.join();
+  done = true;
+  progress.join();
+  return std::chrono::duration<double>(Clock::now() - fly0).count();
+}
+
+void merge(std::vector<std::unique_ptr<VehicleRun>>& runs, const Mission& m, const fs::path& out, MissionLog& log) {
+  std::vector<fs::path> maps;
+  for (auto& r : runs) {
+    const CallStatus s = r->detector->finish();
+    if (!s.ok()) log.line(r->sim_t_s, r->id, "detector finish failed: " + s.message);
+    r->detector.reset();
+    const fs::path map = out / onboard_map_name(r->id);
+    if (fs::exists(map)) {
+      maps.push_back(map);
+    } else {
+      log.line(r->sim_t_s, r->id, "no onboard map (" + map.filename().string() + ") from the detector: nothing to merge");
+    }
+  }
+  const db::ConfirmRule rule{m.scan.min_observation_s, m.p_body_threshold};
+  if (maps.empty()) {
+    (void)db::Database::open(out / "merged.sqlite", m.origin);  // an empty map, so every output exists
+  } else {
+    db::merge_maps(maps, out / "merged.sqlite", m.merge_radius_m, rule);
+  }
+  const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
+  const auto bodies = merged.locations("confirmed");
+  db::write_text(out / "bodies.geojson", db::to_geojson(bodies, merged.frame()));
+  db::write_text(out / "bodies.kml", db::to_kml(bodies, merged.frame()));
+  db::write_text(out / "bodies.csv", db::to_csv(bodies));
+}
+
+nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
+  if (!m.delivery) return nullptr;
+  const geo::LocalFrame frame(m.origin);
+  planning::DeliveryProblem dp;
+  dp.frame = frame;
+  const Eigen::Vector3d base = frame.to_ned(m.delivery->base);
+  dp.base = {base.y(), base.x()};
+  dp.bodies = bodies_from_map((out / "merged.sqlite").string(), frame);
+  dp.no_fly = m.no_fly;
+  dp.vehicles = m.delivery->vehicles;
+  try {
+    const planning::DeliveryPlan del = planning::plan_delivery(dp);
+    planning::write_delivery_files(out, del, dp);
+    return planning::to_json(del, dp);
+  } catch (const InputError& e) {
+    log.line(0, "executive", std::string("delivery not planned: ") + e.what());
+    return {{"error", e.what()}};
+  }
+}
+
+nlohmann::json evaluate(Plugins& plugins, const fs::path& out) {
+  const auto truth = plugins.platform->truth();
+  if (truth.empty()) {
+    tools::draw_mission_map(out);
+    return nlohmann::json::object();
+  }
+  write_json(out / "truth.geojson", truth_geojson(truth));
+  return tools::evaluate_mission(out);
+}
+
+int run_mission(const Mission& m, const RunOptions& o) {
+  OutputFolder folder(o.out);
+  return run_mission(m, o, folder);
+}
+
+int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
+  const auto wall0 = Clock::now();
+  // Frame-sized buffers come and go every frame: keep them on the heap instead of fresh mmaps,
+  // whose page faults cost 10-15 % of a mission on this virtual machine (perf).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  const fs::path& out = folder.dir();
+  if (!o.record.empty()) {
+    const fs::path rec = fs::absolute(o.record);
+    std::error_code ec;
+    if (fs::exists(rec, ec) && !(fs::is_directory(rec, ec) && fs::is_empty(rec, ec)))
+      throw InputError("--record " + rec.string() + ": exists and is not an empty directory");
+    if (rec == out) throw InputError("--record: the recording needs its own folder, not the output folder");
+  }
+  const geo::LocalFrame frame(m.origin);
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  MissionLog log(out / "mission.log", o.quiet, tty);
+  VehicleRun platform_events;  // the platform's own events
+  platform_events.id = "platform";
+  platform_events.log = &log;
+
+  Plugins plugins = load_plugins(m, o, &platform_events);
+  const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
+  const std::optional<geo::TerrainGrid> terrain =
+      m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
+                : std::nullopt;
+  write_json(out / "search-area.geojson", m.area_geojson.is_null() ? nlohmann::json({{"type", "FeatureCollection"},
+                                                                                      {"features", nlohmann::json::array()}})
+                                                                   : m.area_geojson);
+  write_json(out / "excluded.geojson", m.excluded_geojson);
+  if (scan) {
+    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) + " vehicles, scan planned (" +
+                                 std::to_string(static_cast<int>(scan->metrics.max_flight_time_s)) + " s longest flight)");
+  } else {
+    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) +
+                                 " recorded flights replayed (the recorded track is what was flown)");
+  }
+  auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
+  folder.keep();  // from here on, the outputs are the run's record
+
+  const auto fly0 = Clock::now();
+  const double fly_wall_s = fly(runs, *plugins.platform, o);
+  merge(runs, m, out, log);
+  const nlohmann::json delivery = deliver(m, out, log);
+  const Covered covered = covered_ground(runs);
+  write_json(out / "track.geojson", track_geojson(runs, covered, frame));
+  const nlohmann::json evaluation = evaluate(plugins, out);
+
+  // The report.
+  nlohmann::json report = {{"command", o.command}, {"mission", m.name}, {"mission_file", m.file.string()}};
+  for (const auto& [k, v] : evaluation.items()) report[k] = v;
+  long processed = 0, dropped = 0, recorded = 0, candidates = 0, thermal_only = 0;
+  double sim_time = 0, detector_ms = 0, thermal_ms = 0, classification_ms = 0, map_ms = 0;
+  nlohmann::json vehicles = nlohmann::json::array(), notes = platform_events.notes;
+  for (const auto& r : runs) {
+    processed += r->frames_processed;
+    dropped += r->frames_dropped;
+    recorded += r->frames_recorded;
+    candidates += r->candidates;
+    thermal_only += r->thermal_only_frames;
+    sim_time = std::max(sim_time, r->sim_t_s.load());
+    detector_ms += r->detector_ms;
+    thermal_ms += r->thermal_ms;
+    classification_ms += r->classification_ms;
+    map_ms += r->map_ms;
+    for (const auto& n : r->notes) notes.push_back(n);
+    vehicles.push_back({{"id", r->id},
+                        {"frames_recorded", r->frames_recorded.load()},
+                        {"frames_processed", r->frames_processed.load()},
+                        {"frames_dropped", r->frames_dropped.load()},
+                        {"frames_thermal_only", r->thermal_only_frames},
+                        {"drop_reasons", r->drop_reasons},
+                        {"detector", r->detector_failed ? "failed" : "ok"},
+                        {"detector_failure", r->detector_failure},
+                        {"bodies_confirmed_onboard", r->confirmed.load()},
+                        {"candidates", r->candidates},
+                        {"candidates_classified_body", r->classified_body},
+                        {"candidates_excluded", r->dropped_excluded},
+                        {"flight_s", r->sim_t_s.load()},
+                        {"wall_s", r->wall_s},
+                        {"frames_in_recording", r->frames_written}});
+  }
+  const auto per_frame = [&](double ms) { return processed ? ms / static_cast<double>(processed) : 0.0; };
+  const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
+  const auto confirmed = merged.locations("confirmed");
+  int thermal_only_bodies = 0;
+  for (const auto& l : confirmed) thermal_only_bodies += l.colour_checked ? 0 : 1;
+  report["frames_processed"] = processed;
+  report["frames_dropped"] = dropped;
+  report["frames_recorded"] = recorded;
+  report["frames_thermal_only"] = thermal_only;
+  report["candidates"] = candidates;
+  report["bodies_confirmed"] = confirmed.size();
+  report["bodies_thermal_only"] = thermal_only_bodies;
+  report["covered_km2"] = covered.area_m2 / 1e6;
+  report["confirmed_per_km2"] = covered.area_m2 > 0 ? static_cast<double>(confirmed.size()) / (covered.area_m2 / 1e6) : 0.0;
+  report["processing_hz"] = fly_wall_s > 0 ? static_cast<double>(processed) / fly_wall_s : 0.0;
+  report["detector_ms_per_frame"] = per_frame(detector_ms);
+  report["stage_ms_per_frame"] = {{"thermal", per_frame(thermal_ms)},
+                                  {"classification", per_frame(classification_ms)},
+                                  {"map", per_frame(map_ms)},
+                                  {"detector_total", per_frame(detector_ms)}};
+  report["sim_time_s"] = sim_time;
+  report["vehicles"] = vehicles;
+  report["notes"] = notes;
+  report["scan"] = scan ? planning::to_json(*scan) : nlohmann::json();
+  report["delivery"] = delivery;
+  report["terrain"] = m.terrain ? nlohmann::json(m.terrain->file.string()) : nlohmann::json("flat ground at each vehicle's home");
+  report["recording"] = o.record.empty() ? nlohmann::json() : nlohmann::json(fs::absolute(o.record).string());
+  report["realtime"] = o.realtime;
+  report["wall_s"] = std::chrono::duration<double>(Clock::now() - wall0).count();
+  report["wall_setup_s"] = std::chrono::duration<double>(fly0 - wall0).count();  // plan, plugins, world
+  report["wall_flight_s"] = fly_wall_s;
+  write_json(out / "report.json", report);
+  log.line(sim_time, "executive", "mission complete: report.json written");
+  log.flush();
+
+  if (o.json) {
+    std::cout << report.dump(2) << "\n";
+  } else if (!o.quiet) {
+    print_summary(report, vehicles, out, o, runs.size());
+  }
+  return 0;
+}
+
+}  // namespace sar::executive

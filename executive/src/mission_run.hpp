@@ -1,0 +1,91 @@
+// The stages of a run, in the order of docs/architecture.md's data flow: validate (the mission,
+// the output folder), load plugins (the platform validates its own configuration), plan (when the
+// platform flies routes), add the vehicles, fly, merge the maps, deliver, evaluate, report. Each
+// stage is a function; `sar mission run`, `sar mission seeds` and `sar detect` are these stages.
+#pragma once
+
+#include "mission.hpp"
+#include "plugin_host.hpp"
+#include "vehicle_run.hpp"
+
+#include <sar/planning/scan.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sar::executive {
+
+struct RunOptions {
+  std::string out;
+  bool realtime = false, quiet = false, json = false, beside_paper = false;
+  std::optional<long> seed;
+  std::string record;  ///< --record DIR: the flight of every vehicle in the project's format
+  std::string command = "mission run";  ///< for the report and the summary
+};
+
+/// The output folder: new, or empty (InputError otherwise). While `keep` is false, leaving the
+/// scope removes what the run wrote, so a run that fails to start leaves the folder as it was.
+class OutputFolder {
+ public:
+  explicit OutputFolder(const std::string& path);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+  void keep() { keep_ = true; }
+
+ private:
+  std::filesystem::path dir_;
+  bool created_ = false, keep_ = false;
+};
+
+/// The loaded plugins and the platform instance.
+struct Plugins {
+  std::shared_ptr<PluginLibrary> platform_library, detector_library;
+  std::unique_ptr<PlatformInstance> platform;
+  bool flies_routes = true;
+};
+
+/// Loads both plugins from the mission's directories and creates the platform (which validates
+/// its configuration: the world, the recordings). `platform_events` receives its events.
+[[nodiscard]] Plugins load_plugins(const Mission& mission, const RunOptions& options, EventHandler* platform_events);
+
+/// The scan plan with its coverage check, written into `out` as the QGroundControl plans and
+/// route files; nothing when the platform replays recordings (the recorded track is what was flown).
+[[nodiscard]] std::optional<planning::ScanPlan> plan(const Mission& mission, const Plugins& plugins,
+                                                     const std::filesystem::path& out);
+
+/// One VehicleRun per mission vehicle: its detector (config from the mission), its platform
+/// vehicle (route from the plan), its recording when asked.
+[[nodiscard]] std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& mission,
+                                                                   const std::optional<planning::ScanPlan>& plan,
+                                                                   Plugins& plugins, const std::filesystem::path& out,
+                                                                   const RunOptions& options, MissionLog& log,
+                                                                   const geo::LocalFrame& frame,
+                                                                   const geo::TerrainGrid* terrain);
+
+/// Flies every vehicle on its own thread, with a progress line (a bar when the frame count is
+/// known) on a terminal. @return the wall time of the flight, seconds.
+double fly(std::vector<std::unique_ptr<VehicleRun>>& vehicles, PlatformInstance& platform, const RunOptions& options);
+
+/// Closes the onboard maps, merges them into merged.sqlite and writes the bodies' files.
+void merge(std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Mission& mission, const std::filesystem::path& out,
+           MissionLog& log);
+
+/// Plans the supply deliveries from merged.sqlite (null when the mission has no delivery base).
+[[nodiscard]] nlohmann::json deliver(const Mission& mission, const std::filesystem::path& out, MissionLog& log);
+
+/// Against the platform's truth when it has one (truth.geojson, the figures, errors.png); the map
+/// picture always. @return the evaluation's keys (empty without truth).
+[[nodiscard]] nlohmann::json evaluate(Plugins& plugins, const std::filesystem::path& out);
+
+/// Runs every stage into `options.out` (new or empty). @return the process exit code.
+int run_mission(const Mission& mission, const RunOptions& options);
+/// The same into a folder the caller has made and may have written into already.
+int run_mission(const Mission& mission, const RunOptions& options, OutputFolder& folder);
+
+}  // namespace sar::executive

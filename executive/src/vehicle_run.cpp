@@ -1,0 +1,233 @@
+// The per-vehicle loop of a run: platform -> (record) -> checks -> detector, with every dropped
+// frame counted and its reason logged.
+#include "vehicle_run.hpp"
+
+#include <sar/geo/error.hpp>
+#include <sar/geo/projection.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+namespace sar::executive {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A detector failing this many frames in a row is marked failed and no longer called.
+constexpr int kFailedAfterConsecutive = 50;
+// Per vehicle, the first this many dropped frames are logged one by one, the rest counted.
+constexpr int kLoggedDrops = 20;
+// How often the track and the covered ground are sampled (mission seconds).
+constexpr double kTrackPeriod_s = 1.0, kCoverPeriod_s = 0.5;
+
+// Why a measured state cannot be used (empty when it can).
+std::string invalid_state(const sar_frame& f) {
+  const sar_vehicle_state& s = f.state;
+  const std::pair<const char*, double> fields[] = {{"north_m", s.north_m}, {"east_m", s.east_m}, {"down_m", s.down_m},
+                                                   {"roll_rad", s.roll_rad}, {"pitch_rad", s.pitch_rad},
+                                                   {"yaw_rad", s.yaw_rad}, {"pan_rad", s.pan_rad}, {"tilt_rad", s.tilt_rad},
+                                                   {"gimbal_roll_rad", f.gimbal_roll_rad},
+                                                   {"gimbal_pitch_rad", f.gimbal_pitch_rad},
+                                                   {"gimbal_yaw_rad", f.gimbal_yaw_rad}};
+  for (const auto& [name, v] : fields)
+    if (!std::isfinite(v)) return std::string(name) + " is not finite";
+  return {};
+}
+
+cv::Mat mat_of(const sar_image_view& v) {
+  if (!v.data || v.width_px <= 0 || v.height_px <= 0) return {};
+  const int type = v.format == SAR_PIXEL_GRAY8 ? CV_8UC1 : v.format == SAR_PIXEL_GRAY16 ? CV_16UC1 : CV_8UC3;
+  if (v.stride_bytes < v.width_px * static_cast<int>(CV_ELEM_SIZE(type))) return {};
+  return cv::Mat(v.height_px, v.width_px, type, const_cast<uint8_t*>(v.data), static_cast<std::size_t>(v.stride_bytes));
+}
+
+geo::CameraPose pose_of(const sar_frame& f, const geo::CameraMounting& mount) {
+  const geo::VehiclePose v{{f.state.north_m, f.state.east_m, f.state.down_m},
+                           {f.state.roll_rad, f.state.pitch_rad, f.state.yaw_rad}};
+  if (f.gimbal_world) return geo::camera_pose_from_gimbal(v, {f.gimbal_roll_rad, f.gimbal_pitch_rad, f.gimbal_yaw_rad}, mount);
+  return geo::camera_pose(v, {f.state.pan_rad, f.state.tilt_rad}, mount);
+}
+
+}  // namespace
+
+MissionLog::MissionLog(const std::filesystem::path& file, bool quiet, bool tty) : out_(file), quiet_(quiet), tty_(tty) {
+  if (!out_) throw RuntimeFault(file.string() + ": cannot write");
+}
+
+void MissionLog::line(double t_s, const std::string& who, const std::string& text, bool show) {
+  std::lock_guard lock(mutex_);
+  char head[64];
+  std::snprintf(head, sizeof head, "[t=%8.2f s] ", t_s);
+  out_ << head << who << ": " << text << "\n";
+  if (show && !quiet_) std::cerr << (tty_ ? "\r\033[K" : "") << head << who << ": " << text << "\n";
+}
+
+void MissionLog::flush() {
+  std::lock_guard lock(mutex_);
+  out_.flush();
+}
+
+const char* to_string(Phase p) {
+  switch (p) {
+    case Phase::Preflight: return "preflight";
+    case Phase::TakeOff: return "take-off";
+    case Phase::Transit: return "transit";
+    case Phase::Scan: return "scan";
+    case Phase::Return: return "return";
+    case Phase::Land: return "land";
+    case Phase::Landed: return "landed";
+  }
+  return "?";
+}
+
+void VehicleRun::on_event(const sar_event& e) {
+  if (e.kind == SAR_EVENT_BODY_CONFIRMED) {
+    ++confirmed;
+    char text[200];
+    std::snprintf(text, sizeof text, "body confirmed: location %lld at %.6f, %.6f (p_body %.2f, seen %.1f s)",
+                  static_cast<long long>(e.location_id), e.lat_deg, e.lon_deg, e.p_body, e.t_frame_s);
+    log->line(e.t_s, id, text);
+  } else {
+    const std::string text(e.text, strnlen(e.text, sizeof e.text));
+    if (e.kind == SAR_EVENT_INFO) notes.push_back(text);
+    log->line(e.t_s, id, std::string(e.kind == SAR_EVENT_FAULT ? "fault: " : "") + text, e.kind == SAR_EVENT_FAULT);
+  }
+}
+
+void VehicleRun::drop(double t_s, const std::string& reason) {
+  ++frames_dropped;
+  const long n = ++drop_reasons[reason.substr(0, reason.find(':'))];
+  if (frames_dropped <= kLoggedDrops)
+    log->line(t_s, id, "frame dropped: " + reason, frames_dropped <= 5);
+  else if (n == 1)
+    log->line(t_s, id, "frame dropped (new reason): " + reason);
+}
+
+void VehicleRun::set_phase(Phase p, double t_s) {
+  if (p == phase) return;
+  phase = p;
+  log->line(t_s, id, std::string("-> ") + to_string(p), false);
+}
+
+Phase VehicleRun::phase_of(const sar_vehicle_state& s) const {
+  if (!flies_route) return Phase::Scan;  // a recording holds the scan only
+  if (s.route_index <= 0) return Phase::TakeOff;
+  const auto i = static_cast<std::size_t>(s.route_index);
+  if (i <= scan_start) return Phase::Transit;
+  if (i <= scan_end) return Phase::Scan;
+  if (i < route_points) return Phase::Return;
+  return Phase::Land;
+}
+
+void VehicleRun::record_frame(const sar_frame& f) {
+  if (!record) return;
+  if (!writer_) {
+    record->header.pointing = f.gimbal_world ? flight::Pointing::gimbal_world : flight::Pointing::ptu;
+    record->header.thermal_encoding =
+        f.thermal.format == SAR_PIXEL_GRAY16 ? flight::ThermalEncoding::gray16 : flight::ThermalEncoding::gray8;
+    writer_ = std::make_unique<flight::FlightWriter>(record->dir, record->header);
+  }
+  const Eigen::Vector3d ned(f.state.north_m, f.state.east_m, f.state.down_m);
+  const geo::Geodetic g = ned.allFinite() ? frame->to_geodetic(ned) : geo::Geodetic{NAN, NAN, NAN};
+  // The image as handed over, even a truncated one: the replay meets what the live run met.
+  writer_->add(f.state.t_s, mat_of(f.thermal), mat_of(f.colour), g,
+               {f.state.roll_rad, f.state.pitch_rad, f.state.yaw_rad}, {f.state.pan_rad, f.state.tilt_rad},
+               {f.gimbal_roll_rad, f.gimbal_pitch_rad, f.gimbal_yaw_rad});
+  ++frames_written;
+}
+
+void VehicleRun::note_coverage(const sar_frame& f) {
+  const double t = f.state.t_s;
+  if (t - last_track_t_s_ >= kTrackPeriod_s) {
+    track_ne_m.emplace_back(f.state.north_m, f.state.east_m);
+    last_track_t_s_ = t;
+  }
+  if (!coverage.thermal || t - last_cover_t_s_ < kCoverPeriod_s) return;
+  last_cover_t_s_ = t;
+  const geo::CameraPose pose = pose_of(f, coverage.mount);
+  // The ground within 300 m (an oblique view's far edge says little of what was searched).
+  constexpr double kReach_m = 300.0;
+  covered.push_back(coverage.terrain
+                        ? geo::footprint_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
+                        : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
+                                                  kReach_m));
+}
+
+void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
+  const auto wall0 = Clock::now();
+  set_phase(Phase::Preflight, 0.0);
+  for (;;) {
+    sar_frame f{};
+    const CallStatus st = platform.next_frame(platform_index, f);
+    if (st.status == SAR_END) break;
+    const double t = f.state.t_s;
+    if (std::isfinite(t)) sim_t_s = t;
+    if (st.status == SAR_NO_FRAME) {
+      if (phase == Phase::Scan || !flies_route) drop(sim_t_s, "no frame: " + st.message);
+      continue;
+    }
+    if (!st.ok()) {
+      drop(sim_t_s, "platform error: " + st.message);
+      continue;
+    }
+    set_phase(phase_of(f.state), sim_t_s);
+    if (realtime) std::this_thread::sleep_until(wall0 + std::chrono::duration<double>(sim_t_s.load()));
+    if (!f.thermal.data) continue;  // cameras off outside the scan
+    ++frames_recorded;
+    try {
+      record_frame(f);
+    } catch (const InputError& e) {
+      log->line(sim_t_s, id, std::string("recording stopped: ") + e.what());
+      record.reset();
+      writer_.reset();
+    }
+    if (detector_failed) {
+      drop(sim_t_s, "detector failed");
+      continue;
+    }
+    if (!(t > last_t_s)) {
+      drop(sim_t_s, "timestamp: not after the previous frame's (" + std::to_string(t) + " s <= " +
+                        std::to_string(last_t_s) + " s)");
+      continue;
+    }
+    if (const std::string why = invalid_state(f); !why.empty()) {
+      drop(sim_t_s, "invalid state: " + why);  // never handed on: no location from a bad state
+      continue;
+    }
+    sar_frame_result r{};
+    const CallStatus d = detector->process(f, r);
+    if (!d.ok()) {
+      drop(sim_t_s, "detector: " + d.message);
+      // A frame the detector refuses (SAR_BAD_INPUT) is the frame's fault; only failures count
+      // towards giving the detector up.
+      if (d.status != SAR_BAD_INPUT && ++consecutive_failures >= kFailedAfterConsecutive) {
+        detector_failed = true;
+        detector_failure = std::to_string(kFailedAfterConsecutive) + " frames in a row failed; last: " + d.message;
+        log->line(sim_t_s, id, "detector FAILED (" + detector_failure + "); flying the mission on without it");
+      }
+      continue;
+    }
+    consecutive_failures = 0;
+    last_t_s = t;
+    ++frames_processed;
+    thermal_only_frames += f.colour.data ? 0 : 1;
+    detector_ms += r.total_ms;
+    thermal_ms += r.thermal_ms;
+    classification_ms += r.classification_ms;
+    map_ms += r.map_ms;
+    candidates += r.candidates;
+    classified_body += r.classified_body;
+    dropped_excluded += r.dropped_excluded;
+    note_coverage(f);
+  }
+  set_phase(Phase::Landed, sim_t_s);
+  writer_.reset();
+  wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+}
+
+}  // namespace sar::executive

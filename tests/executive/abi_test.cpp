@@ -1,0 +1,71 @@
+// The plugin boundary grows without breaking: plugins built against the frozen ABI-1 header load
+// and fly in this host, alone and beside today's plugins; a plugin reached through a link into a
+// folder others can write is refused.
+#include "run_sar.hpp"
+#include "small_mission.hpp"
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/stat.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using sar::test::CommandResult;
+using sar::test::sar_run;
+using sar::test::SmallMission;
+
+TEST(AbiOne, PlatformAndDetectorBuiltAgainstTheFrozenHeaderFly) {
+  SmallMission m("abi1-both");
+  m.use_test_plugins();
+  m.doc["platform"] = {{"plugin", "abi1_platform"}};
+  m.doc["detector"] = {{"plugin", "abi1_detector"}};
+  m.doc.erase("delivery");
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = m.report();
+  EXPECT_EQ(rep["frames_processed"], 40);  // every frame the ABI-1 platform served, through the ABI-1 detector
+  EXPECT_EQ(rep["frames_dropped"], 0);
+  EXPECT_FALSE(rep.contains("true_positives"));  // it knows no bodies
+  EXPECT_FALSE(rep["scan"].is_null());  // an ABI-1 platform says nothing of itself: it flies routes
+}
+
+TEST(AbiOne, AnAbiOnePlatformFeedsTodaysDetector) {
+  // body_detector reads the ABI-2 frame: the gimbal fields the old platform never wrote must be
+  // the host's defaults (no gimbal), or every frame would be refused as an invalid pose.
+  SmallMission m("abi1-platform");
+  m.use_test_plugins();
+  m.doc["platform"] = {{"plugin", "abi1_platform"}};
+  m.doc.erase("delivery");
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = m.report();
+  EXPECT_EQ(rep["frames_processed"], 40);
+  EXPECT_EQ(rep["frames_dropped"], 0) << rep["vehicles"][0]["drop_reasons"].dump();
+  EXPECT_EQ(rep["bodies_confirmed"], 0);  // a flat grey image holds none
+}
+
+TEST(PluginHost, ALinkIntoAFolderOthersCanWriteIsRefused) {
+  // A trusted folder holding a link to a copy of a good plugin in a world-writable folder.
+  const fs::path base = sar::test::scratch_dir("plugin-links");
+  const fs::path open = base / "open", trusted = base / "trusted";
+  fs::create_directories(open);
+  fs::create_directories(trusted);
+  ASSERT_EQ(::chmod(open.c_str(), 0777), 0);
+  fs::copy_file(fs::path(SAR_TEST_PLUGIN_DIR) / "abi1_detector.so", open / "abi1_detector.so");
+  fs::create_symlink(open / "abi1_detector.so", trusted / "abi1_detector.so");
+  SmallMission m("plugin-links");
+  m.doc["plugin_dirs"] = {trusted.string(), SAR_PLUGIN_DIR};
+  m.doc["detector"] = {{"plugin", "abi1_detector"}};
+  const CommandResult r = m.run();
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("writable by every user"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(open.string()), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(m.dir / "out"));
+  fs::remove_all(base);
+}
+
+}  // namespace

@@ -1,0 +1,189 @@
+// Live, replayed and post-flight runs are one path: a simulated mission recorded with --record,
+// replayed through the replay platform and through `sar detect`, gives the same map; recordings
+// with bad rows lose those frames and nothing else; real DJI stills go through `sar detect`.
+#include <sar/db/database.hpp>
+#include <sar/sim/pedestrians.hpp>
+
+#include "run_sar.hpp"
+#include "small_mission.hpp"
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using sar::test::CommandResult;
+using sar::test::sar_run;
+using sar::test::SmallMission;
+
+std::vector<sar::db::Location> confirmed(const fs::path& out) {
+  return sar::db::Database::open_existing(out / "merged.sqlite", {.read_only = true}).locations("confirmed");
+}
+
+// The largest distance between the two runs' confirmed bodies, matched in order of position.
+double worst_difference_m(const std::vector<sar::db::Location>& a, const std::vector<sar::db::Location>& b) {
+  double worst = 0;
+  for (const auto& x : a) {
+    double best = 1e9;
+    for (const auto& y : b) best = std::min(best, std::hypot(x.north_m - y.north_m, x.east_m - y.east_m));
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+json read(const fs::path& file) {
+  std::ifstream in(file);
+  return json::parse(in);
+}
+
+// The frames of a bad copy of a recording: a NaN, a word, a missing image, time going backwards.
+fs::path spoiled_copy(const fs::path& rec, const fs::path& bad) {
+  fs::copy(rec, bad, fs::copy_options::recursive);
+  std::ifstream in(bad / "uav1" / "frames.csv");
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  in.close();
+  EXPECT_GT(lines.size(), 60u);
+  auto cells = [](const std::string& l) {
+    std::vector<std::string> c;
+    std::stringstream s(l);
+    for (std::string x; std::getline(s, x, ',');) c.push_back(x);
+    return c;
+  };
+  auto join = [](const std::vector<std::string>& c) {
+    std::string l;
+    for (std::size_t i = 0; i < c.size(); ++i) l += (i ? "," : "") + c[i];
+    return l;
+  };
+  auto row = cells(lines[10]);
+  row[8] = "nan";  // yaw_deg
+  lines[10] = join(row);
+  row = cells(lines[20]);
+  row[3] = "north";  // lat_deg
+  lines[20] = join(row);
+  row = cells(lines[30]);
+  fs::remove(bad / "uav1" / row[1]);  // its thermal image
+  row = cells(lines[40]);
+  row[0] = "0.5";  // long before its neighbours
+  lines[40] = join(row);
+  std::ofstream out(bad / "uav1" / "frames.csv");
+  for (const auto& l : lines) out << l << "\n";
+  return bad;
+}
+
+// One recording (a mission takes half a minute), replayed three ways.
+TEST(Replay, ARecordedMissionReplaysAndDetectsToTheLiveMap) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("replay");
+  const CommandResult live_run = m.run("live", "--record " + (m.dir / "rec").string());
+  ASSERT_EQ(live_run.exit_code, 0) << live_run.output;
+  const json live = m.report("live");
+  const auto live_bodies = confirmed(m.dir / "live");
+  ASSERT_GE(live_bodies.size(), 2u);
+
+  {
+    SCOPED_TRACE("the recording is a flight in the project's format");
+    const fs::path rec = m.dir / "rec" / "uav1";
+    const json flight = read(rec / "flight.json");
+    EXPECT_EQ(flight["format"], "sar-flight");
+    EXPECT_EQ(flight["vehicle_id"], "uav1");
+    EXPECT_EQ(flight["pointing"], "ptu");
+    EXPECT_TRUE(fs::exists(rec / "thermal.yaml") && fs::exists(rec / "colour.yaml") && fs::exists(rec / "truth.geojson"));
+    EXPECT_EQ(live["vehicles"][0]["frames_in_recording"], live["frames_recorded"]);
+    std::ifstream csv(rec / "frames.csv");
+    long rows = -1;  // the header
+    for (std::string line; std::getline(csv, line);) ++rows;
+    EXPECT_EQ(rows, live["frames_recorded"].get<long>());
+    EXPECT_TRUE(fs::exists(rec / "thermal" / "000000.png"));
+    EXPECT_TRUE(fs::exists(rec / "colour" / "000000.png"));
+  }
+  {
+    SCOPED_TRACE("replayed through the replay platform: the live map");
+    json doc = m.doc;
+    doc["platform"] = {{"plugin", "replay"}, {"config", {{"flights", (m.dir / "rec").string()}}}};
+    const fs::path mission = m.dir / "replay.json";
+    sar::test::write(mission, doc);
+    const CommandResult r = sar_run("mission run " + mission.string() + " --out " + (m.dir / "replayed").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto replayed = confirmed(m.dir / "replayed");
+    ASSERT_EQ(live_bodies.size(), replayed.size());
+    EXPECT_LT(worst_difference_m(live_bodies, replayed), 1e-3);
+    EXPECT_LT(worst_difference_m(replayed, live_bodies), 1e-3);
+    const json rep = m.report("replayed");
+    EXPECT_EQ(rep["frames_processed"], live["frames_processed"]);
+    EXPECT_TRUE(rep["scan"].is_null());  // no route was flown: the recorded track was
+    EXPECT_EQ(rep["true_positives"], live["true_positives"]);  // the recording keeps the truth
+    EXPECT_TRUE(fs::exists(m.dir / "replayed" / "track.geojson"));
+    EXPECT_FALSE(fs::exists(m.dir / "replayed" / "scan-uav1.plan"));
+    // A replay has no seed to set.
+    const CommandResult seeded =
+        sar_run("mission run " + mission.string() + " --out " + (m.dir / "seeded").string() + " --quiet --seed 3");
+    EXPECT_EQ(seeded.exit_code, 2) << seeded.output;
+    EXPECT_FALSE(fs::exists(m.dir / "seeded"));
+  }
+  {
+    SCOPED_TRACE("sar detect on the recording: the same bodies");
+    const CommandResult r = sar_run("detect " + (m.dir / "rec").string() + " --out " + (m.dir / "detected").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    for (const char* f : {"report.json", "bodies.geojson", "bodies.kml", "bodies.csv", "map.png", "merged.sqlite",
+                          "saliency-uav1.sqlite", "track.geojson", "cameras/uav1-thermal.yaml"})
+      EXPECT_TRUE(fs::exists(m.dir / "detected" / f)) << f;
+    const auto detected = confirmed(m.dir / "detected");
+    ASSERT_EQ(live_bodies.size(), detected.size());
+    EXPECT_LT(worst_difference_m(live_bodies, detected), 0.01);
+    const json rep = m.report("detected");
+    EXPECT_EQ(rep["command"], "detect");
+    EXPECT_EQ(rep["frames_processed"], live["frames_processed"]);
+    EXPECT_GT(rep["covered_km2"].get<double>(), 0.0005);
+    EXPECT_GT(rep["stage_ms_per_frame"]["thermal"].get<double>(), 0.0);
+  }
+  {
+    SCOPED_TRACE("bad rows are dropped frames naming the line and column; the rest stands");
+    const fs::path bad = spoiled_copy(m.dir / "rec", m.dir / "bad");
+    const CommandResult r = sar_run("detect " + bad.string() + " --out " + (m.dir / "bad-out").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json rep = m.report("bad-out");
+    EXPECT_EQ(rep["frames_dropped"], 4) << rep["vehicles"][0]["drop_reasons"].dump();
+    EXPECT_EQ(rep["frames_processed"].get<long>(), live["frames_processed"].get<long>() - 4);
+    const std::string log = sar::test::read_text(m.dir / "bad-out" / "mission.log");
+    for (const char* why : {"line 11, column yaw_deg: not finite", "line 21, column lat_deg: 'north' is not a number",
+                            "cannot read the thermal image", "line 41, column t_s"})
+      EXPECT_NE(log.find(why), std::string::npos) << why;
+    // Every body still found, where the live run put it (frames lost are four in hundreds).
+    const auto got = confirmed(m.dir / "bad-out");
+    ASSERT_EQ(live_bodies.size(), got.size());
+    EXPECT_LT(worst_difference_m(live_bodies, got), 0.5);
+  }
+  fs::remove_all(m.dir);
+}
+
+TEST(DetectRealFlight, DjiH20tSurveyIsReadThermalOnlyAndReported) {
+  SAR_REQUIRE_SHARED_DATA("dji-h20t");
+  const fs::path out = sar::test::scratch_dir("detect-h20t") / "out";
+  const CommandResult r =
+      sar_run("detect " + (sar::test::shared_data_dir() / "dji-h20t").string() + " --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = read(out / "report.json");
+  EXPECT_EQ(rep["frames_processed"], 20);
+  EXPECT_EQ(rep["frames_thermal_only"], 20);
+  EXPECT_EQ(rep["bodies_thermal_only"], rep["bodies_confirmed"]);
+  EXPECT_GT(rep["covered_km2"].get<double>(), 0.005);  // 20 stills at 95 m, about 1.5 s apart
+  bool exif = false, palette = false;
+  for (const auto& n : rep["notes"]) {
+    exif |= n.get<std::string>().find("EXIF") != std::string::npos;
+    palette |= n.get<std::string>().find("palette recovered") != std::string::npos;
+  }
+  EXPECT_TRUE(exif) << rep["notes"].dump(1);
+  EXPECT_TRUE(palette) << rep["notes"].dump(1);
+  EXPECT_TRUE(fs::exists(out / "map.png"));
+  std::cout << "dji-h20t: " << rep["bodies_confirmed"] << " confirmed over " << rep["covered_km2"] << " km2 ("
+            << rep["confirmed_per_km2"] << " per km2), " << rep["detector_ms_per_frame"] << " ms per frame\n";
+  fs::remove_all(out.parent_path());
+}
+
+}  // namespace
