@@ -10,7 +10,10 @@
 namespace sar::flight {
 namespace {
 
-constexpr int kStaticRange = 6;        // grey levels a burned-in pixel may vary by (JPEG's ringing)
+// A burned-in pixel's median absolute deviation over the frames, in grey levels: what video
+// compression's ringing leaves of a constant (its range is larger: a block's error jumps now and
+// then with the scene behind it). A moving scene's pixels see a new place in every frame.
+constexpr int kStaticDeviation = 3;
 constexpr int kMinStaticBlob_px = 6;   // smaller static specks are chance
 constexpr double kMaxStaticShare = 0.05;  // on-screen data covers less; more is a scene not moving
 constexpr int kBorderRange = 6;        // a letterbox row or column: this flat in every frame
@@ -74,12 +77,20 @@ OverlayMask find_overlay(const std::vector<cv::Mat>& frames) {
   if (greys.size() < 3) {
     out.note = "burned-in overlays need at least 3 frames to be found (" + std::to_string(greys.size()) + " given)";
   } else {
-    cv::Mat lo = greys.front().clone(), hi = greys.front().clone();
-    for (const cv::Mat& g : greys) {
-      cv::min(lo, g, lo);
-      cv::max(hi, g, hi);
-    }
-    cv::Mat still = (hi - lo) <= kStaticRange;
+    cv::Mat deviation(size, CV_8UC1);
+    std::vector<uchar> v(greys.size()), dev(greys.size());
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        for (std::size_t k = 0; k < greys.size(); ++k) v[k] = greys[k].at<uchar>(y, x);
+        const auto mid = v.begin() + static_cast<long>(v.size() / 2);
+        std::nth_element(v.begin(), mid, v.end());
+        const int median = *mid;
+        for (std::size_t k = 0; k < v.size(); ++k) dev[k] = static_cast<uchar>(std::abs(v[k] - median));
+        const auto dmid = dev.begin() + static_cast<long>(dev.size() / 2);
+        std::nth_element(dev.begin(), dmid, dev.end());
+        deviation.at<uchar>(y, x) = *dmid;
+      }
+    cv::Mat still = deviation <= kStaticDeviation;
     still.setTo(0, mask);  // borders are counted above
     const double share = cv::countNonZero(still) / static_cast<double>(size.area());
     if (share > kMaxStaticShare) {
@@ -91,8 +102,10 @@ OverlayMask find_overlay(const std::vector<cv::Mat>& frames) {
       cv::Mat keep = cv::Mat::zeros(size, CV_8UC1);
       for (int i = 1; i < n; ++i)
         if (stats.at<int>(i, cv::CC_STAT_AREA) >= kMinStaticBlob_px) keep.setTo(255, labels == i);
+      // Compression's blocks along an overlay's edges change with the scene behind them: close the
+      // gaps they leave, and take the anti-aliased rim too.
+      cv::morphologyEx(keep, keep, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
       out.static_pixels = cv::countNonZero(keep);
-      // The anti-aliased rim of text changes with the scene behind it: take it too.
       cv::dilate(keep, keep, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
       mask |= keep;
     }

@@ -2,6 +2,8 @@
 // replayed through the replay platform and through `sar detect`, gives the same map; recordings
 // with bad rows lose those frames and nothing else; real DJI stills go through `sar detect`.
 #include <sar/db/database.hpp>
+#include <sar/geo/camera.hpp>
+#include <sar/geo/rotation.hpp>
 #include <sar/sim/pedestrians.hpp>
 
 #include "run_sar.hpp"
@@ -10,6 +12,9 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <fstream>
 
@@ -184,6 +189,53 @@ TEST(DetectRealFlight, DjiH20tSurveyIsReadThermalOnlyAndReported) {
   std::cout << "dji-h20t: " << rep["bodies_confirmed"] << " confirmed over " << rep["covered_km2"] << " km2 ("
             << rep["confirmed_per_km2"] << " per km2), " << rep["detector_ms_per_frame"] << " ms per frame\n";
   fs::remove_all(out.parent_path());
+}
+
+}  // namespace
+
+namespace {
+
+// A thermal video over moving ground with a warm, body-sized logo burned into every frame at the
+// same place (a camera maker's mark): unmasked it is a candidate in every frame, the automatic
+// mask (it stays while the scene moves) takes it out.
+TEST(DetectVideo, ABurnedInLogoIsMaskedAndNeverACandidate) {
+  const fs::path dir = sar::test::scratch_dir("detect-logo");
+  sar::geo::Camera(sar::geo::CameraIntrinsics::from_hfov(640, 512, sar::geo::deg_to_rad(40))).save_yaml(dir / "ir.yaml");
+  // Ground of a thermal camera's contrast (automatic gain spreads it over the grey levels).
+  cv::Mat ground(1400, 2000, CV_8UC1);
+  cv::randu(ground, cv::Scalar(20), cv::Scalar(200));
+  cv::GaussianBlur(ground, ground, {0, 0}, 1.0);
+  cv::VideoWriter video((dir / "ir.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, {640, 512});
+  ASSERT_TRUE(video.isOpened());
+  for (int k = 0; k < 60; ++k) {
+    cv::Mat f = ground(cv::Rect(20 * k, 8 * k, 640, 512)).clone();
+    // 1.8 x 0.5 m at 40 m above the ground: 40 x 11 px.
+    cv::ellipse(f, {540, 420}, {20, 6}, 30, 0, 360, cv::Scalar(235), cv::FILLED, cv::LINE_AA);
+    cv::Mat bgr;
+    cv::cvtColor(f, bgr, cv::COLOR_GRAY2BGR);
+    video.write(bgr);
+  }
+  video.release();
+  {
+    std::ofstream csv(dir / "ir.csv");
+    csv << "t_s,lat_deg,lon_deg,alt_m,gimbal_roll_deg,gimbal_pitch_deg,gimbal_yaw_deg\n";
+    for (int k = 0; k <= 70; ++k) csv << 0.1 * k << "," << 55.7 + 1e-6 * k << ",13.4,140,0,-90,0\n";
+  }
+  auto candidates = [&](const std::string& mask, const std::string& out) {
+    const CommandResult r = sar_run("detect " + (dir / "ir.avi").string() + " --telemetry " + (dir / "ir.csv").string() +
+                                    " --thermal-camera " + (dir / "ir.yaml").string() + " --ground-alt 100 --mask " +
+                                    mask + " --out " + (dir / out).string() + " --quiet");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return read(dir / out / "report.json");
+  };
+  const json bare = candidates("none", "bare"), masked = candidates("auto", "masked");
+  EXPECT_EQ(bare["frames_processed"], 60);
+  EXPECT_GE(bare["candidates"].get<int>(), 50);  // the logo, in (nearly) every frame
+  EXPECT_LE(masked["candidates"].get<int>(), 3) << masked["notes"].dump(1);
+  bool found = false;
+  for (const auto& n : masked["notes"]) found |= n.get<std::string>().find("burned-in pixels") != std::string::npos;
+  EXPECT_TRUE(found) << masked["notes"].dump(1);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -12,9 +12,10 @@ namespace {
 // A scene moving under the camera (noise texture shifted per frame), with a logo and text burned
 // in at fixed places and black bars above and below.
 std::vector<cv::Mat> frames_with_overlay(int count) {
+  // Ground of a thermal camera's contrast (automatic gain spreads it over the grey levels).
   cv::Mat world(800, 1200, CV_8UC1);
-  cv::randu(world, cv::Scalar(40), cv::Scalar(200));
-  cv::GaussianBlur(world, world, {0, 0}, 1.5);
+  cv::randu(world, cv::Scalar(0), cv::Scalar(255));
+  cv::GaussianBlur(world, world, {0, 0}, 1.0);
   std::vector<cv::Mat> out;
   for (int k = 0; k < count; ++k) {
     cv::Mat f = world(cv::Rect(31 * k, 17 * k, 640, 512)).clone();
@@ -31,6 +32,7 @@ TEST(Overlay, TextLogoAndBarsThatStayAreMaskedTheSceneIsNot) {
   const auto frames = frames_with_overlay(8);
   const OverlayMask m = find_overlay(frames);
   ASSERT_FALSE(m.mask.empty()) << m.note;
+  EXPECT_TRUE(m.note.empty()) << m.note;
   EXPECT_EQ(m.border_rows, 48);
   EXPECT_EQ(m.border_cols, 0);
   EXPECT_GT(m.static_pixels, 500);
