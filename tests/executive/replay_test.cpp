@@ -2,6 +2,8 @@
 // replayed through the replay platform and through `sar detect`, gives the same map; recordings
 // with bad rows lose those frames and nothing else; real DJI stills go through `sar detect`.
 #include <sar/db/database.hpp>
+#include <sar/flight/dji.hpp>
+#include <sar/geo/projection.hpp>
 #include <sar/geo/camera.hpp>
 #include <sar/geo/rotation.hpp>
 #include <sar/sim/pedestrians.hpp>
@@ -165,6 +167,38 @@ TEST(Replay, ARecordedMissionReplaysAndDetectsToTheLiveMap) {
     EXPECT_LT(worst_difference_m(live_bodies, got), 0.5);
   }
   fs::remove_all(m.dir);
+}
+
+// The H20N still carries DJI's on-screen data (four lines of white text, top left): after the
+// palette is undone the text is no candidate; what the thermal stage finds lies in the scene.
+TEST(DetectRealFlight, H20nOnScreenDataIsNoCandidate) {
+  SAR_REQUIRE_SHARED_DATA("dji-m300-h20n");
+  const fs::path dir = sar::test::scratch_dir("detect-h20n");
+  const fs::path still = sar::test::shared_data_dir() / "dji-m300-h20n/DJI_0006_R.JPG";
+  fs::create_directories(dir / "stills");
+  fs::copy_file(still, dir / "stills" / still.filename());
+  const CommandResult r = sar_run("detect " + (dir / "stills").string() + " --palette ironbow --out " +
+                                  (dir / "out").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = read(dir / "out" / "report.json");
+  EXPECT_EQ(rep["frames_processed"], 1);
+  // Where each observation is in the image: the still's own pose, as the detector had it.
+  const sar::flight::DjiStill s = sar::flight::read_dji_still(still);
+  const sar::geo::Camera cam = sar::flight::camera_from_exif(s).camera;
+  const sar::db::Database map = sar::db::Database::open_existing(dir / "out" / "saliency-uav1.sqlite", {.read_only = true});
+  sar::geo::VehiclePose v;
+  v.position_ned_m = map.frame().to_ned({s.lat_deg, s.lon_deg, s.absolute_alt_m});
+  v.attitude = s.flight;
+  const sar::geo::CameraPose pose = sar::geo::camera_pose_from_gimbal(v, s.gimbal, {});
+  int in_scene = 0;
+  for (const auto& l : map.locations()) {
+    const auto px = sar::geo::project_to_pixel(cam, pose, {l.north_m, l.east_m, -(s.absolute_alt_m - s.relative_alt_m - map.frame().origin().alt_m)});
+    ASSERT_TRUE(px.has_value());
+    EXPECT_FALSE(px->x() < 300 && px->y() < 100) << "a candidate at pixel " << px->transpose() << ", in the on-screen data";
+    in_scene += cam.in_image(*px) ? 1 : 0;
+  }
+  EXPECT_GE(in_scene, 1);  // the two people and warm objects: the stage does find things
+  fs::remove_all(dir);
 }
 
 TEST(DetectRealFlight, DjiH20tSurveyIsReadThermalOnlyAndReported) {
