@@ -181,7 +181,9 @@ int run_detect(DetectOptions o) {
   // gap (made for video) would cut to half a second, so that no location could ever be in view
   // for the minimum observation time. The gap follows the recording unless the mission set it.
   if (const double dt = median_interval_s(flights); dt > 0 && !saliency.contains("max_gap_s")) {
-    saliency["max_gap_s"] = std::clamp(1.5 * dt, 0.5, 10.0);
+    // ... but never so long that fewer than three frames could make the minimum observation time.
+    const double min_observation_s = saliency.value("min_observation_s", 5.0);
+    saliency["max_gap_s"] = std::clamp(std::min(1.5 * dt, min_observation_s / 3), 0.5, 10.0);
     if (!saliency.contains("first_frame_dt_s")) saliency["first_frame_dt_s"] = std::clamp(dt, 0.04, 1.0);
   }
   if (!saliency.empty()) mission["saliency"] = saliency;
@@ -215,13 +217,27 @@ int run_detect(DetectOptions o) {
   Mission m = parse_mission(mission, "sar detect", fs::current_path());
   m.file = first.path;
   o.run.command = "detect";
-  return run_mission(m, o.run, folder);
+  const int code = run_mission(m, o.run, folder);
+  // A recording none of whose frames could be used is no result: say why, as bad input.
+  std::ifstream in(out / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  if (code == 0 && report.value("frames_processed", 0L) == 0) {
+    std::string reasons;
+    for (const auto& v : report["vehicles"])
+      for (const auto& [k, n] : v["drop_reasons"].items())
+        reasons += std::string(reasons.empty() ? "" : "; ") + n.dump() + " x " +
+                   v["drop_examples"].value(k, k).substr(0, 300);
+    throw InputError("no frame of the recording could be used (" + (reasons.empty() ? std::string("none in it") : reasons) +
+                     "); all of them in " + (out / "mission.log").string());
+  }
+  return code;
 }
 
 }  // namespace
 
-void add_detect_command(CLI::App& app, Action& action) {
+void add_detect_command(CLI::App& app, Action& action, Evaluator evaluator) {
   auto o = std::make_shared<DetectOptions>();
+  o->run.evaluate_truth = evaluator;
   CLI::App* cmd = app.add_subcommand(
       "detect", "Detect bodies in recorded flights after landing (docs/flight-format.md): a flight folder, a --record "
                 "folder, a folder of DJI stills, or a video with --telemetry");
@@ -231,25 +247,35 @@ void add_detect_command(CLI::App& app, Action& action) {
   cmd->add_option("--dem-datum", o->dem_datum, "heights of --dem: ellipsoid or orthometric")
       ->check(CLI::IsMember({"ellipsoid", "orthometric"}));
   cmd->add_option("--dem-geoid-offset-m", o->dem_geoid_offset_m, "orthometric --dem: the geoid's height above the ellipsoid")
-      ->check(CLI::Range(-200.0, 200.0));
+      ->check(finite_number() & CLI::Range(-200.0, 200.0));
   cmd->add_option("--excluded", o->excluded, "GeoJSON of excluded regions (default: the recording mission's)");
   cmd->add_option("--model", o->model, "a thermal region model (sar train thermal)");
   cmd->add_option("--config", o->config, "detection keys as in a mission's `detection` (docs/detection-config.md)");
   cmd->add_flag("--night", o->night, "a flight by night: the region model's night threshold");
   cmd->add_option("--telemetry", o->telemetry, "video: the telemetry CSV (default: beside it, same name)");
-  cmd->add_option("--time-offset", o->time_offset_s, "video: seconds added to telemetry times to put them on the video's");
+  cmd->add_option("--time-offset", o->time_offset_s, "video: seconds added to telemetry times to put them on the video's")
+      ->check(finite_number() & CLI::Range(-1e6, 1e6));
   cmd->add_option("--max-telemetry-gap", o->max_gap_s, "video: frames between samples farther apart are dropped (s)")
-      ->check(CLI::Range(1e-3, 3600.0));
+      ->check(finite_number() & CLI::Range(1e-3, 3600.0));
   cmd->add_option("--thermal-camera", o->thermal_camera, "calibration YAML of the thermal camera (instead of EXIF)");
   cmd->add_option("--colour-camera", o->colour_camera, "calibration YAML of the colour camera (instead of EXIF)");
   cmd->add_option("--palette", o->palette, "false-colour thermal: auto, or ironbow, white_hot, black_hot, rainbow, arctic, lava");
   cmd->add_option("--mask", o->mask, "pixels not of the scene: auto, none, or a mask image");
-  cmd->add_option("--vehicle", o->vehicle, "the vehicle id of a flight (default: the flight's, or uav1)");
+  cmd->add_option("--vehicle", o->vehicle, "the vehicle id of a flight (default: the flight's, or uav1)")
+      ->check([](const std::string& id) {
+        try {
+          flight::check_vehicle_id(id, "--vehicle");
+        } catch (const InputError& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      });
   cmd->add_option("--altitude-datum", o->altitude_datum, "the recordings' altitudes: ellipsoid or orthometric")
       ->check(CLI::IsMember({"ellipsoid", "orthometric"}));
   cmd->add_option("--geoid-offset-m", o->geoid_offset_m, "orthometric altitudes: the geoid's height above the ellipsoid")
-      ->check(CLI::Range(-200.0, 200.0));
-  cmd->add_option("--ground-alt", o->ground_alt_m, "the ground's height (the recordings' datum) when they do not say");
+      ->check(finite_number() & CLI::Range(-200.0, 200.0));
+  cmd->add_option("--ground-alt", o->ground_alt_m, "the ground's height (the recordings' datum) when they do not say")
+      ->check(finite_number() & CLI::Range(-1000.0, 20000.0));
   cmd->add_flag("--quiet", o->run.quiet, "no progress or summary");
   cmd->add_flag("--json", o->run.json, "print report.json at the end");
   cmd->callback([&action, o] { action = [o] { return run_detect(*o); }; });

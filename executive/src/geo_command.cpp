@@ -46,7 +46,11 @@ int run_locate(const LocateOptions& o) {
   using namespace sar::geo;
   // The pose: typed in, or read from a still's XMP (a DJI still: the gimbal in the world frame).
   std::optional<flight::DjiStill> still;
-  if (!o.image.empty()) still = flight::read_dji_still(o.image);
+  if (!o.image.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(o.image, ec)) throw InputError("--image " + o.image + ": not a file");
+    still = flight::read_dji_still(o.image);
+  }
   std::optional<Camera> camera;
   std::string intrinsics = "calibration " + o.camera_file;
   if (!o.camera_file.empty()) {
@@ -93,6 +97,9 @@ int run_locate(const LocateOptions& o) {
 
   std::optional<TerrainGrid> dem;
   if (!o.dem.empty()) dem.emplace(load_dem(o.dem, frame, {}));
+  if (!dem && camera_at.position_ned_m.z() >= 0.0)
+    throw InputError("--ground-alt: the ground (" + std::to_string(ground_alt_m) + " m) is not below the camera (" +
+                     std::to_string(vehicle.alt_m) + " m)");
   const GroundHit hit = dem ? locate_on_terrain(*camera, camera_at, pixel, *dem)
                             : locate_on_plane(*camera, camera_at, pixel, Plane::level(0.0));
   if (!hit) throw InputError("--pixel " + o.pixel + ": " + hit.reason);
@@ -129,20 +136,20 @@ void add_geo_commands(CLI::App& app, Action& action) {
   CLI::App* locate = geo->add_subcommand("locate", "Geolocate a pixel on the level ground below a posed camera");
   locate->add_option("--image", o->image, "a DJI still: the pose from its XMP, the intrinsics from EXIF (unless --camera)");
   locate->add_option("--camera", o->camera_file, "OpenCV calibration YAML");
-  locate->add_option("--lat", o->lat_deg, "camera latitude, degrees");
-  locate->add_option("--lon", o->lon_deg, "camera longitude, degrees");
-  locate->add_option("--alt", o->alt_m, "camera height above the WGS84 ellipsoid, metres");
-  locate->add_option("--roll", o->roll_deg, "vehicle roll, degrees (NED, ZYX)");
-  locate->add_option("--pitch", o->pitch_deg, "vehicle pitch, degrees");
-  locate->add_option("--yaw", o->yaw_deg, "vehicle yaw, degrees clockwise from north");
-  locate->add_option("--pan", o->pan_deg, "PTU pan, degrees (positive right)");
-  locate->add_option("--tilt", o->tilt_deg, "PTU tilt, degrees (-90 = straight down)");
-  locate->add_option("--gimbal-roll", o->gimbal_roll_deg, "world-frame gimbal roll, degrees (instead of PTU angles)");
-  locate->add_option("--gimbal-pitch", o->gimbal_pitch_deg, "world-frame gimbal pitch, degrees (-90 = straight down)");
-  locate->add_option("--gimbal-yaw", o->gimbal_yaw_deg, "world-frame gimbal yaw: the view's heading, degrees");
+  locate->add_option("--lat", o->lat_deg, "camera latitude, degrees")->check(finite_number());
+  locate->add_option("--lon", o->lon_deg, "camera longitude, degrees")->check(finite_number());
+  locate->add_option("--alt", o->alt_m, "camera height above the WGS84 ellipsoid, metres")->check(finite_number());
+  locate->add_option("--roll", o->roll_deg, "vehicle roll, degrees (NED, ZYX)")->check(finite_number());
+  locate->add_option("--pitch", o->pitch_deg, "vehicle pitch, degrees")->check(finite_number());
+  locate->add_option("--yaw", o->yaw_deg, "vehicle yaw, degrees clockwise from north")->check(finite_number());
+  locate->add_option("--pan", o->pan_deg, "PTU pan, degrees (positive right)")->check(finite_number());
+  locate->add_option("--tilt", o->tilt_deg, "PTU tilt, degrees (-90 = straight down)")->check(finite_number());
+  locate->add_option("--gimbal-roll", o->gimbal_roll_deg, "world-frame gimbal roll, degrees (instead of PTU angles)")->check(finite_number());
+  locate->add_option("--gimbal-pitch", o->gimbal_pitch_deg, "world-frame gimbal pitch, degrees (-90 = straight down)")->check(finite_number());
+  locate->add_option("--gimbal-yaw", o->gimbal_yaw_deg, "world-frame gimbal yaw: the view's heading, degrees")->check(finite_number());
   locate->add_option("--pixel", o->pixel, "pixel 'u,v' (OpenCV: (0,0) = centre of the top-left pixel; default the centre)");
   locate->add_option("--ground-alt", o->ground_alt_m,
-                     "ground height above the ellipsoid, metres (default 0, or the still's take-off point)");
+                     "ground height above the ellipsoid, metres (default 0, or the still's take-off point)")->check(finite_number());
   locate->add_option("--dem", o->dem, "a GeoTIFF DEM/DSM (heights above the ellipsoid) instead of level ground");
   locate->callback([&action, o] { action = [o] { return run_locate(*o); }; });
 }

@@ -1,9 +1,9 @@
-// The one binary: `sar <layer> <verb> ...`. Exit codes: 0 ok, 1 runtime failure, 2 bad input.
+// The ground binary: `sar <layer> <verb> ...`, the executive with the measurement tools (eval,
+// train, bench). Exit codes: 0 ok, 1 runtime failure, 2 bad input.
 #include <sar/executive/commands.hpp>
-#include <sar/geo/error.hpp>
 #include <sar/tools/commands.hpp>
+#include <sar/tools/mission_eval.hpp>
 
-#include <iostream>
 
 int main(int argc, char** argv) {
   CLI::App app{"sar: onboard search and rescue for unmanned helicopters"};
@@ -12,23 +12,14 @@ int main(int argc, char** argv) {
   sar::executive::add_geo_commands(app, action);
   sar::executive::add_db_commands(app, action);
   sar::executive::add_plan_commands(app, action);
-  sar::executive::add_mission_commands(app, action);
-  sar::executive::add_detect_command(app, action);
+  // On the ground a simulated run is judged against its truth at once (tools/).
+  const sar::executive::Evaluator evaluate = [](const std::filesystem::path& out) {
+    return sar::tools::evaluate_mission(out);
+  };
+  sar::executive::add_mission_commands(app, action, evaluate);
+  sar::executive::add_detect_command(app, action, evaluate);
   sar::tools::add_eval_commands(app, action);
   sar::tools::add_train_commands(app, action);
   sar::tools::add_bench_commands(app, action);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  try {
-    return action ? action() : 0;
-  } catch (const sar::InputError& e) {
-    std::cerr << "sar: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "sar: failed: " << e.what() << "\n";
-    return 1;
-  }
+  return sar::executive::run_command_line(app, action, argc, argv);
 }

@@ -1,7 +1,6 @@
 // Mission files: every key checked, every error with the file and its key path.
 #include "mission.hpp"
 
-#include <sar/detection/region_model.hpp>
 #include <sar/geo/camera.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
@@ -168,16 +167,10 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   if (m.has("detection")) {
     out.detection = m.json()["detection"];
     if (!out.detection.is_object()) throw InputError(m.at("detection") + ": expected an object");
-    // The plugin reads the model; checked here so a bad one stops the mission before anything moves.
-    if (const Node d = m.object("detection"); d.has("thermal_model")) {
-      const fs::path model = existing_file(d, "thermal_model", base_dir);
-      try {
-        (void)detection::RegionModel::load(model);
-      } catch (const InputError& e) {
-        throw InputError(d.at("thermal_model") + ": " + e.what());
-      }
-      out.detection["thermal_model"] = model.string();
-    }
+    // The plugin reads and checks the model when it is created, before anything moves; here the
+    // file is found relative to the mission.
+    if (const Node d = m.object("detection"); d.has("thermal_model"))
+      out.detection["thermal_model"] = existing_file(d, "thermal_model", base_dir).string();
   }
   if (m.has("saliency")) {
     out.saliency = m.json()["saliency"];

@@ -20,6 +20,7 @@ struct SeedsOptions {
   std::string mission, out;
   long first = 1, count = 10;
   bool json = false;
+  Evaluator evaluator;
 };
 
 // The same mission over several seeds of its platform (new noise, new GPS bias per flight, new
@@ -41,6 +42,7 @@ int run_seeds(const SeedsOptions& o) {
     r.quiet = true;
     r.seed = k;
     r.command = "mission seeds";
+    r.evaluate_truth = o.evaluator;
     if (run_mission(mission, r) != 0) throw RuntimeFault("seed " + std::to_string(k) + ": mission failed");
     std::ifstream in(fs::path(r.out) / "report.json");
     const nlohmann::json rep = nlohmann::json::parse(in);
@@ -90,11 +92,12 @@ int run_seeds(const SeedsOptions& o) {
 
 }  // namespace
 
-void add_mission_commands(CLI::App& app, Action& action) {
+void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator) {
   CLI::App* mission = app.add_subcommand("mission", "Fly a whole search mission");
   mission->require_subcommand(1);
   auto file = std::make_shared<std::string>();
   auto o = std::make_shared<RunOptions>();
+  o->evaluate_truth = evaluator;
   CLI::App* run_cmd = mission->add_subcommand("run", "Run a mission file (docs/mission-format.md)");
   run_cmd->add_option("MISSION", *file, "mission file (JSON)")->required();
   run_cmd->add_option("--out", o->out, "output directory (new or empty)")->required();
@@ -109,6 +112,7 @@ void add_mission_commands(CLI::App& app, Action& action) {
   run_cmd->add_flag("--beside-paper", o->beside_paper, "print the figures beside the paper's flight test");
   run_cmd->callback([&action, file, o] { action = [file, o] { return run_mission(read_mission(*file), *o); }; });
   auto so = std::make_shared<SeedsOptions>();
+  so->evaluator = evaluator;
   CLI::App* seeds_cmd = mission->add_subcommand("seeds", "Run a mission over several platform seeds and tabulate the results");
   seeds_cmd->add_option("MISSION", so->mission, "mission file (JSON)")->required();
   seeds_cmd->add_option("--out", so->out, "output directory (new or empty): seed-K/ per run and seeds.json")->required();

@@ -9,7 +9,7 @@
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/planning/plan_files.hpp>
-#include <sar/tools/mission_eval.hpp>
+#include <sar/report/map_picture.hpp>
 
 #include <malloc.h>
 #include <unistd.h>
@@ -171,7 +171,8 @@ OutputFolder::OutputFolder(const std::string& path) {
   if (path.empty()) throw InputError("--out: an empty folder name");
   dir_ = fs::absolute(path);
   std::error_code ec;
-  if (fs::exists(dir_, ec) && !(fs::is_directory(dir_, ec) && fs::is_empty(dir_, ec)))
+  if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec)) throw InputError(dir_.string() + ": a file, not a folder");
+  if (fs::exists(dir_, ec) && !fs::is_empty(dir_, ec))
     throw InputError(dir_.string() + ": exists and is not an empty directory (outputs of an earlier run?)");
   created_ = !fs::exists(dir_, ec);
   fs::create_directories(dir_, ec);
@@ -405,14 +406,13 @@ nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
   }
 }
 
-nlohmann::json evaluate(Plugins& plugins, const fs::path& out) {
+nlohmann::json evaluate(Plugins& plugins, const fs::path& out, const RunOptions& o) {
   const auto truth = plugins.platform->truth();
-  if (truth.empty()) {
-    tools::draw_mission_map(out);
-    return nlohmann::json::object();
-  }
-  write_json(out / "truth.geojson", truth_geojson(truth));
-  return tools::evaluate_mission(out);
+  if (!truth.empty()) write_json(out / "truth.geojson", truth_geojson(truth));
+  if (!truth.empty() && o.evaluate_truth) return o.evaluate_truth(out);  // it draws the map with the truth
+  const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
+  report::draw_map(out, merged, report::confirmed_only(merged));
+  return nlohmann::json::object();
 }
 
 int run_mission(const Mission& m, const RunOptions& o) {
@@ -466,7 +466,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   const nlohmann::json delivery = deliver(m, out, log);
   const Covered covered = covered_ground(runs);
   write_json(out / "track.geojson", track_geojson(runs, covered, frame));
-  const nlohmann::json evaluation = evaluate(plugins, out);
+  const nlohmann::json evaluation = evaluate(plugins, out, o);
 
   // The report.
   nlohmann::json report = {{"command", o.command}, {"mission", m.name}, {"mission_file", m.file.string()}};
@@ -492,6 +492,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
                         {"frames_dropped", r->frames_dropped.load()},
                         {"frames_thermal_only", r->thermal_only_frames},
                         {"drop_reasons", r->drop_reasons},
+                        {"drop_examples", r->drop_examples},
                         {"detector", r->detector_failed ? "failed" : "ok"},
                         {"detector_failure", r->detector_failure},
                         {"bodies_confirmed_onboard", r->confirmed.load()},

@@ -11,6 +11,7 @@
 #include <sar/planning/scan.hpp>
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -25,6 +26,9 @@ struct RunOptions {
   std::optional<long> seed;
   std::string record;  ///< --record DIR: the flight of every vehicle in the project's format
   std::string command = "mission run";  ///< for the report and the summary
+  /// Against the truth, when the platform has one: the figures (tools::evaluate_mission in the
+  /// `sar` binary; none in the onboard binary, which leaves truth.geojson for `sar eval mission`).
+  std::function<nlohmann::json(const std::filesystem::path& outdir)> evaluate_truth;
 };
 
 /// The output folder: new, or empty (InputError otherwise). While `keep` is false, leaving the
@@ -79,9 +83,9 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Mission& mi
 /// Plans the supply deliveries from merged.sqlite (null when the mission has no delivery base).
 [[nodiscard]] nlohmann::json deliver(const Mission& mission, const std::filesystem::path& out, MissionLog& log);
 
-/// Against the platform's truth when it has one (truth.geojson, the figures, errors.png); the map
-/// picture always. @return the evaluation's keys (empty without truth).
-[[nodiscard]] nlohmann::json evaluate(Plugins& plugins, const std::filesystem::path& out);
+/// Against the platform's truth when it has one (truth.geojson; the figures and errors.png through
+/// `options.evaluate_truth`); the map picture always. @return the evaluation's keys (empty without).
+[[nodiscard]] nlohmann::json evaluate(Plugins& plugins, const std::filesystem::path& out, const RunOptions& options);
 
 /// Runs every stage into `options.out` (new or empty). @return the process exit code.
 int run_mission(const Mission& mission, const RunOptions& options);

@@ -101,7 +101,13 @@ void VehicleRun::on_event(const sar_event& e) {
 
 void VehicleRun::drop(double t_s, const std::string& reason) {
   ++frames_dropped;
-  const long n = ++drop_reasons[reason.substr(0, reason.find(':'))];
+  // Counted by kind: "invalid state", "detector", ...; a platform's "no frame" by its own kind
+  // ("no frame: bad value", "no frame: missing image", ...).
+  std::size_t end = reason.find(':');
+  if (reason.rfind("no frame: ", 0) == 0) end = reason.find(':', 10);
+  const std::string kind = reason.substr(0, end);
+  const long n = ++drop_reasons[kind];
+  if (n == 1) drop_examples[kind] = reason;
   if (frames_dropped <= kLoggedDrops)
     log->line(t_s, id, "frame dropped: " + reason, frames_dropped <= 5);
   else if (n == 1)

@@ -67,6 +67,7 @@ struct VehicleRun : EventHandler {
   std::atomic<long> frames_recorded{0}, frames_processed{0}, frames_dropped{0}, confirmed{0};
   std::atomic<double> sim_t_s{0.0};
   std::map<std::string, long> drop_reasons;
+  std::map<std::string, std::string> drop_examples;  // the first reason of each kind, whole
   std::vector<std::string> notes;  // what the platform said of this vehicle (INFO events)
   bool detector_failed = false;
   std::string detector_failure;

@@ -2,6 +2,7 @@
 #include "csv.hpp"
 
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -45,7 +46,7 @@ struct Column {
 
 Table read(const std::filesystem::path& file, std::size_t max_rows) {
   Table t;
-  t.file = file.filename().string();
+  t.file = file.string();
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot read");
   std::string line;
@@ -55,10 +56,14 @@ Table read(const std::filesystem::path& file, std::size_t max_rows) {
     ++number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.find('\0') != std::string::npos) throw InputError(file.string() + " line " + std::to_string(number) + ": binary data");
+    if (header && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte order mark
     if (line.empty()) continue;
     bool open = false;
     std::vector<std::string> cells = split(line, open);
     if (open) throw InputError(file.string() + " line " + std::to_string(number) + ": a quote is not closed");
+    if (header && !cells.empty() && geo::parse_decimal(cells.front()))
+      throw InputError(file.string() + " line " + std::to_string(number) +
+                       ": the first line holds numbers; it must name the columns (t_s, lat_deg, ...)");
     if (header) {
       for (std::size_t i = 0; i < cells.size(); ++i) {
         if (cells[i].empty()) throw InputError(file.string() + " line 1: column " + std::to_string(i + 1) + " has no name");
@@ -105,35 +110,34 @@ void check_columns(const Table& t, Pointing pointing, const std::vector<std::str
   known.insert(extra.begin(), extra.end());
   for (const auto& c : required)
     if (!t.has(c))
-      throw InputError(t.file + ": column " + c + " is missing (pointing " + to_string(pointing) + ")");
+      throw InputError(t.file + " line 1: column " + c + " is missing (pointing " + to_string(pointing) + ")");
   for (const auto& [c, _] : t.columns)
-    if (!known.count(c)) throw InputError(t.file + ": column " + c + " is not one this file may have");
+    if (!known.count(c)) throw InputError(t.file + " line 1: column " + c + " is not one this file may have");
 }
 
 std::optional<State> parse_state(const Table& t, const Table::Row& row, Pointing pointing, std::string& problem) {
-  const std::string where = t.file + " line " + std::to_string(row.line);
+  const std::string where = std::filesystem::path(t.file).filename().string() + " line " + std::to_string(row.line);
   auto value = [&](const Column& c, std::optional<double> fallback = std::nullopt) -> std::optional<double> {
     const auto it = t.columns.find(c.name);
     if (it == t.columns.end()) return fallback;
     const std::string& cell = row.cells[it->second];
     if (cell.empty()) {
       if (fallback) return fallback;
-      problem = where + ", column " + c.name + ": empty";
+      problem = "bad value: " + where + ", column " + c.name + ": empty";
       return std::nullopt;
     }
-    char* end = nullptr;
-    const double v = std::strtod(cell.c_str(), &end);
-    if (end == cell.c_str() || *end != '\0') {
-      problem = where + ", column " + c.name + ": '" + cell.substr(0, 40) + "' is not a number";
+    const std::optional<double> v = geo::parse_decimal(cell);
+    if (!v) {
+      problem = "bad value: " + where + ", column " + c.name + ": '" + cell.substr(0, 40) + "' is not a number";
       return std::nullopt;
     }
-    if (!std::isfinite(v)) {
-      problem = where + ", column " + c.name + ": not finite";
+    if (!std::isfinite(*v)) {
+      problem = "bad value: " + where + ", column " + c.name + ": not finite";
       return std::nullopt;
     }
-    if (v < c.lo || v > c.hi) {
-      problem = where + ", column " + c.name + ": " + cell.substr(0, 40) + " is outside [" + std::to_string(c.lo) +
-                ", " + std::to_string(c.hi) + "]";
+    if (*v < c.lo || *v > c.hi) {
+      problem = "bad value: " + where + ", column " + c.name + ": " + geo::format_number(*v) + " is outside [" +
+                geo::format_number(c.lo) + ", " + geo::format_number(c.hi) + "]";
       return std::nullopt;
     }
     return v;

@@ -1,6 +1,7 @@
 // DJI stills: XMP and EXIF through Exiv2, pairing by file name, intrinsics from EXIF.
 #include <sar/flight/dji.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <exiv2/exiv2.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -32,11 +33,8 @@ void init_exiv2() {
 
 // A signed decimal number as DJI writes them ("+51.3661299"); nothing when not one.
 std::optional<double> number(const std::string& text) {
-  if (text.empty()) return std::nullopt;
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end == text.c_str() || *end != '\0' || !std::isfinite(v)) return std::nullopt;
-  return v;
+  const auto v = geo::parse_decimal(text);
+  return v && std::isfinite(*v) ? v : std::nullopt;
 }
 
 // A rational or integer EXIF value as a double.
@@ -68,7 +66,8 @@ std::optional<double> parse_time(const std::string& text, const std::string& sub
   int consumed = 0;
   if (std::sscanf(text.c_str(), "%d%c%d%c%d%c%d:%d:%lf%n", &y, &sep1, &mo, &sep2, &d, &t, &h, &mi, &s, &consumed) < 9)
     return std::nullopt;
-  if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || !(s >= 0 && s < 61)) return std::nullopt;
+  if (y < 2000 || y > 2100 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || !(s >= 0 && s < 61))
+    return std::nullopt;
   std::tm tm{};
   tm.tm_year = y - 1900;
   tm.tm_mon = mo - 1;
@@ -116,6 +115,8 @@ DjiStill read_dji_still(const fs::path& file) {
   }
   const Exiv2::XmpData& xmp = image->xmpData();
   const Exiv2::ExifData& exif = image->exifData();
+  if (std::none_of(xmp.begin(), xmp.end(), [](const Exiv2::Xmpdatum& d) { return d.groupName() == "drone-dji"; }))
+    throw InputError(name + ": no DJI XMP metadata (drone-dji:); is it a DJI still, and whole?");
   auto tag = [&](const std::string& t) { return xmp_text(xmp, "Xmp.drone-dji." + t); };
   auto need = [&](const std::string& t, std::initializer_list<std::string> alternatives = {}) {
     std::string text = tag(t);
@@ -150,11 +151,24 @@ DjiStill read_dji_still(const fs::path& file) {
   } catch (const InputError& e) {
     throw InputError(e.what());
   }
+  // The capture time: XMP's (with its zone), else EXIF's (local time). A time that is written but
+  // does not read is refused rather than replaced by the other (an hour off in another zone).
   s.capture_time_text = xmp_text(xmp, "Xmp.xmp.CreateDate");
-  std::optional<double> t = parse_time(s.capture_time_text, "");
+  std::optional<double> t;
+  if (!s.capture_time_text.empty()) {
+    t = parse_time(s.capture_time_text, "");
+    s.time_source = "xmp";
+    // A date alone (some DJI cameras) is no time: then EXIF's.
+    if (!t && s.capture_time_text.find(':') != std::string::npos)
+      throw InputError(name + ": XMP xmp:CreateDate = '" + s.capture_time_text.substr(0, 40) + "' is not a time");
+  }
   if (!t) {
     s.capture_time_text = exif_text(exif, "Exif.Photo.DateTimeOriginal");
-    t = parse_time(s.capture_time_text, exif_text(exif, "Exif.Photo.SubSecTimeOriginal"));
+    s.time_source = "exif";
+    if (!s.capture_time_text.empty()) {
+      t = parse_time(s.capture_time_text, exif_text(exif, "Exif.Photo.SubSecTimeOriginal"));
+      if (!t) throw InputError(name + ": EXIF DateTimeOriginal = '" + s.capture_time_text.substr(0, 40) + "' is not a time");
+    }
   }
   if (t) s.capture_time_s = *t;  // a lone still needs none; a flight of them does (read_dji_folder)
   s.focal_length_mm = exif_number(exif, "Exif.Photo.FocalLength").value_or(NAN);
@@ -241,11 +255,11 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
     try {
       r.thermal = read_dji_still(p.thermal);
       if (!std::isfinite(r.thermal->capture_time_s)) {
-        r.problem = p.thermal.string() + ": no capture time (XMP xmp:CreateDate or EXIF DateTimeOriginal)";
+        r.problem = "no time: " + p.thermal.string() + ": no capture time (XMP xmp:CreateDate or EXIF DateTimeOriginal)";
         r.thermal.reset();
       }
     } catch (const InputError& e) {
-      r.problem = e.what();
+      r.problem = std::string("no pose: ") + e.what();
     }
     // The pose is the thermal still's; the colour still's tags only serve its camera's EXIF.
     try {
@@ -261,6 +275,21 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
     return ta < tb;
   });
   const DjiStill& head = *std::find_if(reads.begin(), reads.end(), [](const Read& r) { return r.thermal.has_value(); })->thermal;
+  // One flight is one camera: stills of another (a folder of two drones' pictures) would be
+  // posed with the wrong intrinsics; and one clock (XMP's zoned times, or EXIF's local ones).
+  for (Read& r : reads) {
+    if (!r.thermal) continue;
+    if (r.thermal->model != head.model || r.thermal->width_px != head.width_px || r.thermal->height_px != head.height_px)
+      throw InputError(name + ": stills of two thermal cameras (" + head.model + " " + std::to_string(head.width_px) + "x" +
+                       std::to_string(head.height_px) + ", " + r.thermal->model + " " + std::to_string(r.thermal->width_px) +
+                       "x" + std::to_string(r.thermal->height_px) + " in " + r.pair.thermal.filename().string() +
+                       "): one folder per camera");
+    if (r.thermal->time_source != head.time_source) {
+      r.problem = "no time: " + r.pair.thermal.string() + ": its capture time is from " + r.thermal->time_source +
+                  ", the flight's from " + head.time_source;
+      r.thermal.reset();
+    }
+  }
 
   // Cameras: the calibrations given, else EXIF (and the report says so).
   auto camera_of = [&](const fs::path& yaml, const DjiStill& still, const char* role) {
@@ -301,6 +330,7 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
   std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t0));
   f.start_utc = start;
 
+  double last_t = -INFINITY;
   for (const Read& r : reads) {
     FrameRecord rec;
     rec.thermal_file = fs::absolute(r.pair.thermal);
@@ -314,6 +344,12 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
       rec.position = {s.lat_deg, s.lon_deg, f.datum.to_ellipsoid_m(s.absolute_alt_m)};
       rec.vehicle = s.flight;
       rec.gimbal = s.gimbal;
+      if (!(rec.t_s > last_t)) {
+        rec.problem = "time backwards: " + rec.source + ": captured at " + s.capture_time_text +
+                      ", not after the still before it";
+      } else {
+        last_t = rec.t_s;
+      }
     }
     f.frames.push_back(rec);
   }

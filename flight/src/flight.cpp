@@ -4,10 +4,13 @@
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include "csv.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <cstdio>
 #include <fstream>
 
 namespace sar::flight {
@@ -22,7 +25,10 @@ fs::path file_in(const fs::path& dir, const std::string& name, const std::string
   if (name.empty()) throw InputError(at + ": empty file name");
   fs::path p = name;
   if (p.is_relative()) p = dir / p;
-  if (!fs::is_regular_file(p)) throw InputError(at + ": " + p.string() + ": no such file");
+  std::error_code ec;
+  const auto status = fs::status(p, ec);
+  if (ec || !fs::exists(status)) throw InputError(at + ": " + p.string() + ": no such file" + (ec ? " (" + ec.message() + ")" : ""));
+  if (!fs::is_regular_file(status)) throw InputError(at + ": " + p.string() + ": not a regular file");
   return fs::absolute(p).lexically_normal();
 }
 
@@ -67,6 +73,13 @@ void read_thermal_settings(const geo::Node& n, const fs::path& dir, ThermalSetti
 }
 
 }  // namespace
+
+void check_vehicle_id(const std::string& id, const std::string& what) {
+  // It names files (the onboard map, the recording's folder): letters, digits, '-', '_', '.'.
+  const bool ok = !id.empty() && id.size() <= 63 && id.front() != '.' &&
+                  std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; });
+  if (!ok) throw InputError(what + ": '" + id.substr(0, 64) + "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
+}
 
 const char* to_string(Pointing p) { return p == Pointing::ptu ? "ptu" : "gimbal_world"; }
 
@@ -113,8 +126,15 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
   f.path = dir;
   f.kind = "sar-flight";
   f.vehicle_id = options.vehicle_id.empty() ? n.string("vehicle_id", "uav1") : options.vehicle_id;
-  if (f.vehicle_id.empty() || f.vehicle_id.size() > 63) throw InputError(n.at("vehicle_id") + ": 1-63 characters");
+  check_vehicle_id(f.vehicle_id, n.at("vehicle_id"));
   f.start_utc = n.string("start_utc", "");
+  if (!f.start_utc.empty()) {
+    int y = 0, mo = 0, d = 0, h = 0, mi = 0;
+    double sec = 0;
+    if (std::sscanf(f.start_utc.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf", &y, &mo, &d, &h, &mi, &sec) != 6 || y < 1970 ||
+        y > 2200 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || !(sec >= 0 && sec < 61))
+      throw InputError(n.at("start_utc") + ": '" + f.start_utc.substr(0, 40) + "' is not an ISO 8601 UTC time");
+  }
   f.datum.kind = geo::vertical_datum_kind(n.string("altitude_datum", "ellipsoid"), n.at("altitude_datum"));
   f.datum.geoid_offset_m = n.number("geoid_offset_m", -200, 200, 0.0);
   if (options.datum) f.datum = *options.datum;
@@ -156,8 +176,11 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
     f.mission = n.json()["mission"];
     if (!f.mission.is_object()) throw InputError(n.at("mission") + ": expected an object");
   }
-  for (const auto& note : n.array("notes"))
-    if (note.is_string()) f.notes.push_back(note.get<std::string>());
+  const auto& notes = n.array("notes");
+  for (std::size_t i = 0; i < notes.size(); ++i) {
+    if (!notes[i].is_string()) throw InputError(n.at("notes[" + std::to_string(i) + "]") + ": expected a string");
+    f.notes.push_back(notes[i].get<std::string>());
+  }
 
   if (n.has("video")) {
     if (n.has("frames")) throw InputError(n.at("video") + ": a flight has frames or a video, not both");
@@ -186,11 +209,11 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
   double last_t = -INFINITY;
   for (const auto& row : table.rows) {
     FrameRecord r;
-    r.source = table.file + " line " + std::to_string(row.line);
+    r.source = frames_file.filename().string() + " line " + std::to_string(row.line);
     auto relative = [&](const std::string& cell) { return cell.empty() ? fs::path() : (dir / cell).lexically_normal(); };
     r.thermal_file = relative(row.cells[thermal_col]);
     if (colour_col) r.colour_file = relative(row.cells[*colour_col]);
-    if (r.thermal_file.empty()) r.problem = r.source + ", column thermal_file: empty";
+    if (r.thermal_file.empty()) r.problem = "bad value: " + r.source + ", column thermal_file: empty";
     if (const auto s = csv::parse_state(table, row, f.pointing, r.problem); s && r.problem.empty()) {
       r.t_s = s->t_s;
       r.position = s->position;
@@ -199,8 +222,8 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
       r.ptu = s->ptu;
       r.gimbal = s->gimbal;
       if (!(r.t_s > last_t)) {
-        r.problem = r.source + ", column t_s: " + std::to_string(r.t_s) + " s is not after the previous frame's " +
-                    std::to_string(last_t) + " s (time going backwards)";
+        r.problem = "time backwards: " + r.source + ", column t_s: " + geo::format_number(r.t_s) +
+                    " s is not after the previous frame's " + geo::format_number(last_t) + " s";
       } else {
         last_t = r.t_s;
       }
@@ -213,20 +236,23 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
 std::vector<fs::path> flights_in(const fs::path& dir) {
   std::vector<fs::path> out;
   std::error_code ec;
-  if (!fs::is_directory(dir, ec) || fs::exists(dir / "flight.json")) return out;
+  if (!fs::is_directory(dir, ec) || fs::exists(dir / "flight.json", ec)) return out;
   for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_directory() && fs::is_regular_file(e.path() / "flight.json")) out.push_back(fs::absolute(e.path()));
+    if (e.is_directory(ec) && fs::is_regular_file(e.path() / "flight.json", ec)) out.push_back(fs::absolute(e.path()));
   std::sort(out.begin(), out.end());
   return out;
 }
 
 Flight read_flight(const fs::path& path, const ReadOptions& options) {
   std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    if (fs::exists(path / "flight.json")) return read_flight_folder(path, options);
-    return read_dji_folder(path, options);
+  const auto status = fs::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory) throw InputError(path.string() + ": " + ec.message());
+  if (fs::is_directory(status)) {
+    const bool has_json = fs::exists(path / "flight.json", ec);
+    if (ec) throw InputError((path / "flight.json").string() + ": " + ec.message());
+    return has_json ? read_flight_folder(path, options) : read_dji_folder(path, options);
   }
-  if (fs::is_regular_file(path, ec)) return read_video_flight(path, options);
+  if (fs::is_regular_file(status)) return read_video_flight(path, options);
   throw InputError(path.string() + ": no such file or folder");
 }
 

@@ -17,6 +17,24 @@ constexpr int kOverlayFrames = 16;
 
 std::string size_text(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
 
+// An image file, or empty with the reason's category ("missing image", "unreadable image"): no
+// decoder's own warnings, and no exception for a header that promises more pixels than allowed.
+cv::Mat read_image(const std::filesystem::path& file, int flags, std::string& why) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    why = "missing image";
+    return {};
+  }
+  try {
+    cv::Mat m = cv::imread(file.string(), flags);
+    if (m.empty()) why = "unreadable image";
+    return m;
+  } catch (const cv::Exception& e) {
+    why = "unreadable image (" + std::string(e.err) + ")";
+    return {};
+  }
+}
+
 }  // namespace
 
 FrameSource::FrameSource(Flight flight) : flight_(std::move(flight)) {
@@ -34,9 +52,9 @@ long FrameSource::expected_frames() const {
 }
 
 std::optional<cv::Mat> FrameSource::raw_thermal(const FrameRecord& r, std::string& why) const {
-  const cv::Mat m = cv::imread(r.thermal_file.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat m = read_image(r.thermal_file, cv::IMREAD_UNCHANGED, why);
   if (m.empty()) {
-    why = r.source + ": cannot read the thermal image " + r.thermal_file.string();
+    why = why + ": " + r.source + ": the thermal image " + r.thermal_file.string();
     return std::nullopt;
   }
   return m;
@@ -47,21 +65,26 @@ cv::Mat FrameSource::warmth(const cv::Mat& raw, std::string& why) const {
   cv::Mat out;
   switch (flight_.thermal.encoding) {
     case ThermalEncoding::gray16:
-      if (raw.type() != CV_16UC1) why = "thermal image is not 16-bit single-channel (the flight says gray16)";
+      if (raw.type() != CV_16UC1) why = "wrong image: thermal image is not 16-bit single-channel (the flight says gray16)";
       out = raw;
       break;
     case ThermalEncoding::gray8:
       if (raw.depth() != CV_8U) {
-        why = "thermal image is not 8-bit (the flight says gray8)";
+        why = "wrong image: thermal image is not 8-bit (the flight says gray8)";
       } else if (raw.channels() == 1) {
         out = raw;
       } else {
+        std::vector<cv::Mat> ch;
+        cv::split(raw, ch);
+        // Grey stored as colour is grey; a colour image is a palette the flight did not declare.
+        if (cv::norm(ch[0], ch[1], cv::NORM_INF) > 2 || cv::norm(ch[1], ch[2], cv::NORM_INF) > 2)
+          why = "wrong image: thermal image is in colour (the flight says gray8; a palette is encoding palette)";
         cv::cvtColor(raw, out, raw.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
       }
       break;
     case ThermalEncoding::palette:
       if (raw.depth() != CV_8U || (raw.channels() != 3 && raw.channels() != 4)) {
-        why = "thermal image is not 8-bit colour (the flight says palette)";
+        why = "wrong image: thermal image is not 8-bit colour (the flight says palette)";
       } else {
         cv::Mat bgr = raw;
         if (raw.channels() == 4) cv::cvtColor(raw, bgr, cv::COLOR_BGRA2BGR);
@@ -148,6 +171,9 @@ void FrameSource::prepare() {
     notes_.push_back("overlay mask: " + std::to_string(rects.size()) + " rectangles from flight.json");
   }
 
+  if (!mask_.empty() && cv::countNonZero(mask_) > 0.9 * static_cast<double>(mask_.total()))
+    throw InputError("the overlay mask covers " + std::to_string(100 * cv::countNonZero(mask_) / mask_.total()) +
+                     " % of the thermal frame: nothing would be left to search");
   if (need_palette) {
     if (flight_.thermal.palette == "auto") {
       std::vector<cv::Mat> bgr;
@@ -185,18 +211,18 @@ std::optional<LoadedFrame> FrameSource::next() {
     out.record.source = flight_.thermal_video.filename().string() + " frame " + std::to_string(out.index);
     if (colour_video_) {
       if (!colour_video_->read(out.colour) || out.colour.empty()) {
-        out.dropped = flight_.colour_video.filename().string() + ": no frame " + std::to_string(out.index);
+        out.dropped = "missing image: " + flight_.colour_video.filename().string() + " has no frame " + std::to_string(out.index);
         return out;
       }
     }
     const double telemetry_t = out.record.t_s - flight_.time_offset_s;
     if (!flight_.telemetry->state_at(telemetry_t, flight_.max_telemetry_gap_s, out.record)) {
-      out.dropped = out.record.source + ": " + out.record.problem;
+      out.dropped = out.record.problem + " (" + out.record.source + ")";
       return out;
     }
     std::string why;
     out.thermal = warmth(raw, why);
-    if (!why.empty()) out.dropped = out.record.source + ": " + why;
+    if (!why.empty()) out.dropped = why + ": " + out.record.source;
   } else {
     if (next_ >= flight_.frames.size()) return std::nullopt;
     out.index = static_cast<std::int64_t>(next_);
@@ -213,21 +239,31 @@ std::optional<LoadedFrame> FrameSource::next() {
     }
     out.thermal = warmth(*raw, why);
     if (!why.empty()) {
-      out.dropped = out.record.source + ": " + out.record.thermal_file.filename().string() + ": " + why;
+      out.dropped = why + ": " + out.record.source + ", " + out.record.thermal_file.filename().string();
       return out;
     }
     if (!out.record.colour_file.empty()) {
-      out.colour = cv::imread(out.record.colour_file.string(), cv::IMREAD_COLOR);
+      out.colour = read_image(out.record.colour_file, cv::IMREAD_COLOR, why);
       if (out.colour.empty()) {
-        out.dropped = out.record.source + ": cannot read the colour image " + out.record.colour_file.string();
+        out.dropped = why + ": " + out.record.source + ": the colour image " + out.record.colour_file.string();
         return out;
       }
     }
   }
+  // Each image as big as its camera says (a frame of another camera would be placed wrongly).
+  auto fits = [&](const cv::Mat& m, const std::optional<CameraSource>& c, const char* what) {
+    if (m.empty() || !c || !c->camera || (m.cols == c->camera->width_px() && m.rows == c->camera->height_px())) return true;
+    out.dropped = std::string("wrong size: ") + out.record.source + ": the " + what + " image is " + size_text(m) +
+                  ", its camera " + std::to_string(c->camera->width_px()) + "x" + std::to_string(c->camera->height_px());
+    return false;
+  };
+  if (!fits(out.thermal, std::optional<CameraSource>(flight_.thermal_camera), "thermal") ||
+      !fits(out.colour, flight_.colour_camera, "colour"))
+    return out;
   if (!mask_.empty() && out.dropped.empty()) {
     if (mask_.size() != out.thermal.size()) {
-      out.dropped = out.record.source + ": thermal frame is " + size_text(out.thermal) + ", the overlay mask " +
-                    size_text(mask_);
+      out.dropped = "wrong size: " + out.record.source + ": thermal frame is " + size_text(out.thermal) +
+                    ", the overlay mask " + size_text(mask_);
       return out;
     }
     fill_masked(out.thermal, mask_);

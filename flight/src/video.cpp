@@ -1,6 +1,7 @@
 // Telemetry logs and their interpolation to video frame times.
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include "csv.hpp"
 
@@ -34,7 +35,8 @@ Telemetry Telemetry::read(const fs::path& file, const geo::VerticalDatum& datum)
     std::string problem;
     const auto s = csv::parse_state(table, row, t.pointing_, problem);
     if (s && !t.samples_.empty() && !(s->t_s > t.samples_.back().t_s))
-      problem = table.file + " line " + std::to_string(row.line) + ", column t_s: not after the previous sample's";
+      problem = fs::path(table.file).filename().string() + " line " + std::to_string(row.line) +
+                ", column t_s: not after the previous sample's";
     if (!s || !problem.empty()) {
       if (t.left_out_++ == 0) t.first_left_out_ = problem;
       continue;
@@ -57,8 +59,8 @@ Telemetry Telemetry::read(const fs::path& file, const geo::VerticalDatum& datum)
 bool Telemetry::state_at(double t_s, double max_gap_s, FrameRecord& f) const {
   const std::string name = fs::path(file_).filename().string();
   if (!(t_s >= samples_.front().t_s && t_s <= samples_.back().t_s)) {
-    f.problem = name + ": no telemetry at t = " + std::to_string(t_s) + " s (the log covers " +
-                std::to_string(samples_.front().t_s) + " to " + std::to_string(samples_.back().t_s) + " s)";
+    f.problem = "no telemetry: " + name + " has none at t = " + geo::format_number(t_s) + " s (the log covers " +
+                geo::format_number(samples_.front().t_s) + " to " + geo::format_number(samples_.back().t_s) + " s)";
     return false;
   }
   const auto after = std::lower_bound(samples_.begin(), samples_.end(), t_s,
@@ -66,8 +68,8 @@ bool Telemetry::state_at(double t_s, double max_gap_s, FrameRecord& f) const {
   const TelemetrySample& b = *after;
   const TelemetrySample& a = after == samples_.begin() ? b : *(after - 1);
   if (b.t_s - a.t_s > max_gap_s) {
-    f.problem = name + ": a gap of " + std::to_string(b.t_s - a.t_s) + " s in the telemetry at t = " +
-                std::to_string(t_s) + " s (more than " + std::to_string(max_gap_s) + " s)";
+    f.problem = "telemetry gap: " + name + " has a gap of " + geo::format_number(b.t_s - a.t_s) + " s at t = " +
+                geo::format_number(t_s) + " s (more than " + geo::format_number(max_gap_s) + " s)";
     return false;
   }
   const double w = b.t_s > a.t_s ? (t_s - a.t_s) / (b.t_s - a.t_s) : 0.0;

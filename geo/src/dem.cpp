@@ -1,6 +1,7 @@
 // GeoTIFF elevation models through GDAL: the raster's CRS to WGS84 and the local frame.
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <cpl_conv.h>
 #include <gdal.h>
@@ -132,6 +133,12 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
       hi = hi.cwiseMax(ned.head<2>());
     }
   }
+  // A DEM of another place is a wrong file, not a grid of millions of empty posts.
+  constexpr double kMaxReach_m = 100'000.0;
+  const Eigen::Vector2d gap = lo.cwiseMax(-hi).cwiseMax(Eigen::Vector2d::Zero());  // origin to the extent
+  if (!(lo.allFinite() && hi.allFinite()) || gap.norm() > kMaxReach_m)
+    throw InputError(name + ": it lies " + format_number(gap.norm() / 1000) +
+                     " km from the mission's origin: is it the elevation model of this place?");
   // Posts at the raster's own ground resolution unless asked otherwise (metres, or degrees to metres).
   double native_m = std::min(std::abs(gt[1]), std::abs(gt[5]));
   if (OSRIsGeographic(static_cast<OGRSpatialReferenceH>(raster_srs.get()))) native_m *= 111'000.0;

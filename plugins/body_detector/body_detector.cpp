@@ -7,6 +7,7 @@
 #include <sar/detection/view.hpp>
 #include <sar/geo/dem.hpp>
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/projection.hpp>
 #include <sar/plugin_sdk.hpp>
 
@@ -60,6 +61,15 @@ class BodyDetector {
     pair.t_s = f.state.t_s;
     if (!std::isfinite(pair.t_s)) throw plugin::BadInput("state.t_s: not finite");
     if (f.gimbal_world) pair.gimbal_world = geo::GimbalAttitude{f.gimbal_roll_rad, f.gimbal_pitch_rad, f.gimbal_yaw_rad};
+    if (terrain_) {
+      // A camera under the elevation model means a datum mismatch (orthometric heights read as
+      // ellipsoidal, a geoid offset missing), not a view: nothing it sees can be placed.
+      const double ground_up_m = terrain_->height_up_m(f.state.north_m, f.state.east_m);
+      if (std::isfinite(ground_up_m) && -f.state.down_m < ground_up_m)
+        throw plugin::BadInput("below the ground: the vehicle is at " + geo::format_number(-f.state.down_m) +
+                               " m, the elevation model's ground under it at " + geo::format_number(ground_up_m) +
+                               " m (relative to the origin): are both heights in the same datum?");
+    }
     const detection::FrameResult found = detector_->process(pair);
     // An invalid frame (NaN pose, wrong size) never reaches the map: no location from a bad state.
     if (!found) throw plugin::BadInput(std::string(detection::to_string(found.status)) + ": " + found.reason);

@@ -3,10 +3,12 @@
 // would. No route is flown: the recorded track is what was flown. Config keys: docs/plugins.md.
 #include <sar/flight/source.hpp>
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/plugin_sdk.hpp>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/core/utils/logger.hpp>
 
 #include <algorithm>
 #include <fstream>
@@ -28,6 +30,9 @@ sar_image_view view_of(const cv::Mat& m) {
   return v;
 }
 
+// How far from the map's origin a frame may be.
+constexpr double kMaxRange_m = 50'000.0;
+
 struct Vehicle {
   std::unique_ptr<flight::FrameSource> source;
   flight::LoadedFrame current;  // its images stay valid until this vehicle's next call
@@ -38,6 +43,8 @@ class ReplayPlatform {
  public:
   ReplayPlatform(const std::string& config_text, plugin::EventSink sink) : sink_(sink) {
     cv::setNumThreads(1);  // one thread per vehicle already (sim_platform says why)
+    // What a decoder has to say of a bad image is in the frame's drop reason, not on the terminal.
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
     nlohmann::json doc;
     try {
       doc = nlohmann::json::parse(config_text);
@@ -90,6 +97,11 @@ class ReplayPlatform {
     if (!v.current.dropped.empty()) throw plugin::NoFrame(v.current.dropped);  // no location from a bad row
     v.last_t_s = r.t_s;
     const Eigen::Vector3d ned = frame_.to_ned(r.position);
+    // The map is a local frame: a frame of another place (a still of another survey in the
+    // folder, a position typed wrong) would be placed kilometres off on it.
+    if (ned.head<2>().norm() > kMaxRange_m)
+      throw plugin::NoFrame("other place: " + r.source + ": " + geo::format_number(ned.head<2>().norm() / 1000) +
+                            " km from the map's origin (more than " + geo::format_number(kMaxRange_m / 1000) + " km)");
     sar_vehicle_state& s = out.state;
     s.north_m = ned.x();
     s.east_m = ned.y();

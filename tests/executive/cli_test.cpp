@@ -23,6 +23,7 @@
 namespace {
 
 using sar::test::sar_run;
+using sar::test::sar_run_binary;
 using sar::test::CommandResult;
 
 const std::string kCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/dji-fc6310r-1368.yaml";
@@ -68,6 +69,27 @@ TEST(GeoLocate, FromADjiStillsXmpOntoItsLaserTarget) {
   const CommandResult not_a_still = sar_run("geo locate --image " + kCamera);
   EXPECT_EQ(not_a_still.exit_code, 2) << not_a_still.output;
   EXPECT_NE(not_a_still.output.find(kCamera), std::string::npos) << not_a_still.output;
+}
+
+// The binary that would fly carries the executive and its plugin host only: nothing of the
+// simulator, the evaluation or the benchmarks (the simulator reaches it only as a plugin).
+TEST(OnboardBinary, HoldsNeitherTheSimulatorNorTheTools) {
+  const std::string onboard = (std::filesystem::path(SAR_BINARY).parent_path() / "sar-onboard").string();
+  FILE* p = popen(("nm -C " + onboard + " 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  long symbols = 0, foreign = 0;
+  char line[8192];
+  while (fgets(line, sizeof line, p)) {
+    ++symbols;
+    const std::string l(line);
+    for (const char* ns : {"sar::sim::", "sar::tools::", "sar::detection::"})
+      if (l.find(ns) != std::string::npos) ++foreign;
+  }
+  ASSERT_EQ(pclose(p), 0);
+  EXPECT_GT(symbols, 1000);
+  EXPECT_EQ(foreign, 0);
+  const CommandResult eval = sar_run_binary(onboard, "eval mission /tmp");
+  EXPECT_EQ(eval.exit_code, 2) << eval.output;  // not a command of this binary
 }
 
 TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {

@@ -3,6 +3,7 @@
 // with bad rows lose those frames and nothing else; real DJI stills go through `sar detect`.
 #include <sar/db/database.hpp>
 #include <sar/flight/dji.hpp>
+#include <sar/geo/dem.hpp>
 #include <sar/geo/projection.hpp>
 #include <sar/geo/camera.hpp>
 #include <sar/geo/rotation.hpp>
@@ -15,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -156,10 +158,14 @@ TEST(Replay, ARecordedMissionReplaysAndDetectsToTheLiveMap) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const json rep = m.report("bad-out");
     EXPECT_EQ(rep["frames_dropped"], 4) << rep["vehicles"][0]["drop_reasons"].dump();
+    const json reasons = rep["vehicles"][0]["drop_reasons"];  // counted by kind
+    EXPECT_EQ(reasons.value("no frame: bad value", 0), 2) << reasons.dump();
+    EXPECT_EQ(reasons.value("no frame: missing image", 0), 1) << reasons.dump();
+    EXPECT_EQ(reasons.value("no frame: time backwards", 0), 1) << reasons.dump();
     EXPECT_EQ(rep["frames_processed"].get<long>(), live["frames_processed"].get<long>() - 4);
     const std::string log = sar::test::read_text(m.dir / "bad-out" / "mission.log");
     for (const char* why : {"line 11, column yaw_deg: not finite", "line 21, column lat_deg: 'north' is not a number",
-                            "cannot read the thermal image", "line 41, column t_s"})
+                            "missing image: frames.csv line 31", "line 41, column t_s"})
       EXPECT_NE(log.find(why), std::string::npos) << why;
     // Every body still found, where the live run put it (frames lost are four in hundreds).
     const auto got = confirmed(m.dir / "bad-out");
@@ -270,6 +276,70 @@ TEST(DetectVideo, ABurnedInLogoIsMaskedAndNeverACandidate) {
   for (const auto& n : masked["notes"]) found |= n.get<std::string>().find("burned-in pixels") != std::string::npos;
   EXPECT_TRUE(found) << masked["notes"].dump(1);
   fs::remove_all(dir);
+}
+
+}  // namespace
+
+namespace {
+
+// A flight folder of `rows` (the first good) over one flat grey image, for sar detect.
+fs::path little_flight(const std::string& name, const std::vector<std::string>& rows, const std::string& extra = "") {
+  const fs::path dir = sar::test::scratch_dir(name);
+  sar::geo::Camera(sar::geo::CameraIntrinsics::from_hfov(320, 256, sar::geo::deg_to_rad(40))).save_yaml(dir / "ir.yaml");
+  cv::imwrite((dir / "a.png").string(), cv::Mat(256, 320, CV_8UC1, cv::Scalar(90)));
+  std::ofstream(dir / "flight.json") << R"({"format": "sar-flight", "pointing": "ptu", "ground_alt_m": 100,
+    "cameras": {"thermal": {"calibration": "ir.yaml"}})" << extra << "}";
+  std::ofstream csv(dir / "frames.csv");
+  csv << "t_s,thermal_file,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,yaw_deg,pan_deg,tilt_deg\n";
+  for (const auto& r : rows) csv << r << "\n";
+  return dir;
+}
+
+// The classes a careless or hostile user found: frames of another place, a recording with no
+// usable frame, numbers that are not numbers on the command line, paths that cannot be walked,
+// a camera under the elevation model.
+TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
+  // Frames of two places (a still of another survey): the far one dropped, no giant map.
+  const fs::path far = little_flight("hostile-far", {"0.0,a.png,47.8,8.0,140,0,0,0,0,-90",
+                                                     "0.5,a.png,47.8,8.0,140,0,0,0,0,-90",
+                                                     "1.0,a.png,22.5,114.0,140,0,0,0,0,-90"});
+  CommandResult r = sar_run("detect " + far.string() + " --out " + (far / "out").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = read(far / "out" / "report.json");
+  EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no frame: other place", 0), 1) << rep.dump(1);
+  EXPECT_EQ(rep["frames_processed"], 2);
+  // Nothing usable: exit 2 with the reasons, the outputs kept for reading.
+  const fs::path none = little_flight("hostile-none", {"0.0,missing.png,47.8,8.0,140,0,0,0,0,-90"});
+  r = sar_run("detect " + none.string() + " --out " + (none / "out").string() + " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("no frame of the recording could be used"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("missing image"), std::string::npos) << r.output;
+  // Options: NaN, absurd values, a vehicle id with a path, refused naming the option.
+  for (const std::string bad : {"--time-offset nan", "--time-offset 1e300", "--max-telemetry-gap nan",
+                                 "--ground-alt inf", "--vehicle ../x"}) {
+    r = sar_run("detect " + far.string() + " --out " + (far / "opt").string() + " --quiet " + bad);
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << bad << ": " << r.output;
+    EXPECT_FALSE(fs::exists(far / "opt")) << bad;
+  }
+  // A frames.csv that is a link loop: bad input naming it, not a library's exception.
+  const fs::path loop = little_flight("hostile-loop", {});
+  fs::remove(loop / "frames.csv");
+  fs::create_symlink(loop / "frames.csv", loop / "frames.csv");
+  r = sar_run("detect " + loop.string() + " --out " + (loop / "out").string() + " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("frames.csv"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(loop / "out"));
+  // Under the elevation model (heights of another datum): every frame dropped, saying why.
+  const fs::path low = little_flight("hostile-dem", {"0.0,a.png,55.7,13.4,110,0,0,0,0,-90"});
+  std::vector<double> up(9, 5000.0);
+  sar::geo::save_dem_geotiff(low / "high.tif", sar::geo::TerrainGrid({-100, -100}, 100.0, 3, 3, up),
+                             sar::geo::LocalFrame({55.7, 13.4, 100}));
+  r = sar_run("detect " + low.string() + " --dem " + (low / "high.tif").string() + " --out " + (low / "out").string() +
+              " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("below the ground"), std::string::npos) << r.output;
+  for (const auto& d : {far, none, loop, low}) fs::remove_all(d);
 }
 
 }  // namespace

@@ -13,9 +13,9 @@ struct CommandResult {
   std::string output;  // stdout and stderr
 };
 
-inline CommandResult sar_run(const std::string& args) {
+inline CommandResult sar_run_binary(const std::string& binary, const std::string& args) {
   CommandResult r;
-  const std::string cmd = std::string(SAR_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = binary + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   char buf[4096];
   while (p && fgets(buf, sizeof buf, p)) r.output += buf;
@@ -23,5 +23,7 @@ inline CommandResult sar_run(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+inline CommandResult sar_run(const std::string& args) { return sar_run_binary(SAR_BINARY, args); }
 
 }  // namespace sar::test

@@ -118,13 +118,13 @@ TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
   const Flight f = read_flight(dir);
   ASSERT_EQ(f.frames.size(), 9u);
   const std::vector<std::string> expect = {"",
-                                           "frames.csv line 3, column roll_deg: not finite",
-                                           "frames.csv line 4, column yaw_deg: 'abc' is not a number",
+                                           "bad value: frames.csv line 3, column roll_deg: not finite",
+                                           "bad value: frames.csv line 4, column yaw_deg: 'abc' is not a number",
                                            "",
-                                           "frames.csv line 6, column t_s:",
-                                           "frames.csv line 7, column lat_deg:",
+                                           "time backwards: frames.csv line 6, column t_s:",
+                                           "bad value: frames.csv line 7, column lat_deg:",
                                            "",
-                                           "frames.csv line 9, column pitch_deg:",
+                                           "bad value: frames.csv line 9, column pitch_deg:",
                                            ""};
   for (std::size_t i = 0; i < expect.size(); ++i) {
     if (expect[i].empty()) {
@@ -197,6 +197,50 @@ TEST(FlightFolder, SeveralFlightsInOneRecording) {
   EXPECT_EQ(read_flight(found[1]).vehicle_id, "uav2");
   EXPECT_TRUE(read_flight(found[1]).frames.empty());
   fs::remove_all(root);
+}
+
+// What a careless or hostile file does (the classes a probe of the readers found).
+TEST(FlightFolder, HostileValuesAreRefusedNotGuessed) {
+  const std::string good = "0.0,a.png,55.7,13.4,100,0,0,0,0,-90";
+  // Hexadecimal, spaces around a number: not the decimals the format states.
+  const Flight hex = read_flight(folder_with_rows("h1", kHeader, {"0.0,a.png,0x2F,13.4,100,0,0,0,0,-90",
+                                                                   "0.1,a.png, 55.7,13.4,100,0,0,0,0,-90", good}));
+  EXPECT_NE(hex.frames[0].problem.find("'0x2F' is not a number"), std::string::npos) << hex.frames[0].problem;
+  EXPECT_NE(hex.frames[1].problem.find("is not a number"), std::string::npos) << hex.frames[1].problem;
+  auto refused = [](const fs::path& dir, const std::string& what) {
+    try {
+      (void)read_flight(dir);
+    } catch (const InputError& e) {
+      return std::string(e.what()).find(what) != std::string::npos ? std::string() : std::string(e.what());
+    }
+    return std::string("(read)");
+  };
+  // A vehicle id names files: no path in it.
+  EXPECT_EQ(refused(folder_with_rows("h2", kHeader, {good}, R"(, "vehicle_id": "../../esc")"), "flight.vehicle_id"), "");
+  EXPECT_EQ(refused(folder_with_rows("h3", kHeader, {good}, R"(, "start_utc": "yesterday")"), "flight.start_utc"), "");
+  EXPECT_EQ(refused(folder_with_rows("h4", kHeader, {good}, R"(, "notes": [1])"), "flight.notes[0]"), "");
+  EXPECT_EQ(refused(folder_with_rows("h5", "0.0,a.png,55.7,13.4,100,0,0,0,0,-90", {good}), "must name the columns"), "");
+  // A byte-order mark before the header is no part of its first column.
+  EXPECT_EQ(read_flight(folder_with_rows("h6", "\xEF\xBB\xBF" + kHeader, {good})).frames.size(), 1u);
+  // A mask over (nearly) everything leaves nothing to search.
+  const fs::path all = folder_with_rows("h7", kHeader, {good}, R"(, "cameras": {"thermal": {"calibration": "thermal.yaml", "mask": [[0, 0, 768, 576]]}})");
+  try {
+    FrameSource source(read_flight(all));
+    ADD_FAILURE() << "a mask over the whole frame accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("covers 100 %"), std::string::npos) << e.what();
+  }
+}
+
+TEST(FlightFolder, AColourImageInAGreyFlightIsAWrongImage) {
+  const fs::path dir = folder_with_rows("h8", kHeader, {"0.0,c.png,55.7,13.4,100,0,0,0,0,-90"});
+  cv::Mat colour(576, 768, CV_8UC3, cv::Scalar(10, 120, 240));
+  cv::imwrite((dir / "c.png").string(), colour);
+  FrameSource source(read_flight(dir));
+  const auto frame = source.next();
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->dropped.rfind("wrong image", 0), 0u) << frame->dropped;
+  fs::remove_all(dir);
 }
 
 }  // namespace

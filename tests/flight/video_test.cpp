@@ -127,11 +127,23 @@ TEST(Video, RealVideoFileReadsFrameByFrame) {
     csv << "t_s,lat_deg,lon_deg,alt_m,gimbal_roll_deg,gimbal_pitch_deg,gimbal_yaw_deg\n";
     for (int k = 0; k <= 90; ++k) csv << k << "," << 55.7 + 1e-6 * k << ",13.4,100,0,-45," << k << "\n";
   }
+  // A colour camera's video, in grey as a thermal camera's would be: its frames re-encoded.
+  const fs::path grey = dir / "vtest-grey.avi";
+  {
+    cv::VideoCapture in(video.string(), cv::CAP_FFMPEG);
+    cv::VideoWriter out(grey.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), in.get(cv::CAP_PROP_FPS), {768, 576});
+    ASSERT_TRUE(in.isOpened() && out.isOpened());
+    for (cv::Mat f, g, bgr; in.read(f);) {
+      cv::cvtColor(f, g, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(g, bgr, cv::COLOR_GRAY2BGR);
+      out.write(bgr);
+    }
+  }
   ReadOptions o;
   o.thermal_camera = camera_yaml(dir, 768, 576);
   o.telemetry = dir / "vtest.csv";
-  o.thermal_encoding = ThermalEncoding::gray8;  // a colour video, read as grey warmth
-  const Flight f = read_flight(video, o);
+  const Flight f = read_flight(grey, o);
+  EXPECT_EQ(f.thermal.encoding, ThermalEncoding::gray8);
   EXPECT_EQ(f.pointing, Pointing::gimbal_world);
   FrameSource source(f);
   EXPECT_EQ(source.expected_frames(), 795);

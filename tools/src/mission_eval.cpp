@@ -2,11 +2,10 @@
 #include <sar/db/database.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/report/map_picture.hpp>
 #include <sar/tools/commands.hpp>
 #include <sar/tools/mission_eval.hpp>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -31,29 +30,6 @@ double percentile(std::vector<double> v, double q) {
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
-struct Picture {  // local metres -> pixels of a north-up image
-  double min_n, min_e, max_n, max_e, px_per_m;
-  cv::Mat img;
-  cv::Point at(double n, double e) const {
-    return {static_cast<int>(std::lround((e - min_e) * px_per_m)), static_cast<int>(std::lround((max_n - n) * px_per_m))};
-  }
-};
-
-std::vector<std::vector<cv::Point>> rings(const geo::MultiPolygon& mp, const Picture& p) {
-  std::vector<std::vector<cv::Point>> out;
-  for (const auto& poly : mp) {
-    std::vector<cv::Point> r;
-    for (const auto& q : poly.outer()) r.push_back(p.at(q.y(), q.x()));
-    out.push_back(r);
-    for (const auto& hole : poly.inners()) {
-      std::vector<cv::Point> h;
-      for (const auto& q : hole) h.push_back(p.at(q.y(), q.x()));
-      out.push_back(h);
-    }
-  }
-  return out;
-}
-
 nlohmann::json read_json(const fs::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file.string() + ": missing (is this a mission output directory?)");
@@ -67,127 +43,6 @@ nlohmann::json read_json(const fs::path& file) {
 // The paper's Fig. 8: search area, excluded regions (shaded), the ground the cameras covered
 // (shaded), routes or recorded tracks per vehicle, true bodies, estimates with their 95 % ellipses.
 // Without truth (`has_truth` false) every estimate is a confirmed body, drawn as such.
-void draw_map(const fs::path& outdir, const db::Database& map, const std::vector<TruthPoint>& truth,
-              const std::vector<TruthPoint>& est, const std::vector<Match>& matches, bool has_truth) {
-  const geo::LocalFrame& frame = map.frame();
-  geo::MultiPolygon area, excluded, covered;
-  if (fs::exists(outdir / "search-area.geojson"))
-    for (auto& f : geo::read_polygon_features(outdir / "search-area.geojson", frame)) area.insert(area.end(), f.shape.begin(), f.shape.end());
-  if (fs::exists(outdir / "excluded.geojson"))
-    for (auto& f : geo::read_polygon_features(outdir / "excluded.geojson", frame))
-      excluded.insert(excluded.end(), f.shape.begin(), f.shape.end());
-  std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> routes;  // kind, (north, east)
-  auto read_lines = [&](const fs::path& file) {
-    // Held in a local: a range-for over a member of a temporary reads freed memory (ASan found it).
-    const nlohmann::json doc = fs::exists(file) ? read_json(file) : nlohmann::json::object();
-    if (!doc.contains("features")) return;
-    for (const auto& f : doc["features"]) {
-      if (f["geometry"]["type"] != "LineString") continue;
-      std::vector<Eigen::Vector2d> line;
-      for (const auto& c : f["geometry"]["coordinates"]) {
-        const Eigen::Vector3d ned = frame.to_ned({c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m});
-        line.emplace_back(ned.x(), ned.y());
-      }
-      routes.emplace_back(f["properties"].value("kind", ""), line);
-    }
-  };
-  read_lines(outdir / "scan-routes.geojson");
-  const bool planned = !routes.empty();
-  if (!planned) read_lines(outdir / "track.geojson");  // a replayed flight: the track it flew
-  if (fs::exists(outdir / "track.geojson")) {
-    const nlohmann::json doc = read_json(outdir / "track.geojson");
-    for (const auto& f : doc.value("features", nlohmann::json::array())) {
-      if (f["properties"].value("kind", "") != "covered") continue;
-      for (auto& c : geo::parse_polygon_features(f.dump(), (outdir / "track.geojson").string(), frame))
-        covered.insert(covered.end(), c.shape.begin(), c.shape.end());
-    }
-  }
-  Picture p{1e9, 1e9, -1e9, -1e9, 3.0, {}};
-  auto grow = [&](double n, double e) {
-    p.min_n = std::min(p.min_n, n - 15);
-    p.max_n = std::max(p.max_n, n + 15);
-    p.min_e = std::min(p.min_e, e - 15);
-    p.max_e = std::max(p.max_e, e + 15);
-  };
-  for (const auto& mp : {&area, &covered})
-    for (const auto& poly : *mp)
-      for (const auto& q : poly.outer()) grow(q.y(), q.x());
-  for (const auto& [_, line] : routes)
-    for (const auto& q : line) grow(q.x(), q.y());
-  for (const auto& t : truth) grow(t.north_m, t.east_m);
-  for (const auto& e : est) grow(e.north_m, e.east_m);
-  if (p.min_n > p.max_n) return;
-  p.px_per_m = std::clamp(1400.0 / std::max(p.max_n - p.min_n, p.max_e - p.min_e), 0.05, 6.0);
-  p.img = cv::Mat(static_cast<int>((p.max_n - p.min_n) * p.px_per_m) + 1, static_cast<int>((p.max_e - p.min_e) * p.px_per_m) + 1,
-                  CV_8UC3, cv::Scalar(245, 245, 245));
-  cv::Mat shade = p.img.clone();
-  cv::fillPoly(shade, rings(covered, p), cv::Scalar(235, 215, 190));
-  cv::addWeighted(shade, 0.7, p.img, 0.3, 0, p.img);
-  cv::polylines(p.img, rings(area, p), true, cv::Scalar(60, 60, 60), 2, cv::LINE_AA);
-  shade = p.img.clone();
-  cv::fillPoly(shade, rings(excluded, p), cv::Scalar(200, 170, 140));
-  cv::addWeighted(shade, 0.6, p.img, 0.4, 0, p.img);
-  const cv::Scalar colours[] = {{200, 120, 30}, {30, 140, 220}, {120, 60, 160}, {40, 160, 40}};
-  for (std::size_t r = 0; r < routes.size(); ++r) {
-    std::vector<cv::Point> pts;
-    for (const auto& q : routes[r].second) pts.push_back(p.at(q.x(), q.y()));
-    const bool sweep = routes[r].first == "sweep" || routes[r].first == "connect" || routes[r].first == "track";
-    cv::polylines(p.img, pts, false, colours[r % 4], sweep ? 2 : 1, cv::LINE_AA);
-  }
-  for (const auto& t : truth) cv::circle(p.img, p.at(t.north_m, t.east_m), 6, cv::Scalar(0, 150, 0), 2, cv::LINE_AA);
-  const auto confirmed = map.locations("confirmed");
-  for (const auto& m : matches) {
-    if (m.estimate < 0) continue;
-    const auto& e = est[static_cast<std::size_t>(m.estimate)];
-    const cv::Point c = p.at(e.north_m, e.east_m);
-    if (has_truth && m.truth < 0) {
-      cv::drawMarker(p.img, c, cv::Scalar(0, 0, 230), cv::MARKER_TILTED_CROSS, 14, 2);
-    } else {
-      cv::drawMarker(p.img, c, cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 10, 2);
-    }
-    // Its 95 % error ellipse (azimuth from north, clockwise; the picture is north up).
-    const auto& l = confirmed[static_cast<std::size_t>(m.estimate)];
-    const db::ErrorEllipse el = l.error_ellipse_95();
-    const int a = std::max(1, static_cast<int>(el.semi_major_m * p.px_per_m)),
-              b = std::max(1, static_cast<int>(el.semi_minor_m * p.px_per_m));
-    cv::ellipse(p.img, c, {a, b}, el.major_azimuth_deg - 90.0, 0, 360, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
-    if (!has_truth)
-      cv::putText(p.img, std::to_string(l.id), c + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
-                  cv::LINE_AA);
-  }
-  for (const auto& m : matches)
-    if (m.estimate < 0 && m.truth >= 0) {
-      const auto& t = truth[static_cast<std::size_t>(m.truth)];
-      cv::circle(p.img, p.at(t.north_m, t.east_m), 12, cv::Scalar(0, 0, 230), 2, cv::LINE_AA);
-    }
-  const std::string legend = has_truth ? "o truth  + estimate  x false positive  (O) missed   "
-                                       : "+ confirmed body (id) with its 95% ellipse   ";
-  cv::putText(p.img, legend + (planned ? "routes" : "tracks") + " per vehicle, covered and excluded ground shaded",
-              {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::imwrite((outdir / "map.png").string(), p.img);
-}
-
-void draw_errors(const fs::path& outdir, const std::vector<Match>& matches) {
-  const int size = 600;
-  const double px_per_m = size / 12.0;  // +-6 m
-  cv::Mat img(size, size, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Point c(size / 2, size / 2);
-  for (int r = 1; r <= 5; ++r) {
-    cv::circle(img, c, static_cast<int>(r * px_per_m), cv::Scalar(210, 210, 210), 1, cv::LINE_AA);
-    cv::putText(img, std::to_string(r) + " m", c + cv::Point(static_cast<int>(r * px_per_m) + 2, -3),
-                cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(120, 120, 120));
-  }
-  cv::line(img, {0, c.y}, {size, c.y}, cv::Scalar(180, 180, 180));
-  cv::line(img, {c.x, 0}, {c.x, size}, cv::Scalar(180, 180, 180));
-  for (const auto& m : matches)
-    if (m.truth >= 0 && m.estimate >= 0)
-      cv::circle(img, c + cv::Point(static_cast<int>(m.error_east_m * px_per_m), static_cast<int>(-m.error_north_m * px_per_m)),
-                 5, cv::Scalar(200, 60, 20), cv::FILLED, cv::LINE_AA);
-  cv::putText(img, "geolocation error: east right, north up", {10, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::imwrite((outdir / "errors.png").string(), img);
-}
-
 }  // namespace
 
 std::vector<Match> match_bodies(const std::vector<TruthPoint>& truth, const std::vector<TruthPoint>& est,
@@ -332,8 +187,19 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
     }
   }
   std::sort(bodies.begin(), bodies.end(), [](const auto& a, const auto& b) { return a["id"] < b["id"]; });
-  draw_map(outdir, map, truth, est, matches, true);
-  draw_errors(outdir, matches);
+  report::MapMarks marks;
+  marks.has_truth = true;
+  for (const auto& t : truth) marks.truth.push_back({t.id, t.north_m, t.east_m});
+  marks.confirmed = confirmed;
+  marks.confirmed_truth.assign(confirmed.size(), -1);
+  std::vector<std::pair<double, double>> errors_ne;
+  for (const auto& m : matches) {
+    if (m.estimate >= 0) marks.confirmed_truth[static_cast<std::size_t>(m.estimate)] = m.truth;
+    if (m.estimate < 0 && m.truth >= 0) marks.missed_truth.push_back(m.truth);
+    if (m.estimate >= 0 && m.truth >= 0) errors_ne.emplace_back(m.error_north_m, m.error_east_m);
+  }
+  report::draw_map(outdir, map, marks);
+  report::draw_errors(outdir, errors_ne);
   return {{"match_radius_m", match_radius_m},
           {"bodies_truth", truth.size()},
           {"true_positives", tp},
@@ -343,19 +209,6 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
           {"geolocation", geolocation_stats(matches)},
           {"bodies", bodies},
           {"false_positive_locations", false_positives}};
-}
-
-void draw_mission_map(const fs::path& outdir) {
-  const fs::path merged = outdir / "merged.sqlite";
-  if (!fs::exists(merged)) throw InputError(merged.string() + ": missing (is this a run's output directory?)");
-  const db::Database map = db::Database::open_existing(merged, {.read_only = true});
-  std::vector<TruthPoint> est;
-  std::vector<Match> matches;
-  for (const auto& l : map.locations("confirmed")) {
-    matches.push_back({-1, static_cast<int>(est.size()), 0, 0});
-    est.push_back({std::to_string(l.id), l.north_m, l.east_m});
-  }
-  draw_map(outdir, map, {}, est, matches, false);
 }
 
 void add_eval_mission_command(CLI::App& eval, std::function<int()>& action) {

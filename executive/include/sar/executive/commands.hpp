@@ -3,13 +3,19 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <functional>
 
 namespace sar::executive {
 
 /// A subcommand's action, run after parsing; returns the process exit code.
 using Action = std::function<int()>;
+
+/// Evaluates a run's output folder against its truth.geojson (the ground tools' evaluation; the
+/// onboard binary has none).
+using Evaluator = std::function<nlohmann::json(const std::filesystem::path& outdir)>;
 
 /// `sar geo ...`: geometry tools (locate).
 void add_geo_commands(CLI::App& app, Action& action);
@@ -18,12 +24,20 @@ void add_geo_commands(CLI::App& app, Action& action);
 void add_db_commands(CLI::App& app, Action& action);
 
 /// `sar mission run`: the whole search mission.
-void add_mission_commands(CLI::App& app, Action& action);
+void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator = {});
 
 /// `sar detect FLIGHT... --out DIR`: the detector over recorded flights, after landing.
-void add_detect_command(CLI::App& app, Action& action);
+void add_detect_command(CLI::App& app, Action& action, Evaluator evaluator = {});
 
 /// `sar plan ...`: scan, delivery.
 void add_plan_commands(CLI::App& app, Action& action);
+
+/// A command-line number that is finite (CLI11's Range lets NaN through): combine with a range,
+/// `->check(finite_number() & CLI::Range(lo, hi))`.
+[[nodiscard]] CLI::Validator finite_number();
+
+/// Parses the command line and runs the chosen action, mapping errors to exit codes: 0 ok,
+/// 1 runtime failure, 2 bad input (sar::InputError or a command-line error), with the message.
+int run_command_line(CLI::App& app, Action& action, int argc, char** argv);
 
 }  // namespace sar::executive

@@ -22,6 +22,7 @@ struct DjiStill {
   geo::GimbalAttitude gimbal;             ///< Gimbal{Roll,Pitch,Yaw}Degree, world frame
   double capture_time_s = NAN;            ///< seconds since 1970 (UTC when the file says its zone); NaN: none
   std::string capture_time_text;          ///< as written
+  std::string time_source;                ///< "xmp" (with its zone) or "exif" (local time)
   double focal_length_mm = NAN, focal_35mm_mm = NAN;  ///< EXIF FocalLength, FocalLengthIn35mmFilm
   double focal_plane_px_per_mm = NAN;     ///< EXIF FocalPlaneXResolution in pixels per millimetre
   // The laser rangefinder's target, when the camera has one.

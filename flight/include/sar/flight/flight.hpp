@@ -118,6 +118,10 @@ struct ReadOptions {
 /// their folders, sorted; empty when `dir` is itself a flight or holds none.
 [[nodiscard]] std::vector<std::filesystem::path> flights_in(const std::filesystem::path& dir);
 
+/// Throws sar::InputError naming `what` unless `id` can name a vehicle (and its files): 1-63
+/// letters, digits, '-', '_' or '.', not starting with '.'.
+void check_vehicle_id(const std::string& id, const std::string& what);
+
 /// The columns of frames.csv, in the order the writer puts them.
 [[nodiscard]] const std::vector<std::string>& frame_columns(Pointing pointing);
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sar/geo/error.hpp"
+#include "sar/geo/numbers.hpp"
 
 namespace sar::geo {
 
@@ -48,8 +49,8 @@ class Node {
     if (!v.is_number()) throw InputError(at(k) + ": expected a number");
     const double d = v.get<double>();
     if (!std::isfinite(d) || d < lo || d > hi)
-      throw InputError(at(k) + ": " + std::to_string(d) + " is outside [" + std::to_string(lo) + ", " +
-                       std::to_string(hi) + "]");
+      throw InputError(at(k) + ": " + format_number(d) + " is outside [" + format_number(lo) + ", " +
+                       format_number(hi) + "]");
     return d;
   }
   std::string string(const std::string& k, std::optional<std::string> fallback = std::nullopt) const {

@@ -36,10 +36,6 @@ struct Match {
 /// true_positives, false_positives, missed, geolocation {...}, bodies [...].
 [[nodiscard]] nlohmann::json evaluate_mission(const std::filesystem::path& outdir, double match_radius_m = 5.0);
 
-/// map.png of a run without truth: OUTDIR/{merged.sqlite, track.geojson, search-area.geojson,
-/// excluded.geojson} drawn with each confirmed body, its id and its 95 % ellipse.
-void draw_mission_map(const std::filesystem::path& outdir);
-
 /// `sar eval mission OUTDIR`: recomputes the evaluation and updates report.json.
 void add_eval_mission_command(CLI::App& eval, std::function<int()>& action);
 
