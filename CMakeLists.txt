@@ -15,6 +15,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(SAR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SAR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SAR_WERROR "Treat warnings in the project's own code as errors (scripts/test turns it on)" OFF)
+option(SAR_FUZZ "Build the libFuzzer harnesses (clang only; scripts/fuzz)" OFF)
 
 # Warnings and sanitizers apply to the project's own targets only, through this interface target.
 add_library(sar_build_flags INTERFACE)
@@ -25,10 +26,16 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # and under the sanitizers, which the system-header rule does not silence. clang keeps the check.
   target_compile_options(sar_build_flags INTERFACE -Wno-maybe-uninitialized)
 endif()
-if(SAR_SANITIZE)
+if(SAR_SANITIZE OR SAR_FUZZ)
   target_compile_options(sar_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                                    -fno-sanitize-recover=undefined)
   target_link_options(sar_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(SAR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SAR_FUZZ needs clang (libFuzzer): configure with CXX=clang++ CC=clang")
+  endif()
+  target_compile_options(sar_build_flags INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 
 # Third-party libraries, all from Debian 12 packages (scripts/setup).
@@ -63,6 +70,10 @@ add_subdirectory(sim)
 add_subdirectory(plugins)
 add_subdirectory(tools)
 add_subdirectory(executive)
+
+if(SAR_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(SAR_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -12,6 +12,7 @@
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -37,13 +38,7 @@ struct DetectOptions {
 };
 
 nlohmann::json read_json_file(const fs::path& file, const std::string& what) {
-  std::ifstream in(file);
-  if (!in) throw InputError(what + " " + file.string() + ": cannot read");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(what + " " + file.string() + ": not valid JSON: " + e.what());
-  }
+  return geo::parse_json(geo::read_text_file(file), what + " " + file.string());
 }
 
 // What the replay platform is told of one flight: its path and how to read it.

@@ -89,7 +89,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     for (auto& f : geo::parse_polygon_features(text, where, frame))
       for (auto& p : f.shape) out.area.push_back(p);
     if (out.area.empty()) throw InputError(m.at("search_area") + ": no polygon");
-    out.area_geojson = nlohmann::json::parse(text);
+    out.area_geojson = geo::parse_json(text, where);
   }
   out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
   const auto& excluded = m.array("excluded_regions");
@@ -215,14 +215,8 @@ std::string onboard_map_name(const std::string& vehicle_id) { return "saliency-"
 Mission read_mission(const fs::path& file) {
   std::error_code ec;
   if (fs::is_directory(file, ec)) throw InputError(file.string() + ": a folder, not a mission file");
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot read the mission file");
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers like 1e999 that overflow
-    throw InputError(file.string() + ": not valid JSON: " + e.what());
-  }
+  // Syntax, numbers like 1e999 that overflow, nesting deeper than any mission's: all named.
+  const nlohmann::json doc = geo::parse_json(geo::read_text_file(file), file.string());
   Mission m = parse_mission(doc, file.string(), fs::absolute(file).parent_path());
   m.file = fs::absolute(file);
   return m;

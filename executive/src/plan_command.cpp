@@ -3,6 +3,7 @@
 #include "delivery_bodies.hpp"
 
 #include <sar/db/database.hpp>
+#include <sar/geo/json_node.hpp>
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
@@ -107,12 +108,7 @@ struct DeliveryOptions {
 // bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m.
 std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
                                                         const geo::LocalFrame& frame) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(geo::read_text_file(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file + ": not JSON (" + e.what() + ")");
-  }
+  const nlohmann::json doc = geo::parse_json(geo::read_text_file(file), file);
   if (!doc.is_object() || !doc.contains("features") || !doc["features"].is_array())
     throw InputError(file + ": expected a GeoJSON FeatureCollection");
   std::vector<planning::DeliveryBody> out;

@@ -104,7 +104,7 @@ void VehicleRun::drop(double t_s, const std::string& reason) {
   // Counted by kind: "invalid state", "detector", ...; a platform's "no frame" by its own kind
   // ("no frame: bad value", "no frame: missing image", ...).
   std::size_t end = reason.find(':');
-  if (reason.rfind("no frame: ", 0) == 0) end = reason.find(':', 10);
+  if (reason.rfind("no frame: ", 0) == 0 && reason.find(':', 10) != std::string::npos) end = reason.find(':', 10);
   const std::string kind = reason.substr(0, end);
   const long n = ++drop_reasons[kind];
   if (n == 1) drop_examples[kind] = reason;

@@ -1,5 +1,6 @@
 // The project's flight folder (flight.json + frames.csv), and choosing a reader by content.
 #include <sar/flight/dji.hpp>
+#include <sar/geo/geojson.hpp>
 #include <sar/flight/flight.hpp>
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
@@ -105,16 +106,7 @@ const std::vector<std::string>& frame_columns(Pointing pointing) {
 Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
   const fs::path dir = fs::absolute(dir_in).lexically_normal();
   const fs::path json_file = dir / "flight.json";
-  nlohmann::json doc;
-  {
-    std::ifstream in(json_file);
-    if (!in) throw InputError(json_file.string() + ": cannot read");
-    try {
-      doc = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::exception& e) {
-      throw InputError(json_file.string() + ": not valid JSON: " + e.what());
-    }
-  }
+  const nlohmann::json doc = geo::parse_json(geo::read_text_file(json_file), json_file.string());
   const geo::Node n(doc, json_file.string() + ": flight");
   n.only({"format", "version", "vehicle_id", "start_utc", "altitude_datum", "geoid_offset_m", "ground_alt_m", "origin",
           "pointing", "cameras", "frames", "video", "truth", "mission", "notes"});

@@ -1,5 +1,6 @@
 // GeoJSON polygon features -> validated local polygons.
 #include "sar/geo/geojson.hpp"
+#include <sar/geo/json_node.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -77,14 +78,6 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
     throw InputError(where + ": geometry type '" + type + "' is not Polygon or MultiPolygon");
   }
   return out;
-}
-
-nlohmann::json parse_json(const std::string& text, const std::string& source) {
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(source + ": not JSON (" + e.what() + ")");
-  }
 }
 
 }  // namespace

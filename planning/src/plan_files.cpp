@@ -1,5 +1,6 @@
 // QGroundControl plans, route GeoJSON/KML and vehicles.json.
 #include "sar/planning/plan_files.hpp"
+#include <sar/geo/json_node.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -116,13 +117,7 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
 
 std::vector<VehicleSpec> read_vehicles(const std::filesystem::path& file) {
   const std::string text = geo::read_text_file(file);
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string() + ": not JSON (" + e.what() + ")");
-  }
-  return parse_vehicles(doc, file.string());
+  return parse_vehicles(geo::parse_json(text, file.string()), file.string());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -37,13 +37,8 @@ class BodyDetector {
     // The executive runs one thread per vehicle; OpenCV's own thread pool on top of that
     // oversubscribes the cores (threads spinning in sched_yield, measured in the mission profile).
     cv::setNumThreads(1);
-    nlohmann::json doc;
     try {
-      doc = nlohmann::json::parse(config_text);
-    } catch (const std::exception& e) {
-      throw plugin::BadInput(std::string("body_detector config: not JSON: ") + e.what());
-    }
-    try {
+      const nlohmann::json doc = geo::parse_json(config_text, "body_detector config");
       configure(geo::Node(doc, "body_detector"));
     } catch (const InputError& e) {
       throw plugin::BadInput(e.what());

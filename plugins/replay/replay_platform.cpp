@@ -2,6 +2,7 @@
 // with telemetry) served to the executive on their own clock, frame by frame, as a live platform
 // would. No route is flown: the recorded track is what was flown. Config keys: docs/plugins.md.
 #include <sar/flight/source.hpp>
+#include <sar/geo/geojson.hpp>
 #include <sar/geo/json_node.hpp>
 #include <sar/geo/numbers.hpp>
 #include <sar/plugin_sdk.hpp>
@@ -45,13 +46,8 @@ class ReplayPlatform {
     cv::setNumThreads(1);  // one thread per vehicle already (sim_platform says why)
     // What a decoder has to say of a bad image is in the frame's drop reason, not on the terminal.
     cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-    nlohmann::json doc;
     try {
-      doc = nlohmann::json::parse(config_text);
-    } catch (const std::exception& e) {
-      throw plugin::BadInput(std::string("replay config: not JSON: ") + e.what());
-    }
-    try {
+      const nlohmann::json doc = geo::parse_json(config_text, "replay config");
       configure(geo::Node(doc, "replay"));
     } catch (const InputError& e) {
       throw plugin::BadInput(e.what());
@@ -232,10 +228,8 @@ class ReplayPlatform {
   }
 
   void read_truth(const fs::path& file) {
-    nlohmann::json doc;
+    const nlohmann::json doc = geo::parse_json(geo::read_text_file(file), file.string());
     try {
-      std::ifstream in(file);
-      doc = nlohmann::json::parse(in);
       for (const auto& feature : doc.at("features")) {
         const auto& c = feature.at("geometry").at("coordinates");
         const std::string id = feature.at("properties").value("id", "");

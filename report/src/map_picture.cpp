@@ -2,6 +2,7 @@
 // (Fig. 6), drawn from the run's output folder.
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
 #include <sar/report/map_picture.hpp>
 
 #include <opencv2/imgcodecs.hpp>
@@ -39,15 +40,7 @@ std::vector<std::vector<cv::Point>> rings(const geo::MultiPolygon& mp, const Pic
   return out;
 }
 
-nlohmann::json read_json(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot read");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string() + ": not valid JSON: " + e.what());
-  }
-}
+nlohmann::json read_json(const fs::path& file) { return geo::parse_json(geo::read_text_file(file), file.string()); }
 
 }  // namespace
 

@@ -233,13 +233,7 @@ World parse_world(const nlohmann::json& doc, const std::string& source, const st
 }
 
 World read_world(const std::filesystem::path& file) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(geo::read_text_file(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string() + ": not JSON (" + e.what() + ")");
-  }
-  return parse_world(doc, file.string(), file.parent_path());
+  return parse_world(geo::parse_json(geo::read_text_file(file), file.string()), file.string(), file.parent_path());
 }
 
 }  // namespace sar::sim

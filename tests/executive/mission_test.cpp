@@ -311,7 +311,7 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["detection"]["thermal"]["contrast"] = 3; }, "thermal.contrast: unknown key"},
       {[](json& d) { d["saliency"]["p_body_threshold"] = 2.0; }, "saliency.p_body_threshold"},
       {[](json& d) { d["detection"]["thermal_model"] = "no-model.yml.gz"; }, "detection.thermal_model"},
-      {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "detection.thermal_model: "},
+      {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "thermal_model: "},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

@@ -1,5 +1,7 @@
 // `sar eval thermal`.
 #include <sar/tools/commands.hpp>
+#include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
 #include <sar/tools/mission_eval.hpp>
 #include <sar/tools/thermal_eval.hpp>
 
@@ -70,13 +72,7 @@ int run(const EvalThermalOptions& o) {
 }  // namespace
 
 nlohmann::json read_json_file(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file + ": cannot read");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file + ": not JSON (" + e.what() + ")");
-  }
+  return geo::parse_json(geo::read_text_file(file), file);
 }
 
 void add_eval_commands(CLI::App& app, Action& action) {

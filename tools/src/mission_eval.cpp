@@ -2,6 +2,7 @@
 #include <sar/db/database.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
 #include <sar/report/map_picture.hpp>
 #include <sar/tools/commands.hpp>
 #include <sar/tools/mission_eval.hpp>
@@ -31,18 +32,10 @@ double percentile(std::vector<double> v, double q) {
 }
 
 nlohmann::json read_json(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": missing (is this a mission output directory?)");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(file.string() + ": not valid JSON: " + e.what());
-  }
+  if (!fs::exists(file)) throw InputError(file.string() + ": missing (is this a mission output directory?)");
+  return geo::parse_json(geo::read_text_file(file), file.string());
 }
 
-// The paper's Fig. 8: search area, excluded regions (shaded), the ground the cameras covered
-// (shaded), routes or recorded tracks per vehicle, true bodies, estimates with their 95 % ellipses.
-// Without truth (`has_truth` false) every estimate is a confirmed body, drawn as such.
 }  // namespace
 
 std::vector<Match> match_bodies(const std::vector<TruthPoint>& truth, const std::vector<TruthPoint>& est,

@@ -34,7 +34,7 @@ struct ThermalConfig {
   // background_window_m) by at least max(min_contrast_grey, contrast_sigma * robust sigma).
   double background_window_m = 2.5;
   double min_contrast_grey = 10.0;
-  double contrast_sigma = 5.0;
+  double contrast_sigma = 3.0;
   double grow_fraction = 0.5;  ///< a region holds the pixels above this fraction of its peak contrast
   // Shape and size.
   int min_area_px = 4;

@@ -27,6 +27,24 @@ E enum_of(const std::vector<std::pair<E, std::string>>& names, const std::string
   throw InputError(path + ": '" + value + "' is not one of " + all);
 }
 
+/// How deep a file of ours may nest (GeoJSON's MultiPolygon needs 4; 64 is room for any real one).
+inline constexpr int kMaxJsonDepth = 64;
+
+/// Parses JSON text from outside, refusing nesting deeper than kMaxJsonDepth: a document nested a
+/// hundred thousand levels deep parses iteratively but is serialised and destroyed recursively,
+/// which overflows the stack. sar::InputError names `source` (syntax, depth, a number like 1e999).
+[[nodiscard]] inline nlohmann::json parse_json(const std::string& text, const std::string& source) {
+  try {
+    return nlohmann::json::parse(text, [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+      if (depth > kMaxJsonDepth)
+        throw InputError(source + ": nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      return true;
+    });
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(source + ": not valid JSON: " + e.what());
+  }
+}
+
 // A JSON object at a key path: typed getters with ranges, and a check that no key is unknown.
 /// A JSON object at a key path (kept by reference: the document must outlive it).
 class Node {
