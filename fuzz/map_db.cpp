@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)sar::db::to_geojson(all, map.frame());
     (void)sar::db::to_csv(all);
     (void)map.is_excluded(1.0, 2.0);
-    sar::db::merge_maps({file}, merged, 3.0, {});
+    sar::db::merge_maps({file}, merged, {});
   })
   return 0;
 }

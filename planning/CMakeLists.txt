@@ -16,5 +16,5 @@ target_include_directories(sar_planning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 # OMPL's headers are not -Wpedantic clean; include them as system headers.
 target_include_directories(sar_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
 target_link_libraries(sar_planning
-  PUBLIC sar::geo nlohmann_json::nlohmann_json
+  PUBLIC sar::geo sar::db nlohmann_json::nlohmann_json
   PRIVATE sar_build_flags ${OMPL_LIBRARIES} opencv_core opencv_imgproc)

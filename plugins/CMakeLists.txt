@@ -14,8 +14,13 @@ function(sar_add_plugin name)
     LIBRARY_OUTPUT_DIRECTORY ${SAR_PLUGIN_DIR})
   target_link_libraries(${name} PRIVATE sar::plugins sar_build_flags)
   # Static parts linked into a plugin must not leak symbols either.
-  target_link_options(${name} PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined
+  target_link_options(${name} PRIVATE -Wl,--exclude-libs,ALL
     -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/api/exports.map)
+  # Unresolved symbols fail at link time, not at load; but clang's sanitizer runtimes live in
+  # the executable only, so a sanitized module leaves theirs to the loader.
+  if(NOT ((SAR_SANITIZE OR SAR_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"))
+    target_link_options(${name} PRIVATE -Wl,--no-undefined)
+  endif()
 endfunction()
 
 sar_add_plugin(body_detector body_detector/body_detector.cpp)

@@ -1,6 +1,7 @@
 // The onboard database: opening, migrations, excluded regions and locations.
 #include <sar/db/database.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/geojson.hpp>
 
 #include "schema.hpp"
@@ -40,9 +41,36 @@ std::vector<std::string> migrations() {
   return out;
 }
 
-std::string ConfirmRule::status(double t_frame_s, double t_body_s) const {
-  if (t_frame_s <= min_observation_s) return "candidate";
-  return t_body_s / t_frame_s > p_body_threshold ? "confirmed" : "rejected";
+const char* to_text(LocationStatus status) {
+  switch (status) {
+    case LocationStatus::candidate: return "candidate";
+    case LocationStatus::confirmed: return "confirmed";
+    case LocationStatus::rejected: return "rejected";
+  }
+  return "unknown";
+}
+
+std::optional<LocationStatus> status_from_text(std::string_view text) {
+  for (const LocationStatus s : {LocationStatus::candidate, LocationStatus::confirmed, LocationStatus::rejected})
+    if (text == to_text(s)) return s;
+  return std::nullopt;
+}
+
+const std::vector<geo::Parameter<SaliencyRule>>& saliency_rule_parameters() {
+  using R = SaliencyRule;
+  static const std::vector<geo::Parameter<R>> table = {
+      {"merge_radius_m", "m", 0.1, 50.0, "observations closer than this are one location (and the vehicles' maps merge by it)",
+       &R::merge_radius_m},
+      {"min_observation_s", "s", 0.0, 600.0, "time in view before a location can be confirmed (the scan plan guarantees it)",
+       &R::min_observation_s},
+      {"p_body_threshold", "1", 0.0, 1.0, "confirmed when t_body / t_frame exceeds this", &R::p_body_threshold},
+  };
+  return table;
+}
+
+LocationStatus SaliencyRule::status(double t_frame_s, double t_body_s) const {
+  if (t_frame_s <= min_observation_s) return LocationStatus::candidate;
+  return t_body_s / t_frame_s > p_body_threshold ? LocationStatus::confirmed : LocationStatus::rejected;
 }
 
 Eigen::Matrix2d Location::covariance() const {
@@ -118,8 +146,11 @@ struct Database::Statements {
                "r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND r.min_east_m <= ?3 AND r.max_east_m >= ?4 AND "
                "l.north_m <= ?1 AND l.north_m >= ?2 AND l.east_m <= ?3 AND l.east_m >= ?4"),
         add_time(db,
-                 "UPDATE locations SET t_frame_s = t_frame_s + ?1, status = CASE WHEN t_frame_s + ?1 <= ?2 THEN "
-                 "'candidate' WHEN t_body_s / (t_frame_s + ?1) > ?3 THEN 'confirmed' ELSE 'rejected' END WHERE id = ?4"),
+                 // SaliencyRule::status, in SQL.
+                 std::string("UPDATE locations SET t_frame_s = t_frame_s + ?1, status = CASE WHEN t_frame_s + ?1 <= ?2 "
+                             "THEN '") + to_text(LocationStatus::candidate) + "' WHEN t_body_s / (t_frame_s + ?1) > ?3 THEN '" +
+                     to_text(LocationStatus::confirmed) + "' ELSE '" + to_text(LocationStatus::rejected) +
+                     "' END WHERE id = ?4"),
         insert_location(db,
                         "INSERT INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, "
                         "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked) VALUES "
@@ -162,7 +193,17 @@ Location read_location(const Statement& s) {
   l.t_body_s = s.d(7);
   l.first_seen_s = s.d(8);
   l.last_seen_s = s.d(9);
-  l.status = s.s(10);
+  const std::string status = s.s(10);
+  // What the schema's CHECKs say, again: a tampered file need not have kept them.
+  const std::string where = s.file() + ": location " + std::to_string(l.id);
+  const auto known = status_from_text(status);
+  if (!known) throw InputError(where + ": status '" + status.substr(0, 40) + "' is not candidate, confirmed or rejected");
+  l.status = *known;
+  if (l.n_obs < 1 || !(l.t_frame_s >= 0) || !(l.t_body_s >= 0) || l.t_body_s > l.t_frame_s + 1e-6)
+    throw InputError(where + ": its times or counts break the map's invariants (n_obs >= 1, 0 <= t_body_s <= t_frame_s)");
+  if (std::abs(l.lat_deg) > 90 || std::abs(l.lon_deg) > 180)
+    throw InputError(where + ": latitude/longitude " + std::to_string(l.lat_deg) + ", " + std::to_string(l.lon_deg) +
+                     " out of range");
   l.m2_nn = s.d(11);
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);
@@ -310,13 +351,20 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
   db.stmts_ = std::make_unique<Statements>(h);
   db.load_origin();
   db.load_regions();
-  db.observations_per_location_ =
-      static_cast<int>(std::stol(db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'")));
+  const std::string retention = db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'");
+  const auto n = geo::parse_decimal(retention);
+  if (!n || *n < 1 || *n > 1e6 || *n != std::floor(*n))
+    throw InputError(file.string() + ": map_settings observations_per_location '" + retention.substr(0, 20) +
+                     "' is not a whole number in [1, 1000000]");
+  db.observations_per_location_ = static_cast<int>(*n);
   return db;
 }
 
 Database Database::open_existing(const std::filesystem::path& file, OpenOptions options) {
-  if (!std::filesystem::exists(file)) throw InputError(file.string() + ": no such map file");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file.string() + ": no such map file");
+  // An empty file is an empty SQLite database to SQLite, which would make it a map at (0, 0, 0).
+  if (std::filesystem::file_size(file, ec) == 0) throw InputError(file.string() + ": an empty file, not a map");
   return open(file, {}, options);
 }
 
@@ -358,7 +406,7 @@ void Database::exec(const std::string& sql) const { exec_on(db_, sql, sql.substr
 
 std::int64_t Database::query_int(const std::string& sql) const {
   Statement s(db_, sql);
-  return s.step() ? s.i(0) : 0;
+  return s.step() && !s.null(0) ? s.i(0) : 0;
 }
 
 std::string Database::query_text(const std::string& sql) const {
@@ -504,7 +552,7 @@ std::optional<Location> Database::nearest_location(double north_m, double east_m
   return best;
 }
 
-void Database::add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const ConfirmRule& rule) {
+void Database::add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const SaliencyRule& rule) {
   for (const std::int64_t id : ids) {
     stmts_->add_time.reset().bind(dt_s).bind(rule.min_observation_s).bind(rule.p_body_threshold).bind(id);
     stmts_->add_time.run();
@@ -524,7 +572,7 @@ void bind_location_columns(Statement& s, const Location& l, const geo::Geodetic&
       .bind(l.t_body_s)
       .bind(l.first_seen_s)
       .bind(l.last_seen_s)
-      .bind(l.status)
+      .bind(std::string(to_text(l.status)))
       .bind(l.m2_nn)
       .bind(l.m2_ne)
       .bind(l.m2_ee)
@@ -577,11 +625,11 @@ void Database::insert_observation(std::int64_t location_id, std::int64_t frame_i
   stmts_->trim_observations.run();
 }
 
-std::vector<Location> Database::locations(const std::string& status) const {
+std::vector<Location> Database::locations(std::optional<LocationStatus> status) const {
   Statement s(db_, "SELECT id, north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
                    "last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked FROM locations" +
-                       std::string(status.empty() ? "" : " WHERE status = ?") + " ORDER BY id");
-  if (!status.empty()) s.bind(status);
+                       std::string(status ? " WHERE status = ?" : "") + " ORDER BY id");
+  if (status) s.bind(std::string(to_text(*status)));
   std::vector<Location> out;
   while (s.step()) out.push_back(read_location(s));
   return out;
@@ -597,12 +645,33 @@ std::int64_t Database::count_rows(const std::string& table) const {
 // Merge
 
 int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& output,
-               double radius_m, const ConfirmRule& rule) {
+               const SaliencyRule& rule) {
+  geo::validate_parameters(saliency_rule_parameters(), rule, "saliency");
   if (inputs.empty()) throw InputError("merge: no input maps");
   if (std::filesystem::exists(output)) throw InputError(output.string() + ": exists already; not overwritten");
+  // One map twice would count its time twice (T_frame doubled): the same file, or a copy of it.
+  std::error_code ec;
+  for (std::size_t i = 0; i < inputs.size(); ++i)
+    for (std::size_t j = i + 1; j < inputs.size(); ++j)
+      if (std::filesystem::equivalent(inputs[i], inputs[j], ec) ||
+          (std::filesystem::file_size(inputs[i], ec) == std::filesystem::file_size(inputs[j], ec) &&
+           geo::read_text_file(inputs[i]) == geo::read_text_file(inputs[j])))
+        throw InputError(inputs[j].string() + ": the same map as " + inputs[i].string() + "; each map is merged once");
+  // Written beside the output and renamed when whole: a failed merge leaves nothing behind.
+  const std::filesystem::path partial = output.string() + ".partial";
+  std::filesystem::remove(partial, ec);
+  struct Cleanup {
+    std::filesystem::path file;
+    bool done = false;
+    ~Cleanup() {
+      std::error_code e;
+      if (!done) std::filesystem::remove(file, e);
+    }
+  } cleanup{partial};
   std::vector<Database> sources;
   for (const auto& in : inputs) sources.push_back(Database::open_existing(in, {.read_only = true}));
-  Database out = Database::open(output, sources.front().frame().origin());
+  std::optional<Database> written(Database::open(partial, sources.front().frame().origin()));
+  Database& out = *written;
   // What one map saw of a cluster over one stretch of time. Two locations of the same map that
   // were in view over the same stretch (a body split in two by the online merge as its mean
   // drifted) shared their frames: their times overlap, so the longer one stands for both. Maps
@@ -628,9 +697,11 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   std::stable_sort(all.begin(), all.end(), [](const Source& a, const Source& b) { return a.l.n_obs > b.l.n_obs; });
   std::vector<Location> merged;
   std::vector<std::vector<Stretch>> stretches;
-  for (const auto& [l, source] : all) {
+  for (const Source& entry : all) {
+    const Location& l = entry.l;
+    const std::size_t source = entry.index;  // named, not bound: lambdas below capture them
     std::size_t into = merged.size();
-    double best = radius_m;
+    double best = rule.merge_radius_m;
     for (std::size_t k = 0; k < merged.size(); ++k) {
       const double d = std::hypot(merged[k].north_m - l.north_m, merged[k].east_m - l.east_m);
       if (d <= best) best = d, into = k;
@@ -688,6 +759,9 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     }
   }
   if (!fc["features"].empty()) out.import_excluded_regions(fc.dump(), "merged regions");
+  written.reset();  // closed (single file) before it takes the output's name
+  std::filesystem::rename(partial, output);
+  cleanup.done = true;
   return static_cast<int>(merged.size());
 }
 

@@ -33,7 +33,7 @@ const char* evidence(const Location& l) { return l.colour_checked ? "thermal+col
 nlohmann::json properties(const Location& l) {
   const ErrorEllipse e = l.error_ellipse_95();
   return {{"id", l.id},
-          {"status", l.status},
+          {"status", to_text(l.status)},
           {"evidence", evidence(l)},
           {"p_body", l.p_body()},
           {"t_frame_s", l.t_frame_s},
@@ -71,7 +71,7 @@ std::string to_kml(const std::vector<Location>& locations, const geo::LocalFrame
     << "<name>sar bodies</name>\n";
   for (const auto& l : locations) {
     const ErrorEllipse e = l.error_ellipse_95();
-    k << "<Placemark>\n<name>location " << l.id << " (" << l.status << (l.colour_checked ? "" : ", thermal only")
+    k << "<Placemark>\n<name>location " << l.id << " (" << to_text(l.status) << (l.colour_checked ? "" : ", thermal only")
       << ")</name>\n<description>p_body "
       << l.p_body() << ", seen " << l.t_frame_s << " s, body " << l.t_body_s << " s, " << l.n_obs
       << " observations, 95% ellipse " << e.semi_major_m << " x " << e.semi_minor_m << " m at "
@@ -96,7 +96,7 @@ std::string to_csv(const std::vector<Location>& locations) {
        "last_seen_s,ellipse95_semi_major_m,ellipse95_semi_minor_m,ellipse95_major_azimuth_deg\n";
   for (const auto& l : locations) {
     const ErrorEllipse e = l.error_ellipse_95();
-    c << l.id << "," << l.status << "," << evidence(l) << "," << l.lat_deg << "," << l.lon_deg << "," << l.north_m << "," << l.east_m << ","
+    c << l.id << "," << to_text(l.status) << "," << evidence(l) << "," << l.lat_deg << "," << l.lon_deg << "," << l.north_m << "," << l.east_m << ","
       << l.p_body() << "," << l.t_frame_s << "," << l.t_body_s << "," << l.n_obs << "," << l.first_seen_s << ","
       << l.last_seen_s << "," << e.semi_major_m << "," << e.semi_minor_m << "," << e.major_azimuth_deg << "\n";
   }

@@ -5,13 +5,25 @@
 
 #include <sqlite3.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
 namespace sar::db {
 
+// The map file a connection has open, for messages ("" for a memory database).
+inline std::string file_of(sqlite3* db) {
+  const char* f = sqlite3_db_filename(db, "main");
+  return f && *f ? f : "(memory)";
+}
+
+// A failed SQLite call, named by the map's file: a corrupted or tampered map is the user's
+// input, so SQLITE_CORRUPT and SQLITE_NOTADB are bad input; the rest is a runtime fault.
 [[noreturn]] inline void sql_fail(sqlite3* db, const std::string& what) {
-  throw RuntimeFault("sqlite: " + what + ": " + sqlite3_errmsg(db));
+  const int code = sqlite3_errcode(db) & 0xff;
+  const std::string text = file_of(db) + ": " + sqlite3_errmsg(db) + " (sqlite: " + what + ")";
+  if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB || code == SQLITE_MISMATCH) throw InputError(text);
+  throw RuntimeFault(text);
 }
 
 class Statement {
@@ -49,14 +61,30 @@ class Statement {
     sqlite3_reset(stmt_);
   }
   int columns() const { return sqlite3_column_count(stmt_); }
-  double d(int col) const { return sqlite3_column_double(stmt_, col); }
-  std::int64_t i(int col) const { return sqlite3_column_int64(stmt_, col); }
+  bool null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  std::string file() const { return file_of(db_); }
+  /// A number column; a tampered map's text or blob there is refused, naming the file and column.
+  double d(int col) const {
+    const int type = sqlite3_column_type(stmt_, col);
+    if (type != SQLITE_FLOAT && type != SQLITE_INTEGER) not_a_number(col);
+    const double v = sqlite3_column_double(stmt_, col);
+    if (!std::isfinite(v)) not_a_number(col);
+    return v;
+  }
+  std::int64_t i(int col) const {
+    if (sqlite3_column_type(stmt_, col) != SQLITE_INTEGER) not_a_number(col);
+    return sqlite3_column_int64(stmt_, col);
+  }
   std::string s(int col) const {
     const auto* t = sqlite3_column_text(stmt_, col);
     return t ? reinterpret_cast<const char*>(t) : "";
   }
 
  private:
+  [[noreturn]] void not_a_number(int col) const {
+    throw InputError(file_of(db_) + ": column " + sqlite3_column_name(stmt_, col) + " holds '" + s(col).substr(0, 40) +
+                     "', not a finite number (a damaged or tampered map)");
+  }
   Statement& check(int rc) {
     if (rc != SQLITE_OK) sql_fail(db_, "bind");
     return *this;

@@ -7,13 +7,12 @@ namespace sar::detection {
 
 const std::vector<Parameter<SaliencyConfig>>& saliency_parameters() {
   using C = SaliencyConfig;
-  static const std::vector<Parameter<C>> table = {
-      {"merge_radius_m", "m", 0.1, 50.0, "observations closer than this are one location", &C::merge_radius_m},
-      {"min_observation_s", "s", 0.0, 600.0, "time in view before a location can be confirmed", &C::min_observation_s},
-      {"p_body_threshold", "1", 0.0, 1.0, "confirmed when t_body / t_frame exceeds this", &C::p_body_threshold},
-      {"max_gap_s", "s", 0.001, 10.0, "largest dt credited between two frames", &C::max_gap_s},
-      {"first_frame_dt_s", "s", 0.0, 1.0, "dt credited by a flight's first frame", &C::first_frame_dt_s},
-  };
+  static const std::vector<Parameter<C>> table = [] {
+    std::vector<Parameter<C>> t = inherited<C>(db::saliency_rule_parameters());
+    t.push_back({"max_gap_s", "s", 0.001, 10.0, "largest dt credited between two frames", &C::max_gap_s});
+    t.push_back({"first_frame_dt_s", "s", 0.0, 1.0, "dt credited by a flight's first frame", &C::first_frame_dt_s});
+    return t;
+  }();
   return table;
 }
 
@@ -28,7 +27,7 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
   // dt from the frame timestamps, capped: a dropout or a clock jump credits at most max_gap_s,
   // a timestamp going backwards credits nothing.
   u.dt_s = last_t_s_ ? std::clamp(t_s - *last_t_s_, 0.0, config_.max_gap_s) : config_.first_frame_dt_s;
-  const db::ConfirmRule rule = config_.rule();
+  const db::SaliencyRule& rule = config_.rule();
 
   db::Database::Transaction tx(db_);
   // 1. T_frame for every stored location in the footprint (R*Tree box, then the exact polygon).
@@ -39,7 +38,7 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
     if (!geo::contains(footprint, l.north_m, l.east_m)) continue;
     in_view.push_back(l.id);
     // More time in view can confirm a location by itself (p_body already above the threshold).
-    if (l.status != "confirmed" && rule.status(l.t_frame_s + u.dt_s, l.t_body_s) == "confirmed")
+    if (l.status != db::LocationStatus::confirmed && rule.status(l.t_frame_s + u.dt_s, l.t_body_s) == db::LocationStatus::confirmed)
       u.newly_confirmed.push_back(l.id);
   }
   db_.add_frame_time(in_view, u.dt_s, rule);
@@ -60,14 +59,14 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
     std::int64_t id = 0;
     int n_obs = 1;
     if (near) {
-      const std::string before = near->status;
+      const db::LocationStatus before = near->status;
       near->add_observation(c->north_m, c->east_m);
       near->colour_checked = near->colour_checked || c->colour_checked;
       if (c->body) near->t_body_s = std::min(near->t_frame_s, near->t_body_s + u.dt_s);
       near->last_seen_s = t_s;
       near->status = rule.status(near->t_frame_s, near->t_body_s);
       db_.update_location(*near);
-      if (near->status == "confirmed" && before != "confirmed" &&
+      if (near->status == db::LocationStatus::confirmed && before != db::LocationStatus::confirmed &&
           std::find(u.newly_confirmed.begin(), u.newly_confirmed.end(), near->id) == u.newly_confirmed.end())
         u.newly_confirmed.push_back(near->id);
       id = near->id;

@@ -18,8 +18,20 @@ struct ExportOptions {
 int run_export(const ExportOptions& o) {
   if (o.geojson.empty() && o.kml.empty() && o.csv.empty())
     throw InputError("sar db export: give at least one of --geojson, --kml, --csv");
+  // Never write over the map being read (nor one output over another).
+  std::error_code ec;
+  const std::vector<std::pair<const char*, std::string>> outputs = {{"--geojson", o.geojson}, {"--kml", o.kml}, {"--csv", o.csv}};
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [flag, file] = outputs[i];
+    if (file.empty()) continue;
+    if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, o.db, ec))
+      throw InputError(std::string(flag) + " " + file + ": that is the map being exported; not overwritten");
+    for (std::size_t j = i + 1; j < outputs.size(); ++j)
+      if (!outputs[j].second.empty() && std::filesystem::absolute(outputs[j].second) == std::filesystem::absolute(file))
+        throw InputError(std::string(outputs[j].first) + " " + file + ": already the file of " + flag);
+  }
   const db::Database map = db::Database::open_existing(o.db, {.read_only = true});
-  const auto locations = map.locations(o.all ? "" : "confirmed");
+  const auto locations = o.all ? map.locations() : map.locations(db::LocationStatus::confirmed);
   if (!o.geojson.empty()) db::write_text(o.geojson, db::to_geojson(locations, map.frame()));
   if (!o.kml.empty()) db::write_text(o.kml, db::to_kml(locations, map.frame()));
   if (!o.csv.empty()) db::write_text(o.csv, db::to_csv(locations));
@@ -30,12 +42,12 @@ int run_export(const ExportOptions& o) {
 struct MergeOptions {
   std::vector<std::string> inputs;
   std::string out;
-  double radius_m = 3.0, min_observation_s = 5.0, p_body_threshold = 0.5;
+  db::SaliencyRule rule;
 };
 
 int run_merge(const MergeOptions& o) {
   std::vector<std::filesystem::path> in(o.inputs.begin(), o.inputs.end());
-  const int n = db::merge_maps(in, o.out, o.radius_m, {o.min_observation_s, o.p_body_threshold});
+  const int n = db::merge_maps(in, o.out, o.rule);
   std::cout << n << " locations in " << o.out << "\n";
   return 0;
 }
@@ -47,12 +59,22 @@ struct ImportOptions {
 
 int run_import(const ImportOptions& o) {
   geo::Geodetic origin;
-  if (!std::filesystem::exists(o.db)) {
+  const bool created = !std::filesystem::exists(o.db);
+  if (created) {
     if (o.origin.size() != 3) throw InputError("--origin LAT,LON,ALT is needed to create " + o.db);
     origin = {o.origin[0], o.origin[1], o.origin[2]};
   }
-  db::Database map = db::Database::open(o.db, origin);
-  const int n = map.import_excluded_regions_file(o.geojson);
+  int n = 0;
+  try {
+    db::Database map = db::Database::open(o.db, origin);
+    n = map.import_excluded_regions_file(o.geojson);
+  } catch (...) {
+    // A map this command made and could not fill is removed, so the retry is not refused.
+    std::error_code ec;
+    if (created)
+      for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(o.db + suffix, ec);
+    throw;
+  }
   std::cout << n << " excluded regions imported into " << o.db << "\n";
   return 0;
 }
@@ -76,7 +98,10 @@ void add_db_commands(CLI::App& app, Action& action) {
   CLI::App* mg = dbc->add_subcommand("merge", "Merge several vehicles' maps into one");
   mg->add_option("--out", m->out, "merged map (must not exist)")->required();
   mg->add_option("MAPS", m->inputs, "the vehicles' map files")->required();
-  mg->add_option("--radius", m->radius_m, "merge radius, metres");
+  const auto& rule = db::saliency_rule_parameters();
+  add_parameter_option(mg, rule, "merge_radius_m", "--radius", m->rule);
+  add_parameter_option(mg, rule, "min_observation_s", "--min-observation-s", m->rule);
+  add_parameter_option(mg, rule, "p_body_threshold", "--p-body-threshold", m->rule);
   mg->callback([&action, m] { action = [m] { return run_merge(*m); }; });
 
   auto i = std::make_shared<ImportOptions>();

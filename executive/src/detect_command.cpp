@@ -177,7 +177,7 @@ int run_detect(DetectOptions o) {
   // for the minimum observation time. The gap follows the recording unless the mission set it.
   if (const double dt = median_interval_s(flights); dt > 0 && !saliency.contains("max_gap_s")) {
     // ... but never so long that fewer than three frames could make the minimum observation time.
-    const double min_observation_s = saliency.value("min_observation_s", 5.0);
+    const double min_observation_s = saliency.value("min_observation_s", db::SaliencyRule{}.min_observation_s);
     saliency["max_gap_s"] = std::clamp(std::min(1.5 * dt, min_observation_s / 3), 0.5, 10.0);
     if (!saliency.contains("first_frame_dt_s")) saliency["first_frame_dt_s"] = std::clamp(dt, 0.04, 1.0);
   }

@@ -58,10 +58,12 @@ PluginChoice plugin_choice(const Node& n, const std::string& fallback) {
 }
 
 planning::ScanConfig scan_config(const Node& n) {
-  n.only({"side_overlap", "min_observation_s", "observation_margin", "extend_lines", "shortest_sweeps"});
+  if (n.has("min_observation_s"))
+    throw InputError(n.at("min_observation_s") + ": the minimum observation time is saliency.min_observation_s; "
+                     "the scan guarantees it");
+  n.only({"side_overlap", "observation_margin", "extend_lines", "shortest_sweeps"});
   planning::ScanConfig c;
   c.side_overlap = n.number("side_overlap", 0, 0.9, c.side_overlap);
-  c.min_observation_s = n.number("min_observation_s", 1e-3, 600, c.min_observation_s);
   c.observation_margin = n.number("observation_margin", 0, 5, c.observation_margin);
   c.extend_lines = n.boolean("extend_lines", c.extend_lines);
   c.shortest_sweeps = n.boolean("shortest_sweeps", c.shortest_sweeps);
@@ -175,11 +177,15 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   if (m.has("saliency")) {
     out.saliency = m.json()["saliency"];
     if (!out.saliency.is_object()) throw InputError(m.at("saliency") + ": expected an object");
-    const Node s = m.object("saliency");
-    out.merge_radius_m = s.number("merge_radius_m", 0.1, 50, out.merge_radius_m);
-    out.p_body_threshold = s.number("p_body_threshold", 0, 1, out.p_body_threshold);
-    out.scan.min_observation_s = s.number("min_observation_s", 1e-3, 600, out.scan.min_observation_s);
+    // The rule's keys here (the executive merges by them); the detector checks the rest.
+    nlohmann::json rule = nlohmann::json::object();
+    for (const auto& p : db::saliency_rule_parameters())
+      if (out.saliency.contains(p.key)) rule[p.key] = out.saliency[p.key];
+    geo::apply_parameters(db::saliency_rule_parameters(), rule, m.at("saliency"), out.saliency_rule);
   }
+  if (!(out.saliency_rule.min_observation_s > 0))
+    throw InputError(m.at("saliency.min_observation_s") + ": the scan needs a time in view above 0 s");
+  out.scan.min_observation_s = out.saliency_rule.min_observation_s;
   if (!m.has("platform")) throw InputError(m.at("platform") + ": missing");
   out.platform = plugin_choice(m.object("platform"), "");
   if (out.platform.name.empty()) throw InputError(m.at("platform.plugin") + ": missing");

@@ -2,6 +2,7 @@
 // the file and the key path, and is a sar::InputError (exit code 2).
 #pragma once
 
+#include <sar/db/database.hpp>
 #include <sar/geo/dem.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/geo/polygon.hpp>
@@ -49,8 +50,7 @@ struct Mission {
   planning::ScanConfig scan;
   nlohmann::json detection = nlohmann::json::object();  ///< body_detector keys (validated by it)
   nlohmann::json saliency = nlohmann::json::object();
-  double merge_radius_m = 3.0;     ///< saliency.merge_radius_m, also for merging the vehicles' maps
-  double p_body_threshold = 0.5;   ///< saliency.p_body_threshold
+  db::SaliencyRule saliency_rule;  ///< of `saliency`; also merges the vehicles' maps and sets the scan's guarantee
   PluginChoice platform, detector;
   std::vector<std::filesystem::path> plugin_dirs;  ///< absolute; empty: the default directory
   struct Delivery {

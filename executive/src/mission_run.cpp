@@ -373,14 +373,13 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& runs, const Mission& m, con
       log.line(r->sim_t_s, r->id, "no onboard map (" + map.filename().string() + ") from the detector: nothing to merge");
     }
   }
-  const db::ConfirmRule rule{m.scan.min_observation_s, m.p_body_threshold};
   if (maps.empty()) {
     (void)db::Database::open(out / "merged.sqlite", m.origin);  // an empty map, so every output exists
   } else {
-    db::merge_maps(maps, out / "merged.sqlite", m.merge_radius_m, rule);
+    db::merge_maps(maps, out / "merged.sqlite", m.saliency_rule);
   }
   const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
-  const auto bodies = merged.locations("confirmed");
+  const auto bodies = merged.locations(db::LocationStatus::confirmed);
   db::write_text(out / "bodies.geojson", db::to_geojson(bodies, merged.frame()));
   db::write_text(out / "bodies.kml", db::to_kml(bodies, merged.frame()));
   db::write_text(out / "bodies.csv", db::to_csv(bodies));
@@ -505,7 +504,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   }
   const auto per_frame = [&](double ms) { return processed ? ms / static_cast<double>(processed) : 0.0; };
   const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
-  const auto confirmed = merged.locations("confirmed");
+  const auto confirmed = merged.locations(db::LocationStatus::confirmed);
   int thermal_only_bodies = 0;
   for (const auto& l : confirmed) thermal_only_bodies += l.colour_checked ? 0 : 1;
   report["frames_processed"] = processed;

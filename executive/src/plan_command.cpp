@@ -51,7 +51,8 @@ geo::MultiPolygon read_polygons(const std::string& file, const geo::LocalFrame& 
 
 struct ScanOptions {
   std::string area, nofly, vehicles, camera, out;
-  double overlap = 0.1, min_observation_s = 5.0, margin = 0.2, tilt_deg = -90.0, pan_deg = 0.0;
+  double overlap = 0.1, margin = 0.2, tilt_deg = -90.0, pan_deg = 0.0;
+  db::SaliencyRule rule;  ///< min_observation_s: the time in view the plan guarantees
   bool json = false, shortest_sweeps = false;
   PathOptions paths;
 };
@@ -66,11 +67,9 @@ int run_scan(const ScanOptions& o) {
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
   planning::ScanConfig config;
   if (!(o.overlap >= 0 && o.overlap <= 0.9)) throw InputError("--overlap must be in [0, 0.9]");
-  if (!(o.min_observation_s > 0 && o.min_observation_s <= 600))
-    throw InputError("--min-observation-s must be in (0, 600]");
   if (!(o.margin >= 0 && o.margin <= 5)) throw InputError("--margin must be in [0, 5]");
   config.side_overlap = o.overlap;
-  config.min_observation_s = o.min_observation_s;
+  config.min_observation_s = o.rule.min_observation_s;
   config.observation_margin = o.margin;
   config.shortest_sweeps = o.shortest_sweeps;
   config.paths = o.paths.config();
@@ -121,7 +120,7 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
     if (f["geometry"].value("type", "") != "Point") continue;  // e.g. error ellipses
     const auto props =
         f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
-    if (props.contains("status") && props["status"] != "confirmed") continue;
+    if (props.contains("status") && props["status"] != db::to_text(db::LocationStatus::confirmed)) continue;
     const auto& c = f["geometry"]["coordinates"];
     if (!c.is_array() || c.size() < 2 || !c[0].is_number() || !c[1].is_number())
       throw InputError(at + ": coordinates are not [lon, lat]");
@@ -192,7 +191,7 @@ int run_delivery(const DeliveryOptions& o) {
 std::vector<planning::DeliveryBody> bodies_from_map(const std::string& file, const geo::LocalFrame& frame) {
   const db::Database map = db::Database::open_existing(file, {.read_only = true});
   std::vector<planning::DeliveryBody> out;
-  for (const auto& l : map.locations("confirmed")) {
+  for (const auto& l : map.locations(db::LocationStatus::confirmed)) {
     const Eigen::Vector3d ned = frame.to_ned({l.lat_deg, l.lon_deg, frame.origin().alt_m});
     const db::ErrorEllipse e = l.error_ellipse_95();
     out.push_back(
@@ -215,7 +214,7 @@ void add_plan_commands(CLI::App& app, Action& action) {
   scan->add_option("--camera", s->camera, "camera calibration, OpenCV YAML")->required();
   scan->add_option("--out", s->out, "output folder")->required();
   scan->add_option("--overlap", s->overlap, "side overlap fraction");
-  scan->add_option("--min-observation-s", s->min_observation_s, "saliency map's minimum observation time");
+  add_parameter_option(scan, db::saliency_rule_parameters(), "min_observation_s", "--min-observation-s", s->rule);
   scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
   scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)");
   scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)");

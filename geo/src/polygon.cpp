@@ -11,8 +11,12 @@ namespace sar::geo {
 namespace {
 
 void append_ring(const RingNE& ring, Polygon::ring_type& out, const std::string& what) {
+  // A vertex repeated (within a millimetre) is one vertex: a zero-length edge has no direction,
+  // and the planner's sweeps and cells went wrong on one.
+  constexpr double kSame_m = 1e-3;
   for (std::size_t i = 0; i < ring.size(); ++i) {
     if (!ring[i].allFinite()) throw InputError(what + ": vertex " + std::to_string(i) + " is not finite");
+    if (!out.empty() && std::hypot(out.back().x() - ring[i].y(), out.back().y() - ring[i].x()) < kSame_m) continue;
     out.emplace_back(ring[i].y(), ring[i].x());
   }
   if (!out.empty() && !bg::equals(out.front(), out.back())) out.push_back(out.front());

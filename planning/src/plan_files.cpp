@@ -20,22 +20,6 @@ namespace sar::planning {
 
 namespace {
 
-struct Range {
-  double lo, hi;
-  bool lo_open;
-};
-
-const std::map<std::string, Range>& numeric_keys() {
-  static const std::map<std::string, Range> keys = {
-      {"altitude_m", {0, 500, true}},       {"max_speed_mps", {0, 50, true}},
-      {"max_accel_mps2", {0, 10, true}},    {"max_yaw_rate_dps", {0, 360, true}},
-      {"climb_rate_mps", {0, 20, true}},    {"packages_per_trip", {1, 100, false}},
-      {"endurance_s", {0, 36000, true}},    {"drop_time_s", {0, 600, false}},
-      {"reload_time_s", {0, 36000, false}},
-  };
-  return keys;
-}
-
 double number(const nlohmann::json& v, const std::string& path) {
   if (!v.is_number()) throw InputError(path + ": expected a number");
   const double d = v.get<double>();
@@ -44,6 +28,25 @@ double number(const nlohmann::json& v, const std::string& path) {
 }
 
 }  // namespace
+
+const std::vector<geo::Parameter<VehicleSpec>>& vehicle_parameters() {
+  using V = VehicleSpec;
+  // Lower bounds a helicopter can have: below them a plan never ends (1e-9 m/s) or its footprint
+  // has no pixels (1e-9 m).
+  static const std::vector<geo::Parameter<V>> table = {
+      {"altitude_m", "m", 2, 500, "scan, transit and delivery height above home", &V::altitude_m},
+      {"max_speed_mps", "m/s", 0.5, 50, "transit speed; the scan speed is at most this", &V::max_speed_mps},
+      {"max_accel_mps2", "m/s2", 0.1, 10, "along the path", &V::max_accel_mps2},
+      {"max_yaw_rate_dps", "deg/s", 1, 360, "turning on the spot at a stop", &V::max_yaw_rate_dps},
+      {"climb_rate_mps", "m/s", 0.1, 20, "take-off and landing", &V::climb_rate_mps},
+      {"packages_per_trip", "1", 1, 100, "delivery capacity", nullptr, &V::packages_per_trip},
+      {"endurance_s", "s", 10, 36000, "longest trip, take-off to landing; a longer scan plan is refused",
+       &V::endurance_s},
+      {"drop_time_s", "s", 0, 600, "hover at a body while the package goes down", &V::drop_time_s},
+      {"reload_time_s", "s", 0, 36000, "on the ground at the base between trips", &V::reload_time_s},
+  };
+  return table;
+}
 
 std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::string& source) {
   if (!doc.is_object() || !doc.contains("vehicles") || !doc["vehicles"].is_array())
@@ -75,6 +78,7 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
     s.home = {number(v["home"]["lat"], at + ".home.lat"), number(v["home"]["lon"], at + ".home.lon"),
               number(v["home"]["alt_m"], at + ".home.alt_m")};
     geo::validate_geodetic(s.home, at + ".home");
+    nlohmann::json limits = nlohmann::json::object();
     for (const auto& [key, value] : v.items()) {
       if (key == "id" || key == "home") continue;
       if (key == "payload") {
@@ -83,33 +87,9 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
         s.payload = value.get<std::string>();
         continue;
       }
-      const auto it = numeric_keys().find(key);
-      if (it == numeric_keys().end()) throw InputError(at + "." + key + ": unknown key");
-      const double d = number(value, at + "." + key);
-      const Range& r = it->second;
-      if ((r.lo_open ? d <= r.lo : d < r.lo) || d > r.hi)
-        throw InputError(at + "." + key + ": " + std::to_string(d) + " is outside " +
-                         (r.lo_open ? "(" : "[") + std::to_string(r.lo) + ", " + std::to_string(r.hi) + "]");
-      if (key == "altitude_m")
-        s.altitude_m = d;
-      else if (key == "max_speed_mps")
-        s.max_speed_mps = d;
-      else if (key == "max_accel_mps2")
-        s.max_accel_mps2 = d;
-      else if (key == "max_yaw_rate_dps")
-        s.max_yaw_rate_dps = d;
-      else if (key == "climb_rate_mps")
-        s.climb_rate_mps = d;
-      else if (key == "packages_per_trip") {
-        if (d != std::floor(d)) throw InputError(at + ".packages_per_trip: expected a whole number");
-        s.packages_per_trip = static_cast<int>(d);
-      } else if (key == "endurance_s")
-        s.endurance_s = d;
-      else if (key == "drop_time_s")
-        s.drop_time_s = d;
-      else if (key == "reload_time_s")
-        s.reload_time_s = d;
+      limits[key] = value;
     }
+    geo::apply_parameters(vehicle_parameters(), limits, at, s);
     out.push_back(std::move(s));
   }
   return out;

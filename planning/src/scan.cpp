@@ -3,6 +3,7 @@
 #include "sar/planning/scan.hpp"
 
 #include <algorithm>
+#include <map>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -369,25 +370,41 @@ PartPlan plan_part(const geo::MultiPolygon& part_world, double angle, const Swee
   return p;
 }
 
-// Sweep directions worth trying for the whole area: its edge directions, plus east and north.
+// Sweep directions worth trying for the whole area: east and north, and the directions of its
+// edges (to the degree), longest total edge length first, at most kMaxAngles: an outline of
+// thousands of short edges would otherwise make each degree a whole plan to try.
 std::vector<double> candidate_angles(const geo::MultiPolygon& region) {
-  std::vector<double> all = {0.0, M_PI / 2};
+  constexpr std::size_t kMaxAngles = 12;
+  struct Bin {
+    double total_m = 0, longest_m = 0, angle = 0;  // the bin's direction: its longest edge's
+  };
+  std::map<int, Bin> by_degree;
+  auto add = [&](const geo::Polygon::ring_type& r) {
+    for (std::size_t i = 0; i + 1 < r.size(); ++i) {
+      const double dx = r[i + 1].x() - r[i].x(), dy = r[i + 1].y() - r[i].y(), len = std::hypot(dx, dy);
+      if (len < 1.0) continue;
+      const double a = std::fmod(std::atan2(dy, dx) + 2 * M_PI, M_PI);
+      Bin& b = by_degree[static_cast<int>(std::lround(a * 180 / M_PI)) % 180];
+      b.total_m += len;
+      if (len > b.longest_m) b.longest_m = len, b.angle = a;
+    }
+  };
   for (const auto& polygon : region) {
-    for (double a : edge_directions(polygon)) all.push_back(a);
-    for (const auto& ring : polygon.inners()) {
-      geo::Polygon hole;
-      hole.outer().assign(ring.begin(), ring.end());
-      for (double a : edge_directions(hole)) all.push_back(a);
-    }
+    add(polygon.outer());
+    for (const auto& ring : polygon.inners()) add(ring);
   }
-  std::vector<double> out;
-  for (double a : all) {
+  std::vector<Bin> ranked;
+  for (const auto& [deg, b] : by_degree) ranked.push_back(b);
+  std::sort(ranked.begin(), ranked.end(), [](const Bin& a, const Bin& b) { return a.total_m > b.total_m; });
+  std::vector<double> out = {0.0, M_PI / 2};
+  for (const Bin& b : ranked) {
+    if (out.size() >= kMaxAngles + 2) break;
     bool dup = false;
-    for (double b : out) {
-      const double d = std::fmod(std::abs(a - b), M_PI);
-      if (std::min(d, M_PI - d) < 1.0 * M_PI / 180) dup = true;
+    for (double o : out) {
+      const double d = std::fmod(std::abs(b.angle - o), M_PI);
+      dup = dup || std::min(d, M_PI - d) < M_PI / 180;
     }
-    if (!dup) out.push_back(a);
+    if (!dup) out.push_back(b.angle);
   }
   return out;
 }
@@ -459,10 +476,47 @@ std::vector<geo::PointEN> clip_line(geo::PointEN a, geo::PointEN b, const PathPl
 
 // ---------------------------------------------------------------------------------------------
 
-ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
+namespace {
+
+std::size_t vertices(const geo::MultiPolygon& mp) {
+  std::size_t n = 0;
+  for (const auto& p : mp) {
+    n += p.outer().size();
+    for (const auto& r : p.inners()) n += r.size();
+  }
+  return n;
+}
+
+// An outline traced at centimetre steps (a GIS export) carries thousands of vertices the scan
+// cannot use and the decomposition pays for: grown by kSimplify_m, then simplified by it, the
+// shape still covers the original (an area is scanned a little beyond its edge, a no-fly zone
+// kept a little farther off). Refused beyond kMaxVertices even so.
+geo::MultiPolygon workable(const geo::MultiPolygon& mp, const char* what) {
+  constexpr std::size_t kSimplifyFrom = 500, kMaxVertices = 2000;
+  constexpr double kSimplify_m = 0.5;
+  if (vertices(mp) <= kSimplifyFrom) return mp;
+  geo::MultiPolygon grown, simple;
+  bg::buffer(mp, grown, bg::strategy::buffer::distance_symmetric<double>(kSimplify_m),
+             bg::strategy::buffer::side_straight(), bg::strategy::buffer::join_miter(4.0),
+             bg::strategy::buffer::end_flat(), bg::strategy::buffer::point_circle(8));
+  bg::simplify(grown, simple, kSimplify_m);
+  bg::correct(simple);
+  if (vertices(simple) > kMaxVertices)
+    throw InputError(std::string(what) + ": " + std::to_string(vertices(mp)) + " vertices, still " +
+                     std::to_string(vertices(simple)) + " simplified to " + std::to_string(kSimplify_m) +
+                     " m; at most " + std::to_string(kMaxVertices) + " can be planned");
+  return simple;
+}
+
+}  // namespace
+
+ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (problem.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
+  if (problem_in.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
   if (!(config.min_observation_s > 0)) throw InputError("min_observation_s must be positive");
+  ScanProblem problem = problem_in;
+  problem.area = workable(problem_in.area, "area");
+  problem.no_fly = workable(problem_in.no_fly, "no-fly zones");
   ScanPlan plan;
   bg::difference(problem.area, problem.no_fly, plan.free_area);
   const double free_area = bg::area(plan.free_area);
@@ -590,6 +644,11 @@ ScanPlan plan_scan(const ScanProblem& problem, const ScanConfig& config) {
     plan.metrics.sweep_length_m += route.length_m(SegmentKind::Sweep);
     plan.metrics.lower_bound_m += bg::area(scan.assigned) / sweeps[v].line_spacing_m;
     plan.metrics.max_flight_time_s = std::max(plan.metrics.max_flight_time_s, scan.flight_time_s);
+    // A plan the vehicle cannot fly is no plan: it would come down before it is home.
+    if (!(scan.flight_time_s <= spec.endurance_s))
+      throw InputError("vehicle " + spec.id + ": its scan takes " + std::to_string(static_cast<long>(scan.flight_time_s)) +
+                       " s from take-off to landing, its endurance_s is " + std::to_string(static_cast<long>(spec.endurance_s)) +
+                       " s: add vehicles, or search a smaller area");
     plan.vehicles.push_back(std::move(scan));
   }
   plan.metrics.free_area_m2 = free_area;

@@ -167,7 +167,7 @@ class BodyDetector {
   }
 
   void announce(std::int64_t id, double t_s) {
-    for (const auto& l : db_->locations("confirmed")) {
+    for (const auto& l : db_->locations(sar::db::LocationStatus::confirmed)) {
       if (l.id != id) continue;
       sar_event e{};
       e.kind = SAR_EVENT_BODY_CONFIRMED;

@@ -3,6 +3,7 @@
 // and comes with the MEASURED state of the error model; injected sensor faults stand in for the
 // failures a real platform has. Config keys: docs/plugins.md.
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/plugin_sdk.hpp>
 #include <sar/sim/render.hpp>
 #include <sar/sim/vehicle.hpp>
@@ -102,6 +103,21 @@ class SimPlatform {
       route.push_back({{in.route[i].north_m, in.route[i].east_m, in.route[i].down_m},
                        in.route[i].speed_mps,
                        in.route[i].hold_s});
+    // The route must stay above the world's ground (a world whose hills rise above the flight
+    // height would be flown through): checked every 5 m along each leg, with 2 m to spare.
+    for (std::size_t i = 0; i + 1 < route.size(); ++i) {
+      const Eigen::Vector3d a = route[i].position_ned_m, b = route[i + 1].position_ned_m;
+      if (!a.allFinite() || !b.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": route point not finite");
+      const int steps = std::min(100000, static_cast<int>((b - a).head<2>().norm() / 5.0) + 1);
+      for (int k = 0; k <= steps; ++k) {
+        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
+        const double ground_up_m = world_.ground_up_m(p.x(), p.y());
+        if (std::isfinite(ground_up_m) && -p.z() < ground_up_m + 2.0)
+          throw plugin::BadInput("vehicle " + v->id + ": its route passes " + geo::format_number(-p.z() - ground_up_m) +
+                                 " m above the world's ground at north " + geo::format_number(p.x()) + " m, east " +
+                                 geo::format_number(p.y()) + " m: fly higher (altitude_m) or move the home");
+      }
+    }
     sim::VehicleLimits limits;
     limits.max_speed_mps = in.max_speed_mps;
     limits.max_accel_mps2 = in.max_accel_mps2;

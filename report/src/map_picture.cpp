@@ -165,7 +165,7 @@ void draw_errors(const fs::path& outdir, const std::vector<std::pair<double, dou
 
 MapMarks confirmed_only(const db::Database& map) {
   MapMarks m;
-  m.confirmed = map.locations("confirmed");
+  m.confirmed = map.locations(db::LocationStatus::confirmed);
   m.confirmed_truth.assign(m.confirmed.size(), -1);
   return m;
 }

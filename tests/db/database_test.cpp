@@ -30,7 +30,7 @@ Location at(double n, double e, int n_obs, double t_frame, double t_body) {
   l.n_obs = n_obs;
   l.t_frame_s = t_frame;
   l.t_body_s = t_body;
-  l.status = ConfirmRule{}.status(t_frame, t_body);
+  l.status = SaliencyRule{}.status(t_frame, t_body);
   return l;
 }
 
@@ -111,7 +111,7 @@ TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
   ASSERT_EQ(all.size(), 1u);
   EXPECT_DOUBLE_EQ(all[0].north_m, 1.5);
   EXPECT_DOUBLE_EQ(all[0].t_body_s, 4.0);
-  EXPECT_EQ(all[0].status, "confirmed");
+  EXPECT_EQ(all[0].status, sar::db::LocationStatus::confirmed);
   EXPECT_DOUBLE_EQ(all[0].m2_nn, 0.0);  // added by migration 2
   EXPECT_EQ(db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'"), "200");
   EXPECT_EQ(db.nearest_location(1.0, -2.0, 1.0)->id, 1);
@@ -224,7 +224,7 @@ TEST(Merge, TwoMapsWithOverlappingLocations) {
     b.insert_location(at(2.0, -50.0 + 1.0, 30, 4.0, 3.0));  // (2, 1) in a's frame: 2.2 m from a's first
     tx.commit();
   }
-  const int n = merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", 3.0, ConfirmRule{});
+  const int n = merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", SaliencyRule{});
   EXPECT_EQ(n, 2);
   Database m = Database::open_existing(dir / "merged.sqlite");
   const auto both = m.nearest_location(1, 1, 3.0);
@@ -234,9 +234,9 @@ TEST(Merge, TwoMapsWithOverlappingLocations) {
   EXPECT_NEAR(both->t_body_s, 5.0, 1e-9);
   EXPECT_NEAR(both->north_m, (0 * 10 + 2.0 * 30) / 40.0, 1e-3);  // weighted by observations
   EXPECT_NEAR(both->east_m, (0 * 10 + 1.0 * 30) / 40.0, 1e-3);
-  EXPECT_EQ(both->status, "confirmed");  // 7 s seen, p = 0.71: neither map alone was sure
+  EXPECT_EQ(both->status, sar::db::LocationStatus::confirmed);  // 7 s seen, p = 0.71: neither map alone was sure
   EXPECT_GT(both->covariance()(0, 0), 0.0);  // the two groups' offset is scatter
-  EXPECT_THROW(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", 3.0, {}), InputError);  // no overwrite
+  EXPECT_THROW(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", {}), InputError);  // no overwrite
 }
 
 TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
@@ -264,14 +264,14 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
     b.insert_location(seen(at(50, 1.0, 50, 3.0, 2.0), 100.0, 103.0));  // the other vehicle saw it too
     tx.commit();
   }
-  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", 3.0, ConfirmRule{}), 2);
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 2);
   Database m = Database::open_existing(dir / "merged.sqlite");
   const auto body = m.nearest_location(0, 1, 3.0);
   ASSERT_TRUE(body);
   EXPECT_EQ(body->n_obs, 389);
   EXPECT_NEAR(body->t_frame_s, 9.4, 1e-9);  // the longer of the two, not 18.7
   EXPECT_NEAR(body->t_body_s, 9.3, 1e-9);
-  EXPECT_EQ(body->status, "confirmed");
+  EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed);
   const auto twice = m.nearest_location(50, 1, 3.0);
   ASSERT_TRUE(twice);
   EXPECT_NEAR(twice->t_frame_s, 6.0 + 4.0 + 3.0, 1e-9);  // two passes of a, one of b

@@ -19,6 +19,25 @@ TEST(Parameters, EveryKeyIsDocumented) {
     EXPECT_NE(doc.find(std::string("`") + p.key + "`"), std::string::npos) << p.key;
 }
 
+// The saliency rule's keys are db::SaliencyRule's: the detector's table takes them, ranges and
+// meaning included, and the defaults are the rule's.
+TEST(Parameters, TheSaliencyRuleIsDeclaredOnce) {
+  const auto& rule = db::saliency_rule_parameters();
+  ASSERT_EQ(rule.size(), 3u);
+  for (const auto& r : rule) {
+    const auto& p = geo::parameter(saliency_parameters(), r.key);
+    EXPECT_EQ(p.doc, r.doc) << r.key;
+    EXPECT_EQ(p.min_value, r.min_value) << r.key;
+    EXPECT_EQ(p.max_value, r.max_value) << r.key;
+    EXPECT_EQ(p.get(SaliencyConfig{}), r.get(db::SaliencyRule{})) << r.key;
+  }
+  SaliencyConfig c;
+  apply_parameters(saliency_parameters(), nlohmann::json::parse(R"({"merge_radius_m": 7, "max_gap_s": 2})"), "s", c);
+  EXPECT_EQ(c.rule().merge_radius_m, 7.0);
+  EXPECT_THROW(apply_parameters(saliency_parameters(), nlohmann::json::parse(R"({"p_body_threshold": 2})"), "s", c),
+               InputError);
+}
+
 TEST(Parameters, DefaultsLieInTheirRanges) {
   EXPECT_NO_THROW(validate_parameters(thermal_parameters(), ThermalConfig{}, "t"));
   EXPECT_NO_THROW(validate_parameters(classifier_parameters(), ClassifierConfig{}, "c"));

@@ -37,7 +37,7 @@ TEST(Saliency, Seen6sClassified4sIsConfirmed) {
   ASSERT_EQ(all.size(), 1u);
   EXPECT_NEAR(all[0].t_frame_s, 6.0, 0.05);
   EXPECT_NEAR(all[0].t_body_s, 4.0, 0.05);
-  EXPECT_EQ(all[0].status, "confirmed");
+  EXPECT_EQ(all[0].status, sar::db::LocationStatus::confirmed);
   EXPECT_EQ(all[0].n_obs, 150);
 }
 
@@ -47,7 +47,7 @@ TEST(Saliency, Seen4sClassified4sIsNotYet) {
   const auto all = f.db.locations();
   ASSERT_EQ(all.size(), 1u);
   EXPECT_NEAR(all[0].p_body(), 1.0, 1e-9);
-  EXPECT_EQ(all[0].status, "candidate");
+  EXPECT_EQ(all[0].status, sar::db::LocationStatus::candidate);
 }
 
 TEST(Saliency, Classified2Of6sIsNotConfirmed) {
@@ -56,7 +56,7 @@ TEST(Saliency, Classified2Of6sIsNotConfirmed) {
   const auto all = f.db.locations();
   ASSERT_EQ(all.size(), 1u);
   EXPECT_NEAR(all[0].p_body(), 1.0 / 3.0, 0.01);
-  EXPECT_EQ(all[0].status, "rejected");
+  EXPECT_EQ(all[0].status, sar::db::LocationStatus::rejected);
 }
 
 TEST(Saliency, ConfirmationIsReportedOnce) {

@@ -4,12 +4,16 @@
 
 #include <gtest/gtest.h>
 
+#include <boost/geometry.hpp>
+
+#include <cmath>
 #include <map>
 
 namespace sar::detection {
 namespace {
 
 using sar::test::GroundEllipse;
+namespace bg = boost::geometry;
 
 const geo::Camera kPal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50)));
 
@@ -125,6 +129,30 @@ TEST(Thermal, BadConfigurationIsRejectedWithTheKey) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("detection.thermal.min_axis_ratio"), std::string::npos) << e.what();
   }
+}
+
+// T_frame's footprint: the frame inset by half the colour window (0.7 body lengths) and the
+// position margin, so a location on the rim, where no body could be classified whole, earns nothing.
+TEST(ObservedFootprint, InsetByHalfAWindowAndTheMarginAndCutAtTheRange) {
+  const View view = nadir_view(40);
+  const double width_m = 2 * 40 * std::tan(geo::deg_to_rad(25)), height_m = width_m * 576 / 768;
+  const double inset_m = 0.7 * 1.8 + 2.0;
+  const geo::Polygon f = observed_footprint(view, 1.8, 2.0);
+  EXPECT_NEAR(bg::area(f), (width_m - 2 * inset_m) * (height_m - 2 * inset_m), 0.02 * width_m * height_m);
+  EXPECT_TRUE(geo::contains(f, 0, 0));
+  EXPECT_TRUE(geo::contains(f, 0, width_m / 2 - inset_m - 0.3));
+  EXPECT_FALSE(geo::contains(f, 0, width_m / 2 - inset_m + 0.3));  // east rim: no T_frame
+  EXPECT_FALSE(geo::contains(f, height_m / 2 - 1.0, 0));             // north rim
+  EXPECT_NEAR(bg::area(observed_footprint(view, 1.8, 0.0)), (width_m - 2.52) * (height_m - 2.52), 0.02 * width_m * height_m);
+  // Looking 5 degrees below the horizon from 40 m: the far edge is cut at 1 km.
+  geo::VehiclePose v;
+  v.position_ned_m = {0, 0, -40};
+  const View shallow{&kPal, geo::camera_pose(v, {0, geo::deg_to_rad(-5)}, {}), geo::Plane::level(0), nullptr};
+  double far_m = 0;
+  const geo::Polygon far = observed_footprint(shallow, 1.8, 2.0);
+  for (const auto& p : far.outer()) far_m = std::max(far_m, std::hypot(p.x(), p.y()));
+  EXPECT_GT(far_m, 900.0);
+  EXPECT_LT(far_m, 1000.0 * 1.01 / std::cos(geo::deg_to_rad(25)));
 }
 
 }  // namespace

@@ -101,12 +101,12 @@ TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
     body.n_obs = 3;
     body.t_frame_s = 6;
     body.t_body_s = 5;
-    body.status = "confirmed";
+    body.status = sar::db::LocationStatus::confirmed;
     db.insert_location(body);
     sar::db::Location maybe = body;
     maybe.north_m = 50;
     maybe.t_body_s = 1;
-    maybe.status = "rejected";
+    maybe.status = sar::db::LocationStatus::rejected;
     db.insert_location(maybe);
   }
   const std::string map = (dir / "map.sqlite").string();

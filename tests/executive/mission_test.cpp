@@ -310,6 +310,9 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["platform"]["config"]["faults"] = {{{"kind", "meteor"}}}; }, "faults[0].kind"},
       {[](json& d) { d["detection"]["thermal"]["contrast"] = 3; }, "thermal.contrast: unknown key"},
       {[](json& d) { d["saliency"]["p_body_threshold"] = 2.0; }, "saliency.p_body_threshold"},
+      {[](json& d) { d["saliency"]["merge_radius_m"] = 0.01; }, "saliency.merge_radius_m: 0.01"},
+      {[](json& d) { d["saliency"]["min_observation_s"] = 0; }, "saliency.min_observation_s"},
+      {[](json& d) { d["scan"] = {{"min_observation_s", 5}}; }, "scan.min_observation_s: the minimum observation time is saliency.min_observation_s"},
       {[](json& d) { d["detection"]["thermal_model"] = "no-model.yml.gz"; }, "detection.thermal_model"},
       {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "thermal_model: "},
   };

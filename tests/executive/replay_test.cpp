@@ -20,7 +20,11 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <sqlite3.h>
+
+#include <cmath>
 #include <fstream>
+#include <iomanip>
 
 namespace {
 
@@ -31,7 +35,7 @@ using sar::test::sar_run;
 using sar::test::SmallMission;
 
 std::vector<sar::db::Location> confirmed(const fs::path& out) {
-  return sar::db::Database::open_existing(out / "merged.sqlite", {.read_only = true}).locations("confirmed");
+  return sar::db::Database::open_existing(out / "merged.sqlite", {.read_only = true}).locations(sar::db::LocationStatus::confirmed);
 }
 
 // The largest distance between the two runs' confirmed bodies, matched in order of position.
@@ -237,10 +241,13 @@ namespace {
 
 // A thermal video over moving ground with a warm, body-sized logo burned into every frame at the
 // same place (a camera maker's mark): unmasked it is a candidate in every frame, the automatic
-// mask (it stays while the scene moves) takes it out.
+// mask (it stays while the scene moves) takes it out. The ground's own clutter makes candidates
+// of its own, so each observation is put back into its frame to see whether it is the logo.
 TEST(DetectVideo, ABurnedInLogoIsMaskedAndNeverACandidate) {
   const fs::path dir = sar::test::scratch_dir("detect-logo");
-  sar::geo::Camera(sar::geo::CameraIntrinsics::from_hfov(640, 512, sar::geo::deg_to_rad(40))).save_yaml(dir / "ir.yaml");
+  const sar::geo::Camera cam(sar::geo::CameraIntrinsics::from_hfov(640, 512, sar::geo::deg_to_rad(40)));
+  cam.save_yaml(dir / "ir.yaml");
+  const cv::Point logo_px(540, 420);
   // Ground of a thermal camera's contrast (automatic gain spreads it over the grey levels).
   cv::Mat ground(1400, 2000, CV_8UC1);
   cv::randu(ground, cv::Scalar(20), cv::Scalar(200));
@@ -250,31 +257,61 @@ TEST(DetectVideo, ABurnedInLogoIsMaskedAndNeverACandidate) {
   for (int k = 0; k < 60; ++k) {
     cv::Mat f = ground(cv::Rect(20 * k, 8 * k, 640, 512)).clone();
     // 1.8 x 0.5 m at 40 m above the ground: 40 x 11 px.
-    cv::ellipse(f, {540, 420}, {20, 6}, 30, 0, 360, cv::Scalar(235), cv::FILLED, cv::LINE_AA);
+    cv::ellipse(f, logo_px, {20, 6}, 30, 0, 360, cv::Scalar(235), cv::FILLED, cv::LINE_AA);
     cv::Mat bgr;
     cv::cvtColor(f, bgr, cv::COLOR_GRAY2BGR);
     video.write(bgr);
   }
   video.release();
+  const double lat0_deg = 55.7, dlat_deg_per_s = 1e-5, alt_m = 140, ground_alt_m = 100;
   {
     std::ofstream csv(dir / "ir.csv");
-    csv << "t_s,lat_deg,lon_deg,alt_m,gimbal_roll_deg,gimbal_pitch_deg,gimbal_yaw_deg\n";
-    for (int k = 0; k <= 70; ++k) csv << 0.1 * k << "," << 55.7 + 1e-6 * k << ",13.4,140,0,-90,0\n";
+    csv << std::setprecision(10) << "t_s,lat_deg,lon_deg,alt_m,gimbal_roll_deg,gimbal_pitch_deg,gimbal_yaw_deg\n";
+    for (int k = 0; k <= 70; ++k) csv << 0.1 * k << "," << lat0_deg + dlat_deg_per_s * 0.1 * k << ",13.4," << alt_m << ",0,-90,0\n";
   }
-  auto candidates = [&](const std::string& mask, const std::string& out) {
+  struct Run {
+    json report;
+    int observations = 0, at_logo = 0;
+  };
+  auto run = [&](const std::string& mask, const std::string& out) {
+    Run got;
     const CommandResult r = sar_run("detect " + (dir / "ir.avi").string() + " --telemetry " + (dir / "ir.csv").string() +
                                     " --thermal-camera " + (dir / "ir.yaml").string() + " --ground-alt 100 --mask " +
                                     mask + " --out " + (dir / out).string() + " --quiet");
     EXPECT_EQ(r.exit_code, 0) << r.output;
-    return read(dir / out / "report.json");
+    got.report = read(dir / out / "report.json");
+    const fs::path file = dir / out / "saliency-uav1.sqlite";
+    const sar::db::Database map = sar::db::Database::open_existing(file, {.read_only = true});
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT t_s, north_m, east_m FROM observations", -1, &st, nullptr), SQLITE_OK);
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      const double t_s = sqlite3_column_double(st, 0);
+      sar::geo::VehiclePose v;
+      v.position_ned_m = map.frame().to_ned({lat0_deg + dlat_deg_per_s * t_s, 13.4, alt_m});
+      const sar::geo::CameraPose pose =
+          sar::geo::camera_pose_from_gimbal(v, {.roll_rad = 0, .pitch_rad = -M_PI / 2, .yaw_rad = 0}, {});
+      const Eigen::Vector3d at{sqlite3_column_double(st, 1), sqlite3_column_double(st, 2),
+                               -(ground_alt_m - map.frame().origin().alt_m)};
+      const auto px = sar::geo::project_to_pixel(cam, pose, at);
+      ++got.observations;
+      got.at_logo += px && (*px - Eigen::Vector2d(logo_px.x, logo_px.y)).norm() < 10 ? 1 : 0;  // its centroid
+    }
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return got;
   };
-  const json bare = candidates("none", "bare"), masked = candidates("auto", "masked");
-  EXPECT_EQ(bare["frames_processed"], 60);
-  EXPECT_GE(bare["candidates"].get<int>(), 50);  // the logo, in (nearly) every frame
-  EXPECT_LE(masked["candidates"].get<int>(), 3) << masked["notes"].dump(1);
+  const Run bare = run("none", "bare"), masked = run("auto", "masked");
+  EXPECT_EQ(bare.report["frames_processed"], 60);
+  EXPECT_GE(bare.at_logo, 50) << bare.observations << " observations";  // the logo, in (nearly) every frame
+  EXPECT_EQ(masked.at_logo, 0) << masked.report["notes"].dump(1);
+  EXPECT_LT(masked.observations, bare.observations);
   bool found = false;
-  for (const auto& n : masked["notes"]) found |= n.get<std::string>().find("burned-in pixels") != std::string::npos;
-  EXPECT_TRUE(found) << masked["notes"].dump(1);
+  for (const auto& n : masked.report["notes"]) found |= n.get<std::string>().find("burned-in pixels") != std::string::npos;
+  EXPECT_TRUE(found) << masked.report["notes"].dump(1);
+  std::cout << "logo: " << bare.at_logo << " of " << bare.observations << " observations unmasked, " << masked.at_logo
+            << " of " << masked.observations << " masked\n";
   fs::remove_all(dir);
 }
 

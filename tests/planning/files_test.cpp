@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/planning/plan_files.hpp>
 #include <sar/tools/plan_scenarios.hpp>
 
@@ -95,6 +96,22 @@ TEST(PlanFiles, DeliveryPlansDropAtEveryBody) {
   EXPECT_EQ(served, 11);
 }
 
+// docs/planning.md's vehicle table is the declaration's: every key with its default and range.
+TEST(VehiclesFile, EveryKeyIsDocumentedWithItsRange) {
+  const std::string doc = sar::test::read_text(std::filesystem::path(SAR_SOURCE_DIR) / "docs/planning.md");
+  ASSERT_FALSE(doc.empty());
+  const planning::VehicleSpec defaults;
+  for (const auto& p : planning::vehicle_parameters()) {
+    const std::string row = "| `" + std::string(p.key) + "` | ";
+    const auto at = doc.find(row);
+    ASSERT_NE(at, std::string::npos) << p.key;
+    const std::string line = doc.substr(at, doc.find('\n', at) - at);
+    EXPECT_NE(line.find("| " + geo::format_number(p.get(defaults)) + " |"), std::string::npos) << line;
+    EXPECT_NE(line.find(geo::format_number(p.min_value) + ", " + geo::format_number(p.max_value) + "]"), std::string::npos)
+        << line;
+  }
+}
+
 TEST(VehiclesFile, ParsesAndNamesBadKeys) {
   const nlohmann::json good = tools::vehicles_json(tools::paper_scan_problem().vehicles);
   const auto vehicles = planning::parse_vehicles(good, "v.json");
@@ -122,6 +139,12 @@ TEST(VehiclesFile, ParsesAndNamesBadKeys) {
   nlohmann::json home = good;
   home["vehicles"][0]["home"].erase("lat");
   expect_error(home, "vehicles[0].home.lat: missing");
+  nlohmann::json wraps = good;
+  wraps["vehicles"][0]["packages_per_trip"] = 4294967297LL;  // 2^32 + 1: an int would read 1
+  expect_error(wraps, "vehicles[0].packages_per_trip: 4.29497e+09 is outside [1, 100]");
+  nlohmann::json whole = good;
+  whole["vehicles"][0]["packages_per_trip"] = 2.5;
+  expect_error(whole, "vehicles[0].packages_per_trip: expected an integer");
   nlohmann::json twice = good;
   twice["vehicles"][1]["id"] = "uav1";
   expect_error(twice, "is used twice");

@@ -116,6 +116,6 @@ TEST(WorldFile, NanIsNotAWorld) {
     (void)sim::read_world(dir / "nan.json");
     FAIL() << "expected an error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("nan.json: not JSON"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("nan.json: not valid JSON"), std::string::npos) << e.what();
   }
 }

@@ -133,7 +133,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
     truth.swap(inside);
     kinds.swap(inside_kinds);
   }
-  const auto confirmed = map.locations("confirmed");
+  const auto confirmed = map.locations(db::LocationStatus::confirmed);
   for (const auto& l : confirmed) est.push_back({std::to_string(l.id), l.north_m, l.east_m});
   const auto matches = match_bodies(truth, est, match_radius_m);
   // The nearest other side of every unmatched point: a miss with a confirmed location just beyond

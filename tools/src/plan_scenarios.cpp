@@ -43,6 +43,7 @@ planning::VehicleSpec helicopter(const std::string& id, const geo::Geodetic& hom
   v.max_speed_mps = 10.0;
   v.max_accel_mps2 = 1.5;
   v.max_yaw_rate_dps = 30.0;
+  v.endurance_s = 3600.0;  // the paper's RMAX flies for about an hour
   return v;
 }
 

@@ -3,6 +3,7 @@
 // never leave this layer. The schema, its invariants and units: db/schema.sql.
 #pragma once
 
+#include <sar/geo/parameters.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/geo/polygon.hpp>
 
@@ -13,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 struct sqlite3;
@@ -47,13 +49,26 @@ struct OpenOptions {
   bool read_only = false;
 };
 
-/// When a location counts as a body (the paper: p_body > 0.5 after at least 5 s in view).
-struct ConfirmRule {
-  double min_observation_s = 5.0;
-  double p_body_threshold = 0.5;
+/// Where a location stands: seen too briefly yet, a body, or not one.
+enum class LocationStatus { candidate, confirmed, rejected };
+
+/// The one text form, in the database's `status` column and in every exported file.
+[[nodiscard]] const char* to_text(LocationStatus status);
+/// The status a text names; empty for any other text (a tampered file).
+[[nodiscard]] std::optional<LocationStatus> status_from_text(std::string_view text);
+
+/// The saliency map's rule (the paper: observations within 3 m are one location; a body when
+/// p_body > 0.5 after at least 5 s in view). Declared once: saliency_rule_parameters() gives each
+/// key's unit, range and meaning to every parser, `--help` and the docs.
+struct SaliencyRule {
+  double merge_radius_m = 3.0;     ///< observations (and the vehicles' locations) closer are one location
+  double min_observation_s = 5.0;  ///< t_frame a location needs before it can be confirmed
+  double p_body_threshold = 0.5;   ///< confirmed when t_body / t_frame exceeds this
   /// candidate until seen long enough; then confirmed or rejected by p_body.
-  [[nodiscard]] std::string status(double t_frame_s, double t_body_s) const;
+  [[nodiscard]] LocationStatus status(double t_frame_s, double t_body_s) const;
 };
+
+[[nodiscard]] const std::vector<geo::Parameter<SaliencyRule>>& saliency_rule_parameters();
 
 /// 95 % error ellipse of a location's observations.
 struct ErrorEllipse {
@@ -69,7 +84,7 @@ struct Location {
   int n_obs = 0;
   double t_frame_s = 0, t_body_s = 0;
   double first_seen_s = 0, last_seen_s = 0;
-  std::string status = "candidate";
+  LocationStatus status = LocationStatus::candidate;
   double m2_nn = 0, m2_ne = 0, m2_ee = 0;  ///< Welford sums (m^2)
   /// False when no observation came with a colour frame: T_body is thermal evidence alone.
   bool colour_checked = true;
@@ -156,7 +171,7 @@ class Database {
   /// The nearest location within radius_m (inclusive), if any.
   [[nodiscard]] std::optional<Location> nearest_location(double north_m, double east_m, double radius_m) const;
   /// t_frame_s += dt_s for these locations, and their status re-derived.
-  void add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const ConfirmRule& rule);
+  void add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const SaliencyRule& rule);
   std::int64_t insert_location(Location location);
   void update_location(const Location& location);
   /// @param location_n_obs the location's observation count including this one: retention only
@@ -164,7 +179,7 @@ class Database {
   void insert_observation(std::int64_t location_id, std::int64_t frame_id, double t_s, double north_m,
                           double east_m, bool body, int location_n_obs);
   /// Every location, or only those with `status`.
-  [[nodiscard]] std::vector<Location> locations(const std::string& status = "") const;
+  [[nodiscard]] std::vector<Location> locations(std::optional<LocationStatus> status = std::nullopt) const;
   [[nodiscard]] std::int64_t count_rows(const std::string& table) const;
 
   /// Copies the whole WAL into the database and empties it (after bulk loads; blocks writers).
@@ -193,13 +208,13 @@ class Database {
 };
 
 /// Merges several vehicles' maps into `output` (created with the first input's origin): locations
-/// within radius_m are one body; t_frame and t_body summed over the maps and over separate
+/// within rule.merge_radius_m are one body; t_frame and t_body summed over the maps and over separate
 /// stretches of time, but two locations of one map in view over the same stretch (a body the
 /// online merge split in two) count their shared frames once (the longer times stand); positions
 /// and covariances combined by observation count, status re-derived; colour-checked when any of
 /// the merged locations was. Excluded regions are copied.
 /// @return locations written.
 int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& output,
-               double radius_m, const ConfirmRule& rule);
+               const SaliencyRule& rule);
 
 }  // namespace sar::db

@@ -16,13 +16,11 @@
 
 namespace sar::detection {
 
-struct SaliencyConfig {
-  double merge_radius_m = 3.0;       ///< two observations closer than this are the same location
-  double min_observation_s = 5.0;    ///< t_frame a location needs before it can be confirmed
-  double p_body_threshold = 0.5;     ///< confirmed when p_body exceeds this
+/// The map's rule (db::SaliencyRule, declared there) and how frame time is credited.
+struct SaliencyConfig : db::SaliencyRule {
   double max_gap_s = 0.5;            ///< dt between frames is capped at this (a dropout credits no more)
   double first_frame_dt_s = 0.04;    ///< dt credited by the first frame (one PAL frame period)
-  [[nodiscard]] db::ConfirmRule rule() const { return {min_observation_s, p_body_threshold}; }
+  [[nodiscard]] const db::SaliencyRule& rule() const { return *this; }
 };
 
 [[nodiscard]] const std::vector<Parameter<SaliencyConfig>>& saliency_parameters();

@@ -2,11 +2,15 @@
 // wires them up and maps errors to exit codes (sar::InputError -> 2).
 #pragma once
 
+#include <sar/geo/parameters.hpp>
+
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <functional>
+#include <string>
+#include <vector>
 
 namespace sar::executive {
 
@@ -35,6 +39,17 @@ void add_plan_commands(CLI::App& app, Action& action);
 /// A command-line number that is finite (CLI11's Range lets NaN through): combine with a range,
 /// `->check(finite_number() & CLI::Range(lo, hi))`.
 [[nodiscard]] CLI::Validator finite_number();
+
+/// A command-line option for one declared parameter of `config` (its default, unit, range and
+/// meaning from the table: the declaration the files' parsers and the docs use too).
+template <typename T>
+CLI::Option* add_parameter_option(CLI::App* app, const std::vector<geo::Parameter<T>>& table, const std::string& key,
+                                  const std::string& flag, T& config) {
+  const geo::Parameter<T>& p = geo::parameter(table, key);
+  return app->add_option(flag, config.*(p.as_double), std::string(p.doc) + " (" + p.unit + ", `" + key + "`)")
+      ->capture_default_str()
+      ->check(finite_number() & CLI::Range(p.min_value, p.max_value));
+}
 
 /// Parses the command line and runs the chosen action, mapping errors to exit codes: 0 ok,
 /// 1 runtime failure, 2 bad input (sar::InputError or a command-line error), with the message.

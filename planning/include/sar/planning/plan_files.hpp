@@ -2,6 +2,7 @@
 // as GeoJSON LineStrings and KML. Also vehicles.json, the planners' vehicle list.
 #pragma once
 
+#include <sar/geo/parameters.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -28,6 +29,9 @@ inline constexpr int kWinch = 42600;
 /// Reads vehicles.json (docs/planning.md): {"vehicles": [{"id": ..., "home": {"lat", "lon",
 /// "alt_m"}, ...}]}. Unknown keys, wrong types and out-of-range values throw sar::InputError
 /// naming the file and the key path (vehicles[1].max_speed_mps).
+/// The numeric keys of a vehicle (vehicles.json, a mission's vehicles): unit, range, meaning.
+[[nodiscard]] const std::vector<geo::Parameter<VehicleSpec>>& vehicle_parameters();
+
 [[nodiscard]] std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::string& source);
 [[nodiscard]] std::vector<VehicleSpec> read_vehicles(const std::filesystem::path& file);
 

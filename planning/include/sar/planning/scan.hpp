@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "sar/db/database.hpp"
 #include "sar/geo/camera.hpp"
 #include "sar/geo/geodesy.hpp"
 #include "sar/geo/polygon.hpp"
@@ -36,7 +37,7 @@ struct VehicleSpec {
 /// Settings of the scan planner (docs/planning.md lists each with unit, default and range).
 struct ScanConfig {
   double side_overlap = 0.1;        ///< fraction of the usable footprint width shared by neighbours, [0, 0.9]
-  double min_observation_s = 5.0;   ///< the saliency map's minimum observation time, (0, 600]
+  double min_observation_s = db::SaliencyRule{}.min_observation_s;  ///< the saliency rule's, guaranteed (> 0)
   double observation_margin = 0.2;  ///< extra fraction of observation time planned for, [0, 5]
   bool extend_lines = false;        ///< fly past the area's edge at line ends and scan faster
                                     ///< (false: end on the edge, scan at the speed the ends need)

@@ -1,0 +1,180 @@
+// What a careless or hostile user found in the planning and map commands, one test per class:
+// a polygon of thousands of vertices or with a repeated one, vehicle limits that would never end,
+// a plan longer than the endurance; a map merged with itself or exported over itself, an empty or
+// tampered map, a failed merge or import leaving a file behind.
+#include <sar/db/database.hpp>
+#include <sar/geo/geodesy.hpp>
+
+#include "run_sar.hpp"
+#include "small_mission.hpp"
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using sar::test::CommandResult;
+using sar::test::sar_run;
+
+const std::string kCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/pal-50deg.yaml";
+
+json polygon(const std::vector<std::pair<double, double>>& ne) {
+  return {{"type", "Polygon"}, {"coordinates", sar::test::ring(ne)}};
+}
+
+json vehicles(double speed = 10.0, double endurance = 1200.0) {
+  json home = sar::test::lat_lon(-10, 0);
+  home["alt_m"] = 60.0;
+  return {{"vehicles", {{{"id", "uav1"}, {"home", home}, {"altitude_m", 40.0}, {"max_speed_mps", speed},
+                         {"endurance_s", endurance}}}}};
+}
+
+struct Plan {
+  fs::path dir = sar::test::scratch_dir("hostile-plan");
+  CommandResult run(const json& area, const json& v) {
+    sar::test::write(dir / "area.geojson", area);
+    sar::test::write(dir / "vehicles.json", v);
+    fs::remove_all(dir / "out");
+    return sar_run("plan scan --area " + (dir / "area.geojson").string() + " --vehicles " +
+                   (dir / "vehicles.json").string() + " --camera " + kCamera + " --out " + (dir / "out").string() + " --json");
+  }
+};
+
+TEST(PlanScanHostile, ThousandsOfVerticesPlanQuicklyOrAreRefused) {
+  Plan p;
+  // A 100 x 80 m field traced at 4 cm steps along its edges: 10 000 vertices.
+  std::vector<std::pair<double, double>> ring;
+  for (int i = 0; i < 2500; ++i) ring.push_back({0.0, 0.04 * i});
+  for (int i = 0; i < 2500; ++i) ring.push_back({0.032 * i, 100.0});
+  for (int i = 0; i < 2500; ++i) ring.push_back({80.0, 100.0 - 0.04 * i});
+  for (int i = 0; i < 2500; ++i) ring.push_back({80.0 - 0.032 * i, 0.0});
+  const auto t0 = std::chrono::steady_clock::now();
+  const CommandResult r = p.run(polygon(ring), vehicles());
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.exit_code, 0) << r.output.substr(0, 2000);
+  EXPECT_LT(s, 20.0);
+  EXPECT_GT(json::parse(r.output)["coverage"].get<double>(), 0.99) << r.output.substr(0, 2000);
+  // A star of 3 000 spikes 10 m deep and 2 m apart has detail no simplification removes: refused,
+  // naming the area. (Spikes centimetres apart are closed by the 0.5 m buffer and planned.)
+  std::vector<std::pair<double, double>> star;
+  for (int i = 0; i < 6000; ++i) {
+    const double a = 2 * M_PI * i / 6000, radius = i % 2 ? 960.0 : 950.0;
+    star.push_back({radius * std::cos(a), radius * std::sin(a)});
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  const CommandResult refused = p.run(polygon(star), vehicles());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 20.0);
+  EXPECT_EQ(refused.exit_code, 2) << refused.output.substr(0, 2000);
+  EXPECT_NE(refused.output.find("vertices"), std::string::npos) << refused.output.substr(0, 2000);
+}
+
+TEST(PlanScanHostile, ARepeatedVertexIsOneVertex) {
+  Plan p;
+  const CommandResult plain = p.run(polygon({{0, 0}, {0, 60}, {40, 60}, {40, 0}}), vehicles());
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  const CommandResult repeated = p.run(polygon({{0, 0}, {0, 60}, {0, 60}, {40, 60}, {40, 0}, {40, 0}}), vehicles());
+  ASSERT_EQ(repeated.exit_code, 0) << repeated.output;
+  EXPECT_GT(json::parse(repeated.output)["coverage"].get<double>(), 0.99);
+  EXPECT_NEAR(json::parse(repeated.output)["route_length_m"].get<double>(),
+              json::parse(plain.output)["route_length_m"].get<double>(), 1.0);
+}
+
+TEST(PlanScanHostile, LimitsThatNeverEndAndPlansBeyondTheEnduranceAreRefused) {
+  Plan p;
+  const json area = polygon({{0, 0}, {0, 60}, {40, 60}, {40, 0}});
+  for (const char* key : {"max_speed_mps", "max_accel_mps2", "max_yaw_rate_dps", "climb_rate_mps", "altitude_m"}) {
+    json v = vehicles();
+    v["vehicles"][0][key] = 1e-9;
+    const CommandResult r = p.run(area, v);
+    EXPECT_EQ(r.exit_code, 2) << key << ": " << r.output;
+    EXPECT_NE(r.output.find(key), std::string::npos) << r.output;
+  }
+  const CommandResult short_lived = p.run(area, vehicles(10.0, 30.0));
+  EXPECT_EQ(short_lived.exit_code, 2) << short_lived.output;
+  EXPECT_NE(short_lived.output.find("endurance_s is 30 s"), std::string::npos) << short_lived.output;
+}
+
+// A map with one confirmed body, made by the API.
+fs::path small_map(const fs::path& dir, const std::string& name) {
+  const fs::path f = dir / name;
+  auto db = sar::db::Database::open(f, sar::test::kOrigin, {.background_checkpoint = false});
+  const auto flight = db.add_flight("uav1", "m", 0);
+  const auto frame = db.add_frame(flight, 0, 1, 1, 1, 0);
+  sar::db::Location l;
+  l.north_m = 5;
+  l.n_obs = 1;
+  l.t_frame_s = 6;
+  l.t_body_s = 4;
+  l.status = sar::db::LocationStatus::confirmed;
+  db.insert_observation(db.insert_location(l), frame, 1, 5, 0, true, 1);
+  return f;
+}
+
+TEST(DbHostile, MapsAreNeitherCountedTwiceNorOverwrittenNorInvented) {
+  const fs::path dir = sar::test::scratch_dir("hostile-db");
+  const fs::path map = small_map(dir, "a.sqlite");
+  fs::copy_file(map, dir / "copy.sqlite");
+  // The same map twice, or a copy of it: refused, and no output left.
+  for (const std::string& second : {map.string(), (dir / "copy.sqlite").string()}) {
+    const CommandResult r = sar_run("db merge --out " + (dir / "m.sqlite").string() + " " + map.string() + " " + second);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("the same map"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "m.sqlite"));
+    EXPECT_FALSE(fs::exists(dir / "m.sqlite.partial"));
+  }
+  // The merge rule's flags take the saliency rule's declared ranges.
+  for (const char* flag : {"--radius 0.01", "--p-body-threshold 1.5", "--min-observation-s nan"}) {
+    const CommandResult bad = sar_run("db merge --out " + (dir / "m.sqlite").string() + " " + map.string() + " " + flag);
+    EXPECT_EQ(bad.exit_code, 2) << flag << ": " << bad.output;
+    EXPECT_NE(bad.output.find(std::string(flag).substr(0, std::string(flag).find(' '))), std::string::npos) << bad.output;
+    EXPECT_FALSE(fs::exists(dir / "m.sqlite"));
+  }
+  // Exporting over the map.
+  CommandResult r = sar_run("db export " + map.string() + " --csv " + map.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_EQ(sar::db::Database::open_existing(map, {.read_only = true}).locations().size(), 1u);
+  // An empty file is no map at (0, 0, 0).
+  std::ofstream(dir / "empty.sqlite").close();
+  r = sar_run("db export " + (dir / "empty.sqlite").string() + " --csv " + (dir / "e.csv").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("empty file"), std::string::npos) << r.output;
+  // A tampered map: its values are refused naming the file, not exported as they are.
+  for (const char* sql : {"UPDATE locations SET status = 'maybe'", "UPDATE locations SET t_body_s = -3",
+                                 "UPDATE locations SET lat_deg = 'north'"}) {
+    const fs::path t = dir / "tampered.sqlite";
+    fs::remove(t);
+    fs::copy_file(map, t);
+    sqlite3* h = nullptr;
+    ASSERT_EQ(sqlite3_open(t.c_str(), &h), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(h, (std::string("PRAGMA ignore_check_constraints = 1; ") + sql).c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(h);
+    r = sar_run("db export " + t.string() + " --csv " + (dir / "t.csv").string() + " --all");
+    EXPECT_EQ(r.exit_code, 2) << sql << ": " << r.output;
+    EXPECT_NE(r.output.find("tampered.sqlite"), std::string::npos) << sql << ": " << r.output;
+  }
+  // A corrupted map names its file.
+  {
+    std::fstream f(dir / "copy.sqlite", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(1500);
+    for (int i = 0; i < 2000; ++i) f.put(static_cast<char>(i * 37));
+  }
+  r = sar_run("db export " + (dir / "copy.sqlite").string() + " --csv " + (dir / "c.csv").string() + " --all");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("copy.sqlite"), std::string::npos) << r.output;
+  // A failed import into a new map leaves no map, so the retry is not refused.
+  std::ofstream(dir / "bad.geojson") << "{\"type\": \"FeatureCollection\", \"features\": [{\"type\": \"Feature\"}]}";
+  r = sar_run("db import-regions " + (dir / "new.sqlite").string() + " " + (dir / "bad.geojson").string() + " --origin 55.7,13.4,60");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "new.sqlite"));
+  fs::remove_all(dir);
+}
+
+}  // namespace
