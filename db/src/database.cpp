@@ -238,10 +238,16 @@ int read_user_version(sqlite3* h, const std::filesystem::path& file) {
 
 void exec_on(sqlite3* h, const std::string& sql, const std::string& what) {
   char* err = nullptr;
-  if (sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
-    const std::string msg = err ? err : "unknown error";
+  if (const int rc = sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &err); rc != SQLITE_OK) {
+    const std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
-    throw RuntimeFault("sqlite: " + what + ": " + msg);
+    const char* file = sqlite3_db_filename(h, "main");
+    const std::string where = std::string(file && *file ? file : "map") + ": ";
+    // A damaged file is bad input (a clear refusal naming it), not a fault of this program.
+    const int code = rc & 0xff;
+    if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB || code == SQLITE_FORMAT)
+      throw InputError(where + "not a readable map (" + what + ": " + msg + ")");
+    throw RuntimeFault(where + "sqlite: " + what + ": " + msg);
   }
 }
 

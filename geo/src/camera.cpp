@@ -83,7 +83,12 @@ Camera Camera::load_yaml(const std::filesystem::path& file) {
   require(fs.isOpened(), name, "cannot open the calibration file");
 
   auto node = [&](const char* key) {
-    cv::FileNode n = fs[key];
+    cv::FileNode n;
+    try {
+      n = fs[key];  // a mangled file's tree throws here, not at open
+    } catch (const cv::Exception& e) {
+      throw InputError(name + ": not a readable OpenCV calibration file (" + e.msg + ")");
+    }
     require(!n.empty() && !n.isNone(), name, std::string("missing key '") + key + "'");
     return n;
   };
@@ -101,7 +106,11 @@ Camera Camera::load_yaml(const std::filesystem::path& file) {
   auto integer = [&](const char* key) {
     cv::FileNode n = node(key);
     require(n.isInt(), name, std::string("key '") + key + "' must be an integer");
-    return static_cast<int>(n);
+    try {
+      return static_cast<int>(n);
+    } catch (const cv::Exception& e) {
+      throw InputError(name + ": key '" + key + "' is not a readable integer (" + e.msg + ")");
+    }
   };
 
   CameraIntrinsics k;

@@ -34,6 +34,30 @@ Location at(double n, double e, int n_obs, double t_frame, double t_body) {
   return l;
 }
 
+// Every map the fuzzer found a crash with (fuzz/regressions/map_db) is a clear refusal naming
+// the file, read-only or not, and is left as it was.
+TEST(Database, FuzzerFindingsAreRefusedNamingTheFile) {
+  const std::filesystem::path dir = std::filesystem::path(SAR_SOURCE_DIR) / "fuzz/regressions/map_db";
+  const auto scratch = sar::test::scratch_dir("db-fuzz-regressions");
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    ++files;
+    const auto copy = scratch / entry.path().filename();
+    std::filesystem::copy_file(entry.path(), copy);
+    for (const bool read_only : {true, false}) {
+      try {
+        (void)Database::open_existing(copy, {.read_only = read_only});
+        ADD_FAILURE() << entry.path() << " was opened";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(copy.string()), std::string::npos) << e.what();
+      }
+    }
+    EXPECT_EQ(sar::test::read_text(copy), sar::test::read_text(entry.path()));
+  }
+  EXPECT_GE(files, 1);
+  std::filesystem::remove_all(scratch);
+}
+
 TEST(Database, NewFileHasTheCurrentSchemaInWalMode) {
   const auto dir = sar::test::scratch_dir("db-new");
   Database db = Database::open(dir / "map.sqlite", kOrigin);

@@ -10,6 +10,23 @@
 namespace sar::geo {
 namespace {
 
+// Every input the fuzzer found a crash with (fuzz/regressions/camera_yaml) is a clear refusal
+// naming the file.
+TEST(CameraFile, FuzzerFindingsAreRefusedNamingTheFile) {
+  const std::filesystem::path dir = std::filesystem::path(SAR_SOURCE_DIR) / "fuzz/regressions/camera_yaml";
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    ++files;
+    try {
+      (void)Camera::load_yaml(entry.path());
+      ADD_FAILURE() << entry.path() << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(entry.path().string()), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_GE(files, 1);
+}
+
 CameraIntrinsics wide_angle() {
   // Strong barrel distortion, like the DJI FC6310R of the orthority frames.
   CameraIntrinsics k;
