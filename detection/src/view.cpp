@@ -1,5 +1,6 @@
 // A camera over the ground, for the detector: pixel to ground, sampling distance, footprint.
 #include <sar/detection/view.hpp>
+#include <sar/db/database.hpp>
 
 namespace sar::detection {
 
@@ -31,10 +32,8 @@ geo::Polygon View::footprint(double inset_px, int samples_per_edge, double max_r
 }
 
 geo::Polygon observed_footprint(const View& view, double body_length_m, double margin_m) {
-  // Half the colour window's default height (ClassifierConfig::window_height_share 1.4).
-  constexpr double kHalfWindowBodyLengths = 0.7;
   const auto gsd = view.gsd_m_per_px({0.5 * (view.camera->width_px() - 1), 0.5 * (view.camera->height_px() - 1)});
-  const double inset_px = gsd ? (kHalfWindowBodyLengths * body_length_m + margin_m) / *gsd : 0.0;
+  const double inset_px = gsd ? db::FrameInset::inset_m(body_length_m, margin_m) / *gsd : 0.0;
   return view.footprint(inset_px);
 }
 

@@ -126,7 +126,7 @@ class BodyDetector {
     dc.encoding = geo::enum_of<detection::ThermalEncoding>(
         {{detection::ThermalEncoding::gray8, "gray8"}, {detection::ThermalEncoding::radiometric16, "radiometric16"}},
         n.string("encoding", "gray8"), n.at("encoding"));
-    dc.body_length_m = n.number("body_length_m", 0.2, 4.0, 1.8);
+    dc.body_length_m = n.number("body_length_m", 0.2, 4.0, db::FrameInset::kDefaultBodyLength_m);
     body_length_m_ = dc.body_length_m;
     detection::SaliencyConfig sc;
     if (n.has("saliency")) detection::apply_parameters(detection::saliency_parameters(), n.json()["saliency"], n.at("saliency"), sc);
@@ -189,7 +189,7 @@ class BodyDetector {
   std::optional<geo::TerrainGrid> terrain_;
   double body_length_m_ = 1.8;
   // The expected position error of the paper's rig (uncorrected GPS, about 2 m of bias).
-  static constexpr double kDefaultFootprintMargin_m = 2.0;
+  static constexpr double kDefaultFootprintMargin_m = db::FrameInset::kDefaultMargin_m;
   double footprint_margin_m_ = kDefaultFootprintMargin_m;
   std::unique_ptr<detection::Detector> detector_;
   std::unique_ptr<db::Database> db_;

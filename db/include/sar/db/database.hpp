@@ -70,6 +70,19 @@ struct SaliencyRule {
 
 [[nodiscard]] const std::vector<geo::Parameter<SaliencyRule>>& saliency_rule_parameters();
 
+/// Where a location in view earns T_frame: the frame inset by half the colour window (0.7 body
+/// lengths: a body there can be classified whole) and by the expected position error. Declared
+/// here, below the detector that applies it (detection::observed_footprint) and its plugin.
+struct FrameInset {
+  static constexpr double kHalfWindowBodyLengths = 0.7;  ///< ClassifierConfig::window_height_share 1.4 / 2
+  static constexpr double kDefaultBodyLength_m = 1.8;
+  static constexpr double kDefaultMargin_m = 2.0;
+  [[nodiscard]] static constexpr double inset_m(double body_length_m = kDefaultBodyLength_m,
+                                                double margin_m = kDefaultMargin_m) {
+    return kHalfWindowBodyLengths * body_length_m + margin_m;
+  }
+};
+
 /// 95 % error ellipse of a location's observations.
 struct ErrorEllipse {
   double semi_major_m = 0, semi_minor_m = 0;

@@ -1,6 +1,7 @@
 // One call per frame pair: thermal candidates -> ground positions -> colour windows -> cascades.
 #pragma once
 
+#include <sar/db/database.hpp>
 #include <sar/detection/classifier.hpp>
 #include <sar/detection/thermal.hpp>
 #include <sar/geo/geodesy.hpp>
@@ -24,7 +25,7 @@ struct DetectorConfig {
   ThermalConfig thermal;
   ClassifierConfig classifier;
   ThermalEncoding encoding = ThermalEncoding::gray8;
-  double body_length_m = 1.8;  ///< expected body length, sizes the colour window
+  double body_length_m = db::FrameInset::kDefaultBodyLength_m;  ///< expected body length, sizes the colour window
 };
 
 /// One measured vehicle state and its frame pair.
