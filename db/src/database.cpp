@@ -354,9 +354,14 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
     exec_on(h, "PRAGMA wal_autocheckpoint = 0", "wal_autocheckpoint");
     db.checkpointer_ = std::make_unique<Checkpointer>(file, options.checkpoint_interval_ms);
   }
-  db.stmts_ = std::make_unique<Statements>(h);
-  db.load_origin();
-  db.load_regions();
+  try {
+    db.stmts_ = std::make_unique<Statements>(h);
+    db.load_origin();
+    db.load_regions();
+  } catch (const RuntimeFault& e) {
+    // The schema said it is a map of this version, but its tables are not (a tampered file).
+    throw InputError(file.string() + ": its tables are not a map's (" + e.what() + ")");
+  }
   const std::string retention = db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'");
   const auto n = geo::parse_decimal(retention);
   if (!n || *n < 1 || *n > 1e6 || *n != std::floor(*n))

@@ -95,7 +95,13 @@ Camera Camera::load_yaml(const std::filesystem::path& file) {
   auto matrix = [&](const char* key) {
     cv::Mat m;
     try {
-      node(key) >> m;
+      // Its size first: a stated 10^9 rows would be allocated before anything is read.
+      const cv::FileNode n = node(key);
+      const cv::FileNode rows = n["rows"], cols = n["cols"];
+      require(rows.isInt() && cols.isInt() && static_cast<int>(rows) >= 1 && static_cast<int>(rows) <= 16 &&
+                  static_cast<int>(cols) >= 1 && static_cast<int>(cols) <= 16,
+              name, std::string("key '") + key + "' must be a small opencv-matrix (rows and cols 1..16)");
+      n >> m;
     } catch (const cv::Exception& e) {
       throw InputError(name + ": key '" + key + "' is not an OpenCV matrix (" + e.msg + ")");
     }

@@ -82,8 +82,37 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
 
 }  // namespace
 
+namespace {
+
+// A member of the wrong JSON type (a number where a name is due) makes nlohmann throw from deep
+// inside a reader: whatever a reader of GeoJSON meets is the file's fault, named as such.
+template <typename F>
+auto naming_type_errors(const std::string& source, F&& read) {
+  try {
+    return read();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(source + ": not the GeoJSON expected (" + e.what() + ")");
+  }
+}
+
+std::vector<PolygonFeature> parse_polygon_features_of(const std::string& text, const std::string& source,
+                                                      const LocalFrame& frame);
+Geodetic first_position_of(const std::string& text, const std::string& source, double alt_m);
+
+}  // namespace
+
 std::vector<PolygonFeature> parse_polygon_features(const std::string& text, const std::string& source,
                                                    const LocalFrame& frame) {
+  return naming_type_errors(source, [&] { return parse_polygon_features_of(text, source, frame); });
+}
+
+Geodetic first_position(const std::string& text, const std::string& source, double alt_m) {
+  return naming_type_errors(source, [&] { return first_position_of(text, source, alt_m); });
+}
+
+namespace {
+std::vector<PolygonFeature> parse_polygon_features_of(const std::string& text, const std::string& source,
+                                                      const LocalFrame& frame) {
   const nlohmann::json doc = parse_json(text, source);
   const std::string type = doc.is_object() ? doc.value("type", "") : "";
   std::vector<PolygonFeature> out;
@@ -102,6 +131,7 @@ std::vector<PolygonFeature> parse_polygon_features(const std::string& text, cons
   }
   return out;
 }
+}  // namespace
 
 std::string read_text_file(const std::filesystem::path& file) {
   std::ifstream in(file);
@@ -116,7 +146,8 @@ std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& f
   return parse_polygon_features(read_text_file(file), file.string(), frame);
 }
 
-Geodetic first_position(const std::string& text, const std::string& source, double alt_m) {
+namespace {
+Geodetic first_position_of(const std::string& text, const std::string& source, double alt_m) {
   const nlohmann::json doc = parse_json(text, source);
   const nlohmann::json* g = &doc;
   if (doc.is_object() && doc.value("type", "") == "FeatureCollection" && doc.contains("features") &&
@@ -131,5 +162,6 @@ Geodetic first_position(const std::string& text, const std::string& source, doub
   validate_geodetic(origin, source + ": first position");
   return origin;
 }
+}  // namespace
 
 }  // namespace sar::geo

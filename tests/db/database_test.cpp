@@ -35,7 +35,7 @@ Location at(double n, double e, int n_obs, double t_frame, double t_body) {
 }
 
 // Every map the fuzzer found a crash with (fuzz/regressions/map_db) is a clear refusal naming
-// the file, read-only or not, and is left as it was.
+// the file, read-only or not.
 TEST(Database, FuzzerFindingsAreRefusedNamingTheFile) {
   const std::filesystem::path dir = std::filesystem::path(SAR_SOURCE_DIR) / "fuzz/regressions/map_db";
   const auto scratch = sar::test::scratch_dir("db-fuzz-regressions");
@@ -44,6 +44,7 @@ TEST(Database, FuzzerFindingsAreRefusedNamingTheFile) {
     ++files;
     const auto copy = scratch / entry.path().filename();
     std::filesystem::copy_file(entry.path(), copy);
+    // Read-only first: that leaves the file byte for byte (a writer may switch it to WAL first).
     for (const bool read_only : {true, false}) {
       try {
         (void)Database::open_existing(copy, {.read_only = read_only});
@@ -51,8 +52,10 @@ TEST(Database, FuzzerFindingsAreRefusedNamingTheFile) {
       } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find(copy.string()), std::string::npos) << e.what();
       }
+      if (read_only) {
+        EXPECT_TRUE(sar::test::read_text(copy) == sar::test::read_text(entry.path())) << entry.path();
+      }
     }
-    EXPECT_EQ(sar::test::read_text(copy), sar::test::read_text(entry.path()));
   }
   EXPECT_GE(files, 1);
   std::filesystem::remove_all(scratch);

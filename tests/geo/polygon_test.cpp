@@ -1,12 +1,36 @@
 #include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
 #include <sar/geo/polygon.hpp>
+
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 namespace sar::geo {
 namespace {
+
+// Every GeoJSON the fuzzer found a crash with (fuzz/regressions/geojson) is a clear refusal
+// naming the file, for the area reader and for the first-position reader alike.
+TEST(GeoJson, FuzzerFindingsAreRefusedNamingTheFile) {
+  const std::filesystem::path dir = std::filesystem::path(SAR_SOURCE_DIR) / "fuzz/regressions/geojson";
+  const LocalFrame frame({58.4, 15.6, 0});
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    ++files;
+    const std::string text = sar::test::read_text(entry.path()), name = entry.path().string();
+    EXPECT_THROW(
+        try { (void)parse_polygon_features(text, name, frame); } catch (const InputError& e) {
+          EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+          throw;
+        },
+        InputError);
+    EXPECT_THROW((void)first_position(text, name, 0.0), InputError) << name;
+  }
+  EXPECT_GE(files, 1);
+}
 
 RingNE square(double south_m, double west_m, double side_m) {
   return {{south_m, west_m}, {south_m + side_m, west_m}, {south_m + side_m, west_m + side_m}, {south_m, west_m + side_m}};
