@@ -334,41 +334,50 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
   // Refuse a foreign file before SQLite touches it (it would not write, but WAL mode would).
   if (exists && !looks_like_sqlite(file)) throw InputError(file.string() + ": not an SQLite database");
   if (!exists) geo::validate_geodetic(origin, file.string() + ": origin");
-  sqlite3* h = open_handle(file, !exists, options.read_only);
-  Database db(h, file);
-  // Small pages: a frame touches a dozen scattered pages, and every byte of them goes through the
-  // WAL; 1 KiB pages write a quarter of what the 4 KiB default would. Only a new file can choose.
-  if (!exists) exec_on(h, "PRAGMA page_size = " + std::to_string(options.page_size_bytes), "page_size");
-  const int version = read_user_version(h, file);
-  if (version > kSchemaVersion)
-    throw InputError(file.string() + ": schema version " + std::to_string(version) +
-                     " is newer than this program's " + std::to_string(kSchemaVersion) + "; not opened");
-  if (version == 0 && exists && db.query_int("SELECT count(*) FROM sqlite_master") > 0)
-    throw InputError(file.string() + ": an SQLite database, but not a sar map (no user_version)");
-  configure(h, options);
-  if (version < kSchemaVersion) {
-    if (options.read_only) throw InputError(file.string() + ": schema too old to read without migrating");
-    migrate(h, version, kSchemaVersion, version == 0 ? &origin : nullptr);
-  }
-  if (!options.read_only && options.background_checkpoint) {
-    exec_on(h, "PRAGMA wal_autocheckpoint = 0", "wal_autocheckpoint");
-    db.checkpointer_ = std::make_unique<Checkpointer>(file, options.checkpoint_interval_ms);
-  }
+  auto open_it = [&]() -> Database {
+    sqlite3* h = open_handle(file, !exists, options.read_only);
+    Database db(h, file);
+    // Small pages: a frame touches a dozen scattered pages, and every byte of them goes through the
+    // WAL; 1 KiB pages write a quarter of what the 4 KiB default would. Only a new file can choose.
+    if (!exists) exec_on(h, "PRAGMA page_size = " + std::to_string(options.page_size_bytes), "page_size");
+    const int version = read_user_version(h, file);
+    if (version > kSchemaVersion)
+      throw InputError(file.string() + ": schema version " + std::to_string(version) +
+                       " is newer than this program's " + std::to_string(kSchemaVersion) + "; not opened");
+    if (version == 0 && exists && db.query_int("SELECT count(*) FROM sqlite_master") > 0)
+      throw InputError(file.string() + ": an SQLite database, but not a sar map (no user_version)");
+    configure(h, options);
+    if (version < kSchemaVersion) {
+      if (options.read_only) throw InputError(file.string() + ": schema too old to read without migrating");
+      migrate(h, version, kSchemaVersion, version == 0 ? &origin : nullptr);
+    }
+    if (!options.read_only && options.background_checkpoint) {
+      exec_on(h, "PRAGMA wal_autocheckpoint = 0", "wal_autocheckpoint");
+      db.checkpointer_ = std::make_unique<Checkpointer>(file, options.checkpoint_interval_ms);
+    }
+    try {
+      db.stmts_ = std::make_unique<Statements>(h);
+      db.load_origin();
+      db.load_regions();
+    } catch (const RuntimeFault& e) {
+      // The schema said it is a map of this version, but its tables are not (a tampered file).
+      throw InputError(file.string() + ": its tables are not a map's (" + e.what() + ")");
+    }
+    const std::string retention = db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'");
+    const auto n = geo::parse_decimal(retention);
+    if (!n || *n < 1 || *n > 1e6 || *n != std::floor(*n))
+      throw InputError(file.string() + ": map_settings observations_per_location '" + retention.substr(0, 20) +
+                       "' is not a whole number in [1, 1000000]");
+    db.observations_per_location_ = static_cast<int>(*n);
+    return db;
+  };
+  if (!exists) return open_it();
+  // Whatever SQLite cannot do with a file it was given is that file's fault: a refusal naming it.
   try {
-    db.stmts_ = std::make_unique<Statements>(h);
-    db.load_origin();
-    db.load_regions();
+    return open_it();
   } catch (const RuntimeFault& e) {
-    // The schema said it is a map of this version, but its tables are not (a tampered file).
-    throw InputError(file.string() + ": its tables are not a map's (" + e.what() + ")");
+    throw InputError(file.string() + ": not a readable map (" + e.what() + ")");
   }
-  const std::string retention = db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'");
-  const auto n = geo::parse_decimal(retention);
-  if (!n || *n < 1 || *n > 1e6 || *n != std::floor(*n))
-    throw InputError(file.string() + ": map_settings observations_per_location '" + retention.substr(0, 20) +
-                     "' is not a whole number in [1, 1000000]");
-  db.observations_per_location_ = static_cast<int>(*n);
-  return db;
 }
 
 Database Database::open_existing(const std::filesystem::path& file, OpenOptions options) {

@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -74,6 +76,25 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
 
 Camera Camera::load_yaml(const std::filesystem::path& file) {
   const std::string name = file.string();
+  // OpenCV 4.6's YAML reader never returns on some malformed files (a second document whose
+  // marker carries a directive, "---%YAML:1.0", then a "-#" line: fuzz/regressions/camera_yaml).
+  // A calibration is one small document: refuse anything else before OpenCV reads it.
+  {
+    constexpr std::uintmax_t kMaxBytes = 1 << 20;
+    std::error_code ec;
+    const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
+    require(!ec, name, "cannot read the calibration file");
+    require(bytes <= kMaxBytes, name, "a calibration file is a few hundred bytes; this one is " + std::to_string(bytes));
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    int documents = 0;
+    for (int n = 1; std::getline(in, line); ++n) {
+      if (line.rfind("---", 0) == 0) ++documents;
+      require(documents <= 1, name, "line " + std::to_string(n) + ": a second YAML document; a calibration is one");
+      require(n == 1 || line.find("%YAML") == std::string::npos, name,
+              "line " + std::to_string(n) + ": a %YAML directive after the first line");
+    }
+  }
   cv::FileStorage fs;
   try {
     fs.open(name, cv::FileStorage::READ);
