@@ -494,6 +494,8 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
                         {"drop_examples", r->drop_examples},
                         {"detector", r->detector_failed ? "failed" : "ok"},
                         {"detector_failure", r->detector_failure},
+                        {"platform", r->platform_failure.empty() ? "ok" : "failed"},
+                        {"platform_failure", r->platform_failure},
                         {"bodies_confirmed_onboard", r->confirmed.load()},
                         {"candidates", r->candidates},
                         {"candidates_classified_body", r->classified_body},

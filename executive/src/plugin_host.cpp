@@ -10,6 +10,7 @@
 #include <array>
 #include <cstddef>
 #include <cstring>
+#include <mutex>
 
 namespace sar::executive {
 namespace {
@@ -182,15 +183,33 @@ PlatformInstance::~PlatformInstance() {
 }
 
 int PlatformInstance::add_vehicle(const sar_platform_vehicle& vehicle) {
+  const std::unique_lock alone(calls_);
   std::array<char, kMessageSize> msg{};
   int32_t index = -1;
   if (api_->add_vehicle(instance_, &vehicle, &index, msg.data(), msg.size()) != SAR_OK)
     throw InputError(library_->file().string() + ": add_vehicle " + (vehicle.id ? vehicle.id : "?") + ": " +
                      message_of(msg));
+  if (index < 0 || index > 1'000'000)
+    throw InputError(library_->file().string() + ": add_vehicle " + (vehicle.id ? vehicle.id : "?") +
+                     ": returned vehicle index " + std::to_string(index));
+  while (in_next_frame_.size() <= static_cast<std::size_t>(index))
+    in_next_frame_.push_back(std::make_unique<std::atomic<bool>>(false));
   return index;
 }
 
 CallStatus PlatformInstance::next_frame(int vehicle, sar_frame& frame) {
+  const std::shared_lock beside_other_vehicles(calls_);
+  if (vehicle < 0 || static_cast<std::size_t>(vehicle) >= in_next_frame_.size())
+    throw RuntimeFault(library_->file().string() + ": next_frame for vehicle index " + std::to_string(vehicle) +
+                       ", which add_vehicle never returned");
+  std::atomic<bool>& busy = *in_next_frame_[static_cast<std::size_t>(vehicle)];
+  if (busy.exchange(true))
+    throw RuntimeFault(library_->file().string() + ": next_frame for vehicle index " + std::to_string(vehicle) +
+                       " while one for it runs (the host broke the platform contract)");
+  struct Release {
+    std::atomic<bool>& flag;
+    ~Release() { flag.store(false); }
+  } release{busy};
   std::array<char, kMessageSize> msg{};
   // Defaults for what an older platform does not write (plugin_api.h).
   frame = sar_frame{};
@@ -200,6 +219,7 @@ CallStatus PlatformInstance::next_frame(int vehicle, sar_frame& frame) {
 }
 
 bool PlatformInstance::flies_routes() {
+  const std::unique_lock alone(calls_);
   const auto fn = optional_entry(api_, &sar_platform_api::info);
   if (!fn) return true;
   std::array<char, kMessageSize> msg{};
@@ -212,6 +232,7 @@ bool PlatformInstance::flies_routes() {
 }
 
 long PlatformInstance::frames_expected(int vehicle) {
+  const std::unique_lock alone(calls_);
   const auto fn = optional_entry(api_, &sar_platform_api::vehicle_info);
   if (!fn) return -1;
   std::array<char, kMessageSize> msg{};
@@ -223,6 +244,7 @@ long PlatformInstance::frames_expected(int vehicle) {
 }
 
 std::vector<PlatformInstance::TruthBody> PlatformInstance::truth() {
+  const std::unique_lock alone(calls_);
   if (!api_->truth_bodies) return {};  // a platform without truth: nothing to evaluate against
   std::array<char, kMessageSize> msg{};
   std::vector<sar_truth_body> buffer(256);

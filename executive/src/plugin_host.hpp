@@ -5,8 +5,10 @@
 
 #include <sar/plugin_api.h>
 
+#include <atomic>
 #include <filesystem>
 #include <memory>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -67,6 +69,9 @@ class DetectorInstance {
   void* instance_ = nullptr;
 };
 
+/// The platform contract of plugin_api.h, kept by the host: next_frame runs concurrently for
+/// different vehicles (a shared lock), never twice at once for one vehicle (a RuntimeFault names
+/// the vehicle), and every other call holds the lock alone, so none overlaps a next_frame.
 class PlatformInstance {
  public:
   PlatformInstance(std::shared_ptr<PluginLibrary> library, const std::string& config_json, EventHandler* events);
@@ -92,6 +97,9 @@ class PlatformInstance {
   std::shared_ptr<PluginLibrary> library_;
   const sar_platform_api* api_;
   void* instance_ = nullptr;
+  std::shared_mutex calls_;
+  // One flag per vehicle index, set while its next_frame runs; grown under the exclusive lock.
+  std::vector<std::unique_ptr<std::atomic<bool>>> in_next_frame_;
 };
 
 }  // namespace sar::executive

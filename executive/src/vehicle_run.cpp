@@ -20,6 +20,10 @@ using Clock = std::chrono::steady_clock;
 
 // A detector failing this many frames in a row is marked failed and no longer called.
 constexpr int kFailedAfterConsecutive = 50;
+// A platform whose clock stops (it errs on every call, or serves frames or ticks of one time)
+// would keep a vehicle thread spinning for ever: after this many such calls in a row the vehicle
+// is lost.
+constexpr int kPlatformStuckAfterConsecutive = 10'000;
 // Per vehicle, the first this many dropped frames are logged one by one, the rest counted.
 constexpr int kLoggedDrops = 20;
 // How often the track and the covered ground are sampled (mission seconds).
@@ -167,12 +171,26 @@ void VehicleRun::note_coverage(const sar_frame& f) {
 void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
   const auto wall0 = Clock::now();
   set_phase(Phase::Preflight, 0.0);
+  int stuck_calls = 0;
   for (;;) {
     sar_frame f{};
-    const CallStatus st = platform.next_frame(platform_index, f);
+    CallStatus st;
+    try {
+      st = platform.next_frame(platform_index, f);
+    } catch (const std::exception& e) {
+      platform_failure = e.what();
+      break;
+    }
     if (st.status == SAR_END) break;
     const double t = f.state.t_s;
+    const bool clock_moved = std::isfinite(t) && t > sim_t_s;
     if (std::isfinite(t)) sim_t_s = t;
+    stuck_calls = clock_moved ? 0 : stuck_calls + 1;
+    if (stuck_calls >= kPlatformStuckAfterConsecutive) {
+      platform_failure = std::to_string(kPlatformStuckAfterConsecutive) +
+                         " calls in a row without its clock moving; last: " + (st.message.empty() ? "no frame" : st.message);
+      break;
+    }
     if (st.status == SAR_NO_FRAME) {
       if (phase == Phase::Scan || !flies_route) drop(sim_t_s, "no frame: " + st.message);
       continue;
@@ -231,6 +249,8 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     dropped_excluded += r.dropped_excluded;
     note_coverage(f);
   }
+  if (!platform_failure.empty())
+    log->line(sim_t_s, id, "platform FAILED for this vehicle (" + platform_failure + "); it is lost");
   set_phase(Phase::Landed, sim_t_s);
   writer_.reset();
   wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();

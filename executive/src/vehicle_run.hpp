@@ -72,6 +72,7 @@ struct VehicleRun : EventHandler {
   bool detector_failed = false;
   std::string detector_failure;
   int consecutive_failures = 0;
+  std::string platform_failure;  // why the platform gave this vehicle up early; empty when it ended
   double detector_ms = 0, thermal_ms = 0, classification_ms = 0, map_ms = 0, last_t_s = -1e300;
   long candidates = 0, dropped_excluded = 0, classified_body = 0, thermal_only_frames = 0;
   double wall_s = 0;

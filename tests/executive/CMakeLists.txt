@@ -7,6 +7,7 @@ function(sar_test_plugin name)
   target_link_libraries(${name} PRIVATE sar::plugins sar_build_flags nlohmann_json::nlohmann_json)
 endfunction()
 sar_test_plugin(faulty_detector plugins/faulty_detector.cpp)
+sar_test_plugin(contract_platform plugins/contract_platform.cpp)
 sar_test_plugin(bad_version plugins/broken_plugins.cpp)
 target_compile_definitions(bad_version PRIVATE BROKEN_KIND=1)
 sar_test_plugin(null_function plugins/broken_plugins.cpp)
@@ -30,4 +31,4 @@ sar_add_test(executive_tests LABEL executive
   LIBS sar::db sar::flight sar::tools nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio sqlite3)
 target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>"
   SAR_TEST_PLUGIN_DIR="${SAR_TEST_PLUGIN_DIR}" SAR_PLUGIN_DIR="${SAR_PLUGIN_DIR}")
-add_dependencies(executive_tests sar sar-onboard faulty_detector bad_version null_function no_entry abi1_platform abi1_detector)
+add_dependencies(executive_tests sar sar-onboard faulty_detector contract_platform bad_version null_function no_entry abi1_platform abi1_detector)

@@ -10,6 +10,8 @@
 
 #include <sys/stat.h>
 
+#include <fstream>
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -46,6 +48,43 @@ TEST(AbiOne, AnAbiOnePlatformFeedsTodaysDetector) {
   EXPECT_EQ(rep["frames_processed"], 40);
   EXPECT_EQ(rep["frames_dropped"], 0) << rep["vehicles"][0]["drop_reasons"].dump();
   EXPECT_EQ(rep["bodies_confirmed"], 0);  // a flat grey image holds none
+}
+
+// plugin_api.h: next_frame concurrently for different vehicles, never twice at once for one, and
+// no other call beside a next_frame. The contract platform sees every overlap the host allows.
+TEST(PluginHost, KeepsThePlatformThreadingContract) {
+  SmallMission m("platform-contract");
+  m.use_test_plugins();
+  for (const char* id : {"uav2", "uav3"}) {
+    json v = m.doc["vehicles"][0];
+    v["id"] = id;
+    m.doc["vehicles"].push_back(v);
+  }
+  const fs::path seen = m.dir / "contract.json";
+  m.doc["platform"] = {{"plugin", "contract_platform"}, {"config", {{"report", seen.string()}}}};
+  m.doc.erase("delivery");
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(m.report()["frames_processed"], 3 * 60);
+  std::ifstream in(seen);
+  const json c = json::parse(in);
+  EXPECT_TRUE(c["violations"].empty()) << c.dump();
+  EXPECT_GE(c["max_next_frames_running"], 2) << "the three vehicles were never asked at once";
+  EXPECT_GE(c["other_calls"], 3 + 1);  // add_vehicle for each, and info
+}
+
+TEST(PluginHost, APlatformWhoseClockStopsLosesTheVehicleNotTheRun) {
+  SmallMission m("platform-stuck");
+  m.use_test_plugins();
+  m.doc["platform"] = {{"plugin", "contract_platform"},
+                       {"config", {{"report", (m.dir / "contract.json").string()}, {"mode", "stuck"}}}};
+  m.doc.erase("delivery");
+  const CommandResult r = m.run();  // returns: the host gives the vehicle up instead of spinning
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json v = m.report()["vehicles"][0];
+  EXPECT_EQ(v["platform"], "failed");
+  EXPECT_NE(v["platform_failure"].get<std::string>().find("contract_platform: stuck"), std::string::npos) << v.dump();
+  EXPECT_EQ(v["frames_processed"], 0);
 }
 
 TEST(PluginHost, ALinkIntoAFolderOthersCanWriteIsRefused) {

@@ -18,7 +18,9 @@
  * - Threads: a detector instance is called from one thread at a time. A platform instance's
  *   next_frame may be called concurrently for different vehicles, never twice at once for one
  *   vehicle; its other functions are called from one thread while no next_frame runs. Distinct
- *   instances may run concurrently.
+ *   instances may run concurrently. The host keeps this with a lock per platform instance
+ *   (tests/executive/plugins/contract_platform.cpp checks it). A platform whose clock stops
+ *   (10 000 calls in a row without t_s moving) loses that vehicle; the others fly on.
  * - Units are in the names: local NED metres around the mission origin, radians, seconds. */
 #ifndef SAR_PLUGIN_API_H
 #define SAR_PLUGIN_API_H
