@@ -11,6 +11,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <fstream>
 #include <chrono>
@@ -64,6 +65,10 @@ const std::vector<geo::Parameter<SaliencyRule>>& saliency_rule_parameters() {
       {"min_observation_s", "s", 0.0, 600.0, "time in view before a location can be confirmed (the scan plan guarantees it)",
        &R::min_observation_s},
       {"p_body_threshold", "1", 0.0, 1.0, "confirmed when t_body / t_frame exceeds this", &R::p_body_threshold},
+      {"revisit_merge_radius_m", "m", 0.1, 50.0,
+       "locations seen at different times (another vehicle, another pass) closer than this are one body (the GPS bias "
+       "differs between them)",
+       &R::revisit_merge_radius_m},
   };
   return table;
 }
@@ -720,11 +725,21 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   for (const Source& entry : all) {
     const Location& l = entry.l;
     const std::size_t source = entry.index;  // named, not bound: lambdas below capture them
+    // Seen by this map over the same stretch of time as a body's stretch s.
+    const auto together = [&](const Stretch& s) {
+      return s.source == source && s.first_s <= l.last_seen_s && l.first_seen_s <= s.last_s;
+    };
+    // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
+    // location of this map was seen together with (two locations seen at once that far apart are
+    // two bodies; seen at different times, by another vehicle or on another pass, one body).
     std::size_t into = merged.size();
-    double best = rule.merge_radius_m;
+    double best = std::numeric_limits<double>::infinity();
+    const double reach_m = std::max(rule.merge_radius_m, rule.revisit_merge_radius_m);
     for (std::size_t k = 0; k < merged.size(); ++k) {
       const double d = std::hypot(merged[k].north_m - l.north_m, merged[k].east_m - l.east_m);
-      if (d <= best) best = d, into = k;
+      if (d > reach_m || d >= best) continue;
+      if (d <= rule.merge_radius_m || std::none_of(stretches[k].begin(), stretches[k].end(), together))
+        best = d, into = k;
     }
     const Stretch mine{source, l.first_seen_s, l.last_seen_s, l.t_frame_s, l.t_body_s};
     if (into == merged.size()) {
@@ -745,9 +760,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     m.first_seen_s = std::min(m.first_seen_s, l.first_seen_s);
     m.last_seen_s = std::max(m.last_seen_s, l.last_seen_s);
     m.colour_checked = m.colour_checked || l.colour_checked;
-    auto same = std::find_if(stretches[into].begin(), stretches[into].end(), [&](const Stretch& s) {
-      return s.source == source && s.first_s <= l.last_seen_s && l.first_seen_s <= s.last_s;
-    });
+    auto same = std::find_if(stretches[into].begin(), stretches[into].end(), together);
     if (same == stretches[into].end()) {
       stretches[into].push_back(mine);
     } else {

@@ -2,6 +2,7 @@
 #include <sar/detection/saliency.hpp>
 
 #include <algorithm>
+#include <unordered_set>
 
 namespace sar::detection {
 
@@ -54,6 +55,9 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
     }
   }
   u.frame_id = db_.add_frame(flight_id_, frame_index_, t_s, u.dt_s, static_cast<int>(kept.size()), u.dropped_excluded);
+  // Each location gains at most one dt of T_frame and of T_body per frame, however many of this
+  // frame's candidates it takes.
+  std::unordered_set<std::int64_t> framed(in_view.begin(), in_view.end()), bodied;
   for (const SaliencyObservation* c : kept) {
     std::optional<db::Location> near = db_.nearest_location(c->north_m, c->east_m, config_.merge_radius_m);
     std::int64_t id = 0;
@@ -62,7 +66,10 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
       const db::LocationStatus before = near->status;
       near->add_observation(c->north_m, c->east_m);
       near->colour_checked = near->colour_checked || c->colour_checked;
-      if (c->body) near->t_body_s = std::min(near->t_frame_s, near->t_body_s + u.dt_s);
+      // Seen, so in view, though outside the inset footprint: a body between two scan lines is
+      // seen near both strips' edges and would otherwise never gain the time to be confirmed.
+      if (framed.insert(near->id).second) near->t_frame_s += u.dt_s;
+      if (c->body && bodied.insert(near->id).second) near->t_body_s = std::min(near->t_frame_s, near->t_body_s + u.dt_s);
       near->last_seen_s = t_s;
       near->status = rule.status(near->t_frame_s, near->t_body_s);
       db_.update_location(*near);
@@ -84,6 +91,8 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
       l.first_seen_s = l.last_seen_s = t_s;
       l.status = rule.status(l.t_frame_s, l.t_body_s);
       id = db_.insert_location(l);
+      framed.insert(id);
+      if (c->body) bodied.insert(id);
       ++u.created;
     }
     db_.insert_observation(id, u.frame_id, t_s, c->north_m, c->east_m, c->body, n_obs);

@@ -102,6 +102,7 @@ void add_db_commands(CLI::App& app, Action& action) {
   add_parameter_option(mg, rule, "merge_radius_m", "--radius", m->rule);
   add_parameter_option(mg, rule, "min_observation_s", "--min-observation-s", m->rule);
   add_parameter_option(mg, rule, "p_body_threshold", "--p-body-threshold", m->rule);
+  add_parameter_option(mg, rule, "revisit_merge_radius_m", "--revisit-radius", m->rule);
   mg->callback([&action, m] { action = [m] { return run_merge(*m); }; });
 
   auto i = std::make_shared<ImportOptions>();

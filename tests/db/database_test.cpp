@@ -305,6 +305,46 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
   EXPECT_NEAR(twice->t_body_s, 5.0 + 1.0 + 2.0, 1e-9);
 }
 
+// One body seen by two vehicles, or on two passes, lies where each GPS bias put it: farther apart
+// than merge_radius_m, within revisit_merge_radius_m. Two bodies seen together stay two.
+TEST(Merge, ABodySeenAtDifferentTimesIsOneBodyTwoSeenTogetherStayTwo) {
+  const auto dir = sar::test::scratch_dir("db-merge-revisit");
+  auto seen = [](Location l, double first_s, double last_s) {
+    l.first_seen_s = first_s;
+    l.last_seen_s = last_s;
+    return l;
+  };
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(0, 0, 200, 8.0, 7.0), 10.0, 20.0));    // a body on pass 1...
+    a.insert_location(seen(at(3.4, 2.7, 150, 6.0, 5.0), 200.0, 210.0));  // ...4.3 m off on pass 2
+    a.insert_location(seen(at(60, 0, 100, 6.0, 5.0), 30.0, 40.0));   // two bodies 4.5 m apart,
+    a.insert_location(seen(at(60, 4.5, 90, 6.0, 5.0), 31.0, 41.0));  // seen together
+    tx.commit();
+  }
+  {
+    Database b = Database::open(dir / "b.sqlite", kOrigin);
+    Database::Transaction tx(b);
+    b.insert_location(seen(at(-2.0, -3.0, 120, 6.0, 4.0), 50.0, 60.0));  // another vehicle, 3.6 m off
+    b.insert_location(seen(at(120, 0, 120, 6.0, 4.0), 50.0, 60.0));      // a body only b saw
+    tx.commit();
+  }
+  const auto merged = dir / "merged.sqlite";
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, merged, SaliencyRule{}), 4);
+  Database m = Database::open_existing(merged);
+  const auto body = m.nearest_location(0, 0, 3.0);
+  ASSERT_TRUE(body);
+  EXPECT_EQ(body->n_obs, 470);
+  EXPECT_NEAR(body->t_frame_s, 8.0 + 6.0 + 6.0, 1e-9);
+  ASSERT_TRUE(m.nearest_location(60, 0, 0.5));
+  ASSERT_TRUE(m.nearest_location(60, 4.5, 0.5));
+  // At the paper's 3 m for every merge, the one body was three.
+  SaliencyRule strict;
+  strict.revisit_merge_radius_m = strict.merge_radius_m;
+  EXPECT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "strict.sqlite", strict), 6);
+}
+
 TEST(Export, GeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("db-export");
   Database db = Database::open(dir / "map.sqlite", kOrigin);

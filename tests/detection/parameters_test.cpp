@@ -23,7 +23,7 @@ TEST(Parameters, EveryKeyIsDocumented) {
 // meaning included, and the defaults are the rule's.
 TEST(Parameters, TheSaliencyRuleIsDeclaredOnce) {
   const auto& rule = db::saliency_rule_parameters();
-  ASSERT_EQ(rule.size(), 3u);
+  ASSERT_EQ(rule.size(), 4u);
   for (const auto& r : rule) {
     const auto& p = geo::parameter(saliency_parameters(), r.key);
     EXPECT_EQ(p.doc, r.doc) << r.key;

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace sar::detection {
 namespace {
 
@@ -115,6 +117,22 @@ TEST(Saliency, LocationOutsideTheFootprintGainsNoFrameTime) {
   // Back in view: it gains again.
   f.map.update(51 * kDt, square(0, 0, 25), {});
   EXPECT_NEAR(f.db.locations()[0].t_frame_s, before + kDt, 1e-9);
+}
+
+// The inset footprint leaves a rim where a body between two scan lines is still seen: each frame
+// that sees it credits one dt of T_frame (and of T_body when classified), however many of the
+// frame's candidates it takes, so it can gain the time to be confirmed.
+TEST(Saliency, ALocationSeenOutsideTheFootprintGainsTheFramesThatSawIt) {
+  Fixture f;
+  // The footprint lies 100 m away; the location is seen twice per frame for 6 s, classified 4 s.
+  const int frames = static_cast<int>(std::lround(6.0 / kDt));
+  for (int k = 0; k < frames; ++k)
+    f.map.update(k * kDt, square(100, 0, 25), {{0, 0, k < 100}, {0.5, 0, k < 100}});
+  ASSERT_EQ(f.db.locations().size(), 1u);
+  const auto l = f.db.locations()[0];
+  EXPECT_NEAR(l.t_frame_s, f.map.config().first_frame_dt_s + (frames - 1) * kDt, 1e-9);
+  EXPECT_NEAR(l.t_body_s, f.map.config().first_frame_dt_s + 99 * kDt, 1e-9);
+  EXPECT_EQ(l.status, sar::db::LocationStatus::confirmed);
 }
 
 TEST(Saliency, GapsAreCappedAndBackwardsTimeCreditsNothing) {

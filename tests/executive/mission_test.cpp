@@ -347,3 +347,24 @@ TEST(Plugins, ExportOnlyTheEntrySymbol) {
     EXPECT_EQ(symbols, std::vector<std::string>{"sar_plugin_entry"}) << name;
   }
 }
+
+// docs/world-format.md and docs/mission-format.md written as a new user would: another place, 14
+// bodies on six covers, three helicopters, a concave area round a lake, wind 6 m/s and a GPS bias
+// of 2 m a side; no detection keys, so the documented defaults fly it.
+TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const fs::path mission = fs::path(SAR_SOURCE_DIR) / "data/missions/lakeside.json";
+  ASSERT_FALSE(json::parse(text_of(mission)).contains("detection")) << "the defaults are what is tested";
+  const fs::path out = sar::test::scratch_dir("mission-lakeside") / "out";
+  const CommandResult r = sar_run("mission run " + mission.string() + " --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = json::parse(text_of(out / "report.json"));
+  std::cout << "lakeside:";
+  for (const auto& b : rep["bodies"]) std::cout << " " << b["id"].get<std::string>() << (b["found"] ? "+" : "-");
+  std::cout << "; " << rep["true_positives"] << " of 14, " << rep["false_positives"] << " false, p95 "
+            << rep["geolocation"]["p95_m"] << " m\n";
+  EXPECT_GE(rep["true_positives"].get<int>(), 10);
+  // What is left as false is a body found beyond the 5 m match (uav1's GPS bias), never a thing.
+  for (const auto& f : rep["false_positive_locations"]) EXPECT_LT(f["nearest_body_m"].get<double>(), 6.0) << f.dump();
+  EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 5.0);
+}

@@ -64,6 +64,11 @@ struct SaliencyRule {
   double merge_radius_m = 3.0;     ///< observations (and the vehicles' locations) closer are one location
   double min_observation_s = 5.0;  ///< t_frame a location needs before it can be confirmed
   double p_body_threshold = 0.5;   ///< confirmed when t_body / t_frame exceeds this
+  /// Locations seen at different times (by two vehicles, or on two passes) this close are one
+  /// body: each receiver has its own bias, drifting (1.6 m a side, 600 s by default in sim/), so
+  /// two vehicles' fixes on one body differ by more than merge_radius_m in four cases of ten, and
+  /// by more than 6 m in three of a hundred.
+  double revisit_merge_radius_m = 6.0;
   /// candidate until seen long enough; then confirmed or rejected by p_body.
   [[nodiscard]] LocationStatus status(double t_frame_s, double t_body_s) const;
 };
@@ -221,7 +226,9 @@ class Database {
 };
 
 /// Merges several vehicles' maps into `output` (created with the first input's origin): locations
-/// within rule.merge_radius_m are one body; t_frame and t_body summed over the maps and over separate
+/// within rule.merge_radius_m are one body, and a location joins a body from as far as
+/// rule.revisit_merge_radius_m when no location of its own map in that body was seen at the same
+/// time (the GPS bias differs between vehicles and drifts between passes); t_frame and t_body summed over the maps and over separate
 /// stretches of time, but two locations of one map in view over the same stretch (a body the
 /// online merge split in two) count their shared frames once (the longer times stand); positions
 /// and covariances combined by observation count, status re-derived; colour-checked when any of
