@@ -695,6 +695,15 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   } cleanup{partial};
   std::vector<Database> sources;
   for (const auto& in : inputs) sources.push_back(Database::open_existing(in, {.read_only = true}));
+  // One search's maps: another's, on a tangent plane thousands of km away, would merge distorted.
+  constexpr double kFarthestOrigin_m = 100'000.0;
+  for (std::size_t i = 1; i < sources.size(); ++i) {
+    const double apart_m = sources.front().frame().to_ned(sources[i].frame().origin()).head<2>().norm();
+    if (!(apart_m <= kFarthestOrigin_m))
+      throw InputError(inputs[i].string() + ": its origin lies " + std::to_string(apart_m / 1000.0) + " km from " +
+                       inputs.front().string() + "'s; maps of one search are merged (at most " +
+                       std::to_string(kFarthestOrigin_m / 1000.0) + " km apart)");
+  }
   std::optional<Database> written(Database::open(partial, sources.front().frame().origin()));
   Database& out = *written;
   // What one map saw of a cluster over one stretch of time. Two locations of the same map that

@@ -34,7 +34,8 @@ struct PathOptions {
   }
   void add(CLI::App* cmd) {
     cmd->add_option("--planner", planner, "OMPL planner for blocked legs: prm_star, rrt_star, bit_star");
-    cmd->add_option("--clearance-m", clearance_m, "extra distance kept from no-fly zones, metres");
+    cmd->add_option("--clearance-m", clearance_m, "extra distance kept from no-fly zones, metres")
+        ->check(CLI::Range(0.0, 10'000.0));
     cmd->add_option("--seed", seed, "planner seed (PRM* plans repeat exactly for one seed)");
   }
 };

@@ -3,6 +3,7 @@
 #include "vehicle_run.hpp"
 
 #include <sar/geo/error.hpp>
+#include <sar/geo/polygon.hpp>
 #include <sar/geo/projection.hpp>
 
 #include <opencv2/core.hpp>
@@ -151,6 +152,23 @@ void VehicleRun::record_frame(const sar_frame& f) {
   ++frames_written;
 }
 
+std::string VehicleRun::below_sight(const sar_frame& f) const {
+  // A camera at or under the ground it would locate on sees nothing of it: a wrong ground height
+  // (a recording's ground_alt_m, --ground-alt) would otherwise make every position a wrong one.
+  constexpr double kMinHeight_m = 2.0;
+  double ground_down_m = coverage.ground_down_m;
+  if (coverage.terrain) {
+    const double up = coverage.terrain->height_up_m(f.state.north_m, f.state.east_m);
+    if (!std::isfinite(up)) return {};  // off the grid: the detector's ray decides
+    ground_down_m = -up;
+  }
+  const double height_m = ground_down_m - f.state.down_m;
+  if (height_m >= kMinHeight_m) return {};
+  if (height_m < 0) return "the camera is " + std::to_string(-height_m) + " m below the ground (is the ground height right?)";
+  return "the camera is only " + std::to_string(height_m) + " m above the ground (at least " +
+         std::to_string(kMinHeight_m) + " m; is the ground height right?)";
+}
+
 void VehicleRun::note_coverage(const sar_frame& f) {
   const double t = f.state.t_s;
   if (t - last_track_t_s_ >= kTrackPeriod_s) {
@@ -162,10 +180,13 @@ void VehicleRun::note_coverage(const sar_frame& f) {
   const geo::CameraPose pose = pose_of(f, coverage.mount);
   // The ground within 300 m (an oblique view's far edge says little of what was searched).
   constexpr double kReach_m = 300.0;
-  covered.push_back(coverage.terrain
-                        ? geo::footprint_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
-                        : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
-                                                  kReach_m));
+  geo::Polygon seen = coverage.terrain
+                         ? geo::footprint_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
+                         : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
+                                                   kReach_m);
+  // Under a square metre (a view at the horizon, or from barely above the ground) covers nothing
+  // worth drawing, and the GeoJSON writers refuse rings that small.
+  if (geo::area_m2(seen) >= 1.0) covered.push_back(std::move(seen));
 }
 
 void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
@@ -221,6 +242,10 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     }
     if (const std::string why = invalid_state(f); !why.empty()) {
       drop(sim_t_s, "invalid state: " + why);  // never handed on: no location from a bad state
+      continue;
+    }
+    if (const std::string why = below_sight(f); !why.empty()) {
+      drop(sim_t_s, "invalid state: " + why);
       continue;
     }
     sar_frame_result r{};

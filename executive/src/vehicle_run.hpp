@@ -90,6 +90,8 @@ struct VehicleRun : EventHandler {
  private:
   void record_frame(const sar_frame& f);
   void note_coverage(const sar_frame& f);
+  /// Why the camera is too low over the ground to locate anything; empty when it is not.
+  [[nodiscard]] std::string below_sight(const sar_frame& f) const;
   std::unique_ptr<flight::FlightWriter> writer_;
   double last_track_t_s_ = -1e300, last_cover_t_s_ = -1e300;
 };

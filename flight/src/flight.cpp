@@ -75,12 +75,6 @@ void read_thermal_settings(const geo::Node& n, const fs::path& dir, ThermalSetti
 
 }  // namespace
 
-void check_vehicle_id(const std::string& id, const std::string& what) {
-  // It names files (the onboard map, the recording's folder): letters, digits, '-', '_', '.'.
-  const bool ok = !id.empty() && id.size() <= 63 && id.front() != '.' &&
-                  std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; });
-  if (!ok) throw InputError(what + ": '" + id.substr(0, 64) + "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
-}
 
 const char* to_string(Pointing p) { return p == Pointing::ptu ? "ptu" : "gimbal_world"; }
 

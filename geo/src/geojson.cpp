@@ -34,9 +34,16 @@ RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std
     if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end())
       distinct.push_back(lonlat[i]);
   if (distinct.size() < 3) throw InputError(where + ": ring has fewer than 3 distinct points");
+  // Local metres are a tangent plane at the origin: far from it, areas and distances in them are
+  // wrong (20 % at 5 000 km), so a polygon that far belongs to another map.
+  constexpr double kFarthest_m = 100'000.0;
   RingNE ne;
-  for (const auto& ll : lonlat) {
-    const Eigen::Vector3d p = frame.to_ned({ll.y(), ll.x(), frame.origin().alt_m});
+  for (std::size_t i = 0; i < lonlat.size(); ++i) {
+    const Eigen::Vector3d p = frame.to_ned({lonlat[i].y(), lonlat[i].x(), frame.origin().alt_m});
+    if (!(p.head<2>().norm() <= kFarthest_m))
+      throw InputError(where + ": position " + std::to_string(i) + " lies " + std::to_string(p.head<2>().norm() / 1000.0) +
+                       " km from the origin (" + std::to_string(frame.origin().lat_deg) + ", " +
+                       std::to_string(frame.origin().lon_deg) + "); at most " + std::to_string(kFarthest_m / 1000.0) + " km");
     ne.emplace_back(p.x(), p.y());
   }
   return ne;

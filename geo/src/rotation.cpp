@@ -8,8 +8,11 @@
 namespace sar::geo {
 namespace {
 
+// Finite, and within one turn either way: 1e300 degrees is finite, but its sine means nothing.
 void require_finite(double value, const std::string& what, const char* field) {
   if (!std::isfinite(value)) throw InputError(what + "." + field + ": not a finite number");
+  if (std::abs(value) > 2 * std::numbers::pi + 1e-9)
+    throw InputError(what + "." + field + ": " + std::to_string(rad_to_deg(value)) + " deg is outside [-360, 360]");
 }
 
 }  // namespace

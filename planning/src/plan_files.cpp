@@ -65,8 +65,7 @@ std::vector<VehicleSpec> parse_vehicles(const nlohmann::json& doc, const std::st
     if (!v.contains("id") || !v["id"].is_string() || v["id"].get<std::string>().empty())
       throw InputError(at + ".id: expected a non-empty string");
     s.id = v["id"].get<std::string>();
-    if (s.id.find_first_of("/\\ ") != std::string::npos)
-      throw InputError(at + ".id: '" + s.id + "' must not contain spaces or slashes (it names files)");
+    check_vehicle_id(s.id, at + ".id");
     if (!ids.insert(s.id).second) throw InputError(at + ".id: '" + s.id + "' is used twice");
     if (!v.contains("home") || !v["home"].is_object())
       throw InputError(at + ".home: expected {lat, lon, alt_m}");

@@ -169,8 +169,15 @@ std::vector<Line> lines_for(const geo::Polygon& cell_rotated, double angle, cons
   bg::envelope(cell_rotated, env);
   const double v_lo = env.min_corner().y(), v_hi = env.max_corner().y();
   const double depth = v_hi - v_lo, width = sweep.usable_width_m;
-  int n = 1;
-  if (depth > width) n = static_cast<int>(std::ceil((depth - width) / sweep.line_spacing_m - 1e-9)) + 1;
+  // A footprint of millimetres (an absurd focal length, a camera at the ground) would ask for
+  // millions of lines; no vehicle flies that many.
+  constexpr double kMostLines = 20'000;
+  const double lines_needed = depth > width ? std::ceil((depth - width) / sweep.line_spacing_m - 1e-9) + 1 : 1;
+  if (!(lines_needed <= kMostLines))
+    throw InputError("camera: its footprint is " + std::to_string(sweep.usable_width_m) + " m wide, so a " +
+                     std::to_string(depth) + " m wide area would need " + std::to_string(lines_needed) +
+                     " scan lines (at most " + std::to_string(static_cast<int>(kMostLines)) + ")");
+  const int n = static_cast<int>(lines_needed);
   std::vector<double> centres(n);
   for (int k = 0; k < n; ++k)
     centres[k] = n == 1 ? (v_lo + v_hi) / 2 : v_lo + width / 2 + k * (depth - width) / (n - 1);

@@ -101,7 +101,7 @@ World parse_world(const nlohmann::json& doc, const std::string& source, const st
       const double rows = t.number("rows", 2, 100000), cols = t.number("cols", 2, 100000);
       const auto& h = t.array("heights_m");
       if (h.size() != static_cast<std::size_t>(rows * cols))
-        throw InputError(t.at("heights_m") + ": expected rows x cols = " + std::to_string(int(rows * cols)) +
+        throw InputError(t.at("heights_m") + ": expected rows x cols = " + std::to_string(static_cast<long long>(rows * cols)) +
                          " heights, found " + std::to_string(h.size()));
       std::vector<double> heights;
       for (std::size_t i = 0; i < h.size(); ++i) {
@@ -161,6 +161,15 @@ World parse_world(const nlohmann::json& doc, const std::string& source, const st
   };
   std::set<std::string> ids;
   const auto& bodies = root.array("bodies");
+  // Each is drawn into every frame that may see it: thousands would slow a flight to a frame a
+  // second. A search world holds tens.
+  constexpr std::size_t kMostObjects = 1000;
+  if (bodies.size() > kMostObjects)
+    throw InputError(root.at("bodies") + ": " + std::to_string(bodies.size()) + " bodies; at most " +
+                     std::to_string(kMostObjects));
+  if (root.has("distractors") && root.array("distractors").size() > kMostObjects)
+    throw InputError(root.at("distractors") + ": " + std::to_string(root.array("distractors").size()) +
+                     " distractors; at most " + std::to_string(kMostObjects));
   for (std::size_t i = 0; i < bodies.size(); ++i) {
     const std::string at = root.at("bodies") + "[" + std::to_string(i) + "]";
     const Node b(bodies[i], at);

@@ -39,12 +39,13 @@ json vehicles(double speed = 10.0, double endurance = 1200.0) {
 
 struct Plan {
   fs::path dir = sar::test::scratch_dir("hostile-plan");
-  CommandResult run(const json& area, const json& v) {
+  CommandResult run(const json& area, const json& v, const std::string& camera = kCamera, const std::string& extra = "") {
     sar::test::write(dir / "area.geojson", area);
     sar::test::write(dir / "vehicles.json", v);
     fs::remove_all(dir / "out");
     return sar_run("plan scan --area " + (dir / "area.geojson").string() + " --vehicles " +
-                   (dir / "vehicles.json").string() + " --camera " + kCamera + " --out " + (dir / "out").string() + " --json");
+                   (dir / "vehicles.json").string() + " --camera " + camera + " --out " + (dir / "out").string() +
+                   " --json " + extra);
   }
 };
 
@@ -178,3 +179,79 @@ TEST(DbHostile, MapsAreNeitherCountedTwiceNorOverwrittenNorInvented) {
 }
 
 }  // namespace
+
+// A focal length of 10^9 px leaves a footprint of micrometres: the plan would need millions of
+// lines. It is refused at once, naming the camera, not planned for minutes.
+TEST(PlanScanHostile, AFootprintOfMicrometresIsRefusedQuickly) {
+  Plan p;
+  std::string yaml = sar::test::read_text(kCamera);
+  const std::string f = "823.4906574756706";
+  for (auto at = yaml.find(f); at != std::string::npos; at = yaml.find(f)) yaml.replace(at, f.size(), "1e9");
+  std::ofstream(p.dir / "narrow.yaml") << yaml;
+  const auto t0 = std::chrono::steady_clock::now();
+  const CommandResult r = p.run(polygon({{0, 0}, {0, 30}, {30, 30}, {30, 0}}), vehicles(), (p.dir / "narrow.yaml").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("scan lines"), std::string::npos) << r.output;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
+}
+
+// A vehicle id names files: control characters, slashes and 300 characters are refused, naming
+// the key, in vehicles.json as in a recording.
+TEST(PlanScanHostile, AVehicleIdThatCannotNameAFileIsRefused) {
+  Plan p;
+  const json area = polygon({{0, 0}, {0, 30}, {30, 30}, {30, 0}});
+  for (const std::string& id : {std::string("a\tb"), std::string("a/b"), std::string(300, 'a'), std::string("a\nb"),
+                               std::string(".hidden")}) {
+    json v = vehicles();
+    v["vehicles"][0]["id"] = id;
+    const CommandResult r = p.run(area, v);
+    EXPECT_EQ(r.exit_code, 2) << id << ": " << r.output;
+    EXPECT_NE(r.output.find("vehicles[0].id"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(p.dir / "out" / ("scan-" + id + ".plan")));
+  }
+  json v = vehicles();
+  v["vehicles"][0]["id"] = std::string("a") + '\0' + "b";  // NUL: the file name would end at "a"
+  const CommandResult r = p.run(area, v);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(p.dir / "out" / "scan-a"));
+}
+
+TEST(PlanScanHostile, AbsurdFlagValuesAreRefusedNamingTheFlag) {
+  Plan p;
+  const json area = polygon({{0, 0}, {0, 30}, {30, 30}, {30, 0}});
+  sar::test::write(p.dir / "nofly.geojson", polygon({{10, 10}, {10, 16}, {16, 16}, {16, 10}}));
+  const CommandResult r = p.run(area, vehicles(), kCamera, "--nofly " + (p.dir / "nofly.geojson").string() + " --clearance-m 1e300");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--clearance-m"), std::string::npos) << r.output;
+  // An angle of 10^300 degrees is finite, but its sine means nothing.
+  const CommandResult yaw = sar_run("geo locate --camera " + kCamera +
+                                    " --lat 55 --lon 13 --alt 100 --roll 0 --pitch 0 --yaw 1e300 --pan 0 --tilt -90 --pixel 0,0");
+  EXPECT_EQ(yaw.exit_code, 2) << yaw.output;
+  EXPECT_NE(yaw.output.find("yaw"), std::string::npos) << yaw.output;
+  EXPECT_NE(yaw.output.find("[-360, 360]"), std::string::npos) << yaw.output;
+}
+
+// Local metres are a tangent plane at the map's origin: regions or maps thousands of km away
+// would be stored distorted (a 30 m square at the other hemisphere's latitude came out 345 m2).
+TEST(DbHostile, RegionsAndMapsFarFromTheOriginAreRefused) {
+  const fs::path dir = sar::test::scratch_dir("hostile-far");
+  const json far = {{"type", "FeatureCollection"},
+                    {"features", {{{"type", "Feature"}, {"properties", {{"kind", "water"}}},
+                                   {"geometry", polygon({{0, 0}, {0, 30}, {30, 30}, {30, 0}})}}}}};
+  sar::test::write(dir / "regions.geojson", far);
+  const CommandResult r = sar_run("db import-regions " + (dir / "far.sqlite").string() + " " +
+                                  (dir / "regions.geojson").string() + " --origin -33,151,10");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("km from the origin"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "far.sqlite"));
+  // Two maps of searches 15 000 km apart are not one search.
+  const fs::path here = small_map(dir, "here.sqlite");
+  {
+    auto db = sar::db::Database::open(dir / "there.sqlite", sar::geo::Geodetic{-33.0, 151.0, 10.0}, {.background_checkpoint = false});
+  }
+  const CommandResult m = sar_run("db merge --out " + (dir / "m.sqlite").string() + " " + here.string() + " " +
+                                  (dir / "there.sqlite").string());
+  EXPECT_EQ(m.exit_code, 2) << m.output;
+  EXPECT_NE(m.output.find("km from"), std::string::npos) << m.output;
+  EXPECT_FALSE(fs::exists(dir / "m.sqlite"));
+}

@@ -368,3 +368,16 @@ TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
   for (const auto& f : rep["false_positive_locations"]) EXPECT_LT(f["nearest_body_m"].get<double>(), 6.0) << f.dump();
   EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 5.0);
 }
+
+// Every body and distractor is drawn into each frame that may see it: 100 000 of them slowed a
+// flight to nothing. A world holds at most 1000 of each, and says so.
+TEST(MissionRun, AWorldOfAHundredThousandBodiesIsRefused) {
+  SmallMission m("mission-crowd");
+  json world = json::parse(text_of(m.world));
+  world["bodies"] = json::array();
+  for (int i = 0; i < 100'000; ++i) world["bodies"].push_back(lat_lon(12, 10));
+  write(m.world, world);
+  const CommandResult r = m.run();
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("bodies: 100000 bodies; at most 1000"), std::string::npos) << r.output;
+}

@@ -6,6 +6,7 @@
 
 #include <sar/geo/camera.hpp>
 #include <sar/geo/dem.hpp>
+#include <sar/geo/error.hpp>
 #include <sar/geo/geodesy.hpp>
 #include <sar/geo/rotation.hpp>
 
@@ -118,9 +119,7 @@ struct ReadOptions {
 /// their folders, sorted; empty when `dir` is itself a flight or holds none.
 [[nodiscard]] std::vector<std::filesystem::path> flights_in(const std::filesystem::path& dir);
 
-/// Throws sar::InputError naming `what` unless `id` can name a vehicle (and its files): 1-63
-/// letters, digits, '-', '_' or '.', not starting with '.'.
-void check_vehicle_id(const std::string& id, const std::string& what);
+using sar::check_vehicle_id;  // geo/error.hpp: the one rule for a vehicle id
 
 /// The columns of frames.csv, in the order the writer puts them.
 [[nodiscard]] const std::vector<std::string>& frame_columns(Pointing pointing);

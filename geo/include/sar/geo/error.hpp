@@ -2,6 +2,8 @@
 // codes (InputError -> 2) and to per-frame "dropped" counts (RuntimeFault).
 #pragma once
 
+#include <algorithm>
+#include <cctype>
 #include <stdexcept>
 #include <string>
 
@@ -26,5 +28,17 @@ class InternalError : public std::logic_error {
  public:
   using std::logic_error::logic_error;
 };
+
+/// Throws InputError naming `what` unless `id` can name a vehicle and its files (the onboard map,
+/// a recording's folder, a plan): 1-63 letters, digits, '-', '_' or '.', not starting with '.'.
+/// Every reader of a vehicle id (missions, vehicles.json, flights, --vehicle) holds it to this.
+inline void check_vehicle_id(const std::string& id, const std::string& what) {
+  const bool ok = !id.empty() && id.size() <= 63 && id.front() != '.' &&
+                  std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; });
+  if (ok) return;
+  std::string shown;  // printable, and short: the id may be anything
+  for (unsigned char c : id.substr(0, 64)) shown += std::isprint(c) ? static_cast<char>(c) : '?';
+  throw InputError(what + ": '" + shown + "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
+}
 
 }  // namespace sar
