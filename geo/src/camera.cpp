@@ -100,6 +100,8 @@ Camera Camera::load_yaml(const std::filesystem::path& file) {
     fs.open(name, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw InputError(name + ": not a readable OpenCV calibration file (" + e.msg + ")");
+  } catch (const std::exception& e) {  // the parser's own allocations fail too (std::length_error)
+    throw InputError(name + ": not a readable OpenCV calibration file (" + e.what() + ")");
   }
   require(fs.isOpened(), name, "cannot open the calibration file");
 
@@ -109,6 +111,8 @@ Camera Camera::load_yaml(const std::filesystem::path& file) {
       n = fs[key];  // a mangled file's tree throws here, not at open
     } catch (const cv::Exception& e) {
       throw InputError(name + ": not a readable OpenCV calibration file (" + e.msg + ")");
+    } catch (const std::exception& e) {
+      throw InputError(name + ": not a readable OpenCV calibration file (" + e.what() + ")");
     }
     require(!n.empty() && !n.isNone(), name, std::string("missing key '") + key + "'");
     return n;
