@@ -266,16 +266,18 @@ TEST(Merge, TwoMapsWithOverlappingLocations) {
   EXPECT_THROW(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", {}), InputError);  // no overwrite
 }
 
+// A location seen from first_s to last_s.
+Location seen(Location l, double first_s, double last_s) {
+  l.first_seen_s = first_s;
+  l.last_seen_s = last_s;
+  return l;
+}
+
 TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
   // The online merge can leave one body as two locations 2.5 m apart, both in view in the same
   // frames: merging them must not count those frames twice (p_body would halve). The same map's
   // locations seen at other times, and other maps' locations, add up.
   const auto dir = sar::test::scratch_dir("db-merge-split");
-  auto seen = [](Location l, double first_s, double last_s) {
-    l.first_seen_s = first_s;
-    l.last_seen_s = last_s;
-    return l;
-  };
   {
     Database a = Database::open(dir / "a.sqlite", kOrigin);
     Database::Transaction tx(a);
@@ -309,11 +311,6 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
 // than merge_radius_m, within revisit_merge_radius_m. Two bodies seen together stay two.
 TEST(Merge, ABodySeenAtDifferentTimesIsOneBodyTwoSeenTogetherStayTwo) {
   const auto dir = sar::test::scratch_dir("db-merge-revisit");
-  auto seen = [](Location l, double first_s, double last_s) {
-    l.first_seen_s = first_s;
-    l.last_seen_s = last_s;
-    return l;
-  };
   {
     Database a = Database::open(dir / "a.sqlite", kOrigin);
     Database::Transaction tx(a);
