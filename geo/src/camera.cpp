@@ -6,11 +6,19 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
+#include <yaml.h>
+
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <initializer_list>
+#include <memory>
+#include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace sar::geo {
@@ -27,6 +35,149 @@ cv::Matx33d camera_matrix(const CameraIntrinsics& k) {
 cv::Matx<double, 1, 5> distortion_row(const CameraIntrinsics& k) {
   return {k.distortion[0], k.distortion[1], k.distortion[2], k.distortion[3], k.distortion[4]};
 }
+
+// An OpenCV calibration file read with libyaml. OpenCV 4.6's own YAML reader never returns on
+// some malformed files (fuzz/regressions/camera_yaml) and allocates whatever a file states;
+// libyaml is fuzzed upstream and builds a tree without expanding aliases, and a calibration is a
+// handful of keys.
+class CalibrationYaml {
+ public:
+  explicit CalibrationYaml(const std::filesystem::path& file) : name_(file.string()) {
+    constexpr std::uintmax_t kMaxBytes = 1 << 20;
+    std::error_code ec;
+    const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
+    require(!ec, name_, "cannot read the calibration file");
+    require(bytes <= kMaxBytes, name_, "a calibration file is a few hundred bytes; this one is " + std::to_string(bytes));
+    std::ifstream in(file, std::ios::binary);
+    require(in.good(), name_, "cannot read the calibration file");
+    std::ostringstream text;
+    text << in.rdbuf();
+    text_ = text.str();
+    // OpenCV writes "%YAML:1.0", which YAML itself does not define: blank it, keeping line numbers.
+    if (text_.rfind("%YAML:", 0) == 0) text_.replace(0, text_.find('\n'), "");
+
+    yaml_parser_t parser;
+    require(yaml_parser_initialize(&parser) != 0, name_, "out of memory");
+    std::unique_ptr<yaml_parser_t, void (*)(yaml_parser_t*)> parser_guard(&parser, yaml_parser_delete);
+    yaml_parser_set_input_string(&parser, reinterpret_cast<const unsigned char*>(text_.data()), text_.size());
+    if (!yaml_parser_load(&parser, doc_.get())) throw InputError(name_ + ": " + problem(parser));
+    loaded_ = true;
+    yaml_document_t second;
+    if (!yaml_parser_load(&parser, &second)) throw InputError(name_ + ": " + problem(parser));
+    const bool more = yaml_document_get_root_node(&second) != nullptr;
+    yaml_document_delete(&second);
+    require(!more, name_, "a second YAML document; a calibration is one");
+
+    const yaml_node_t* root = yaml_document_get_root_node(doc_.get());
+    require(root != nullptr && root->type == YAML_MAPPING_NODE, name_, "not a calibration: expected a mapping of keys");
+    root_ = root;
+  }
+  CalibrationYaml(const CalibrationYaml&) = delete;
+  CalibrationYaml& operator=(const CalibrationYaml&) = delete;
+
+  int integer(const char* key) const {
+    const long long v = whole(scalar(at(root_, key), key), key);
+    require(v >= INT32_MIN && v <= INT32_MAX, name_, std::string("key '") + key + "' is out of range: " + std::to_string(v));
+    return static_cast<int>(v);
+  }
+
+  // An opencv-matrix (rows, cols, dt, data) whose element count is one of `totals`.
+  std::vector<double> matrix(const char* key, std::initializer_list<std::size_t> totals) const {
+    const yaml_node_t* m = at(root_, key);
+    require(m->type == YAML_MAPPING_NODE, name_, std::string("key '") + key + "' must be an opencv-matrix");
+    const std::string field = std::string(key) + ".";
+    const long long rows = whole(scalar(at(m, "rows", key), (field + "rows").c_str()), (field + "rows").c_str());
+    const long long cols = whole(scalar(at(m, "cols", key), (field + "cols").c_str()), (field + "cols").c_str());
+    const yaml_node_t* data = at(m, "data", key);
+    require(data->type == YAML_SEQUENCE_NODE, name_, "key '" + field + "data' must be a list of numbers");
+    std::vector<double> values;
+    for (const yaml_node_item_t* i = data->data.sequence.items.start; i < data->data.sequence.items.top; ++i)
+      values.push_back(number(scalar(node(*i), (field + "data").c_str()), (field + "data").c_str()));
+    require(rows >= 1 && cols >= 1 && static_cast<std::size_t>(rows * cols) == values.size(), name_,
+            "key '" + field + "data' holds " + std::to_string(values.size()) + " values for " + std::to_string(rows) +
+                " rows and " + std::to_string(cols) + " cols");
+    std::string allowed;
+    for (std::size_t t : totals) {
+      if (values.size() == t) return values;
+      allowed += (allowed.empty() ? "" : " or ") + std::to_string(t);
+    }
+    throw InputError(name_ + ": key '" + key + "' must hold " + allowed + " values, got " + std::to_string(values.size()) +
+                     (std::string(key) == "distortion_coefficients" ? " (k1, k2, p1, p2[, k3])" : " (a 3x3 matrix)"));
+  }
+
+ private:
+  static std::string problem(const yaml_parser_t& p) {
+    return "line " + std::to_string(p.problem_mark.line + 1) + ": not a readable calibration file (" +
+           (p.problem ? p.problem : "YAML error") + (p.context ? std::string(", ") + p.context : std::string()) + ")";
+  }
+
+  const yaml_node_t* node(int id) const {
+    const yaml_node_t* n = yaml_document_get_node(doc_.get(), id);
+    require(n != nullptr, name_, "a broken YAML tree");
+    return n;
+  }
+
+  // The value of `key` in mapping `m`; a key given twice is ambiguous.
+  const yaml_node_t* at(const yaml_node_t* m, const char* key, const char* parent = nullptr) const {
+    const std::string path = parent ? std::string(parent) + "." + key : std::string(key);
+    const yaml_node_t* found = nullptr;
+    for (const yaml_node_pair_t* p = m->data.mapping.pairs.start; p < m->data.mapping.pairs.top; ++p) {
+      const yaml_node_t* k = node(p->key);
+      if (k->type != YAML_SCALAR_NODE || view(k) != key) continue;
+      require(found == nullptr, name_, "key '" + path + "' is given twice");
+      found = node(p->value);
+    }
+    require(found != nullptr, name_, "missing key '" + path + "'");
+    return found;
+  }
+
+  static std::string_view view(const yaml_node_t* n) {
+    return {reinterpret_cast<const char*>(n->data.scalar.value), n->data.scalar.length};
+  }
+
+  std::string_view scalar(const yaml_node_t* n, const char* key) const {
+    require(n->type == YAML_SCALAR_NODE, name_, std::string("key '") + key + "' must be a number");
+    return view(n);
+  }
+
+  long long whole(std::string_view s, const char* key) const {
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    require(ec == std::errc() && end == s.data() + s.size(), name_,
+            std::string("key '") + key + "' must be an integer, got '" + std::string(s.substr(0, 40)) + "'");
+    return v;
+  }
+
+  // A YAML float, .nan and .inf included: the camera model names the field that is not finite.
+  double number(std::string_view s, const char* key) const {
+    std::string lower(s.substr(0, 8));
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (s.size() <= 5 && lower == ".nan") return NAN;
+    if (s.size() <= 5 && (lower == ".inf" || lower == "+.inf")) return INFINITY;
+    if (s.size() <= 5 && lower == "-.inf") return -INFINITY;
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    double v = 0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    require(ec == std::errc() && end == s.data() + s.size(), name_,
+            std::string("key '") + key + "' must hold numbers, got '" + std::string(s.substr(0, 40)) + "'");
+    return v;
+  }
+
+  // Frees the tree however the constructor leaves, once libyaml has built it.
+  struct Document {
+    bool* loaded;
+    void operator()(yaml_document_t* d) const {
+      if (*loaded) yaml_document_delete(d);
+      delete d;
+    }
+  };
+
+  std::string name_;
+  std::string text_;
+  bool loaded_ = false;
+  std::unique_ptr<yaml_document_t, Document> doc_{new yaml_document_t{}, Document{&loaded_}};
+  const yaml_node_t* root_ = nullptr;
+};
 
 }  // namespace
 
@@ -76,88 +227,17 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
 
 Camera Camera::load_yaml(const std::filesystem::path& file) {
   const std::string name = file.string();
-  // OpenCV 4.6's YAML reader never returns on some malformed files (a second document whose
-  // marker carries a directive, "---%YAML:1.0", then a "-#" line: fuzz/regressions/camera_yaml).
-  // A calibration is one small document: refuse anything else before OpenCV reads it.
-  {
-    constexpr std::uintmax_t kMaxBytes = 1 << 20;
-    std::error_code ec;
-    const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
-    require(!ec, name, "cannot read the calibration file");
-    require(bytes <= kMaxBytes, name, "a calibration file is a few hundred bytes; this one is " + std::to_string(bytes));
-    std::ifstream in(file, std::ios::binary);
-    std::string line;
-    int documents = 0;
-    for (int n = 1; std::getline(in, line); ++n) {
-      if (line.rfind("---", 0) == 0) ++documents;
-      require(documents <= 1, name, "line " + std::to_string(n) + ": a second YAML document; a calibration is one");
-      require(n == 1 || line.find("%YAML") == std::string::npos, name,
-              "line " + std::to_string(n) + ": a %YAML directive after the first line");
-    }
-  }
-  cv::FileStorage fs;
-  try {
-    fs.open(name, cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw InputError(name + ": not a readable OpenCV calibration file (" + e.msg + ")");
-  } catch (const std::exception& e) {  // the parser's own allocations fail too (std::length_error)
-    throw InputError(name + ": not a readable OpenCV calibration file (" + e.what() + ")");
-  }
-  require(fs.isOpened(), name, "cannot open the calibration file");
-
-  auto node = [&](const char* key) {
-    cv::FileNode n;
-    try {
-      n = fs[key];  // a mangled file's tree throws here, not at open
-    } catch (const cv::Exception& e) {
-      throw InputError(name + ": not a readable OpenCV calibration file (" + e.msg + ")");
-    } catch (const std::exception& e) {
-      throw InputError(name + ": not a readable OpenCV calibration file (" + e.what() + ")");
-    }
-    require(!n.empty() && !n.isNone(), name, std::string("missing key '") + key + "'");
-    return n;
-  };
-  auto matrix = [&](const char* key) {
-    cv::Mat m;
-    try {
-      // Its size first: a stated 10^9 rows would be allocated before anything is read.
-      const cv::FileNode n = node(key);
-      const cv::FileNode rows = n["rows"], cols = n["cols"];
-      require(rows.isInt() && cols.isInt() && static_cast<int>(rows) >= 1 && static_cast<int>(rows) <= 16 &&
-                  static_cast<int>(cols) >= 1 && static_cast<int>(cols) <= 16,
-              name, std::string("key '") + key + "' must be a small opencv-matrix (rows and cols 1..16)");
-      n >> m;
-    } catch (const cv::Exception& e) {
-      throw InputError(name + ": key '" + key + "' is not an OpenCV matrix (" + e.msg + ")");
-    }
-    require(!m.empty(), name, std::string("key '") + key + "' is empty");
-    m.convertTo(m, CV_64F);
-    return m;
-  };
-  auto integer = [&](const char* key) {
-    cv::FileNode n = node(key);
-    require(n.isInt(), name, std::string("key '") + key + "' must be an integer");
-    try {
-      return static_cast<int>(n);
-    } catch (const cv::Exception& e) {
-      throw InputError(name + ": key '" + key + "' is not a readable integer (" + e.msg + ")");
-    }
-  };
-
+  const CalibrationYaml doc(file);
   CameraIntrinsics k;
-  k.width_px = integer("image_width");
-  k.height_px = integer("image_height");
-  const cv::Mat km = matrix("camera_matrix");
-  require(km.rows == 3 && km.cols == 3, name, "key 'camera_matrix' must be 3x3");
-  k.fx_px = km.at<double>(0, 0);
-  k.fy_px = km.at<double>(1, 1);
-  k.cx_px = km.at<double>(0, 2);
-  k.cy_px = km.at<double>(1, 2);
-  const cv::Mat dm = matrix("distortion_coefficients");
-  require(dm.total() == 4 || dm.total() == 5, name,
-          "key 'distortion_coefficients' must hold 4 or 5 values (k1, k2, p1, p2[, k3]), got " +
-              std::to_string(dm.total()));
-  for (std::size_t i = 0; i < dm.total(); ++i) k.distortion[i] = dm.at<double>(static_cast<int>(i));
+  k.width_px = doc.integer("image_width");
+  k.height_px = doc.integer("image_height");
+  const std::vector<double> km = doc.matrix("camera_matrix", {9});
+  k.fx_px = km[0];
+  k.fy_px = km[4];
+  k.cx_px = km[2];
+  k.cy_px = km[5];
+  const std::vector<double> dm = doc.matrix("distortion_coefficients", {4, 5});
+  std::copy(dm.begin(), dm.end(), k.distortion.begin());
   try {
     return Camera(k);
   } catch (const InputError& e) {

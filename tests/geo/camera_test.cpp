@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <tuple>
+#include <vector>
 
 namespace sar::geo {
 namespace {
@@ -104,6 +106,37 @@ TEST(CameraYaml, MissingKeyIsNamedWithTheFile) {
     EXPECT_NE(message.find(file), std::string::npos) << message;
     EXPECT_NE(message.find(key), std::string::npos) << message;
   }
+}
+
+// Each refusal names the key, and a file that reads two ways is refused rather than read one way.
+TEST(CameraYaml, AmbiguousOrOutOfRangeValuesAreRefusedNamingTheKey) {
+  const auto dir = sar::test::scratch_dir("camera-values");
+  const std::string good = yaml("500.");
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases{
+      {"twice.yaml", good + "image_width: 640\n", "'image_width' is given twice"},
+      {"huge-width.yaml", with("image_width: 768", "image_width: 3000000000"), "'image_width' is out of range"},
+      {"float-width.yaml", with("image_width: 768", "image_width: 768.5"), "'image_width' must be an integer"},
+      {"text-in-data.yaml", with("0., 384.", "zero, 384."), "'camera_matrix.data' must hold numbers"},
+      {"short-data.yaml", with("0., 0., 1. ]", "0., 1. ]"), "'camera_matrix.data' holds 8 values for 3 rows"},
+      {"wrong-size.yaml", with("cols: 5\n   dt: d\n   data: [ 0., 0., 0., 0., 0. ]", "cols: 3\n   dt: d\n   data: [ 0., 0., 0. ]"),
+       "'distortion_coefficients' must hold 4 or 5 values"},
+      {"two-documents.yaml", good + "---\nimage_width: 1\n", "a second YAML document"},
+      {"not-yaml.yaml", "image_width: [768\n", "line "},
+      {"a-list.yaml", "- 1\n- 2\n", "expected a mapping"}};
+  for (const auto& [file, text, reason] : cases) {
+    write(dir / file, text);
+    const std::string message = expect_input_error(dir / file);
+    EXPECT_NE(message.find((dir / file).string()), std::string::npos) << message;
+    EXPECT_NE(message.find(reason), std::string::npos) << file << ": " << message;
+  }
+  // The standard YAML header reads as well as OpenCV's own.
+  write(dir / "yaml-1.1.yaml", with("%YAML:1.0", "%YAML 1.1"));
+  EXPECT_EQ(Camera::load_yaml(dir / "yaml-1.1.yaml").width_px(), 768);
 }
 
 TEST(CameraYaml, NonPositiveFocalLengthIsRejected) {
