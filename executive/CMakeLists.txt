@@ -1,6 +1,7 @@
 # sar::executive: the `sar` binary's subcommands, the mission runner and the plugin host.
 add_library(sar_executive
   src/command_line.cpp
+  src/cot_sender.cpp
   src/db_command.cpp
   src/detect_command.cpp
   src/geo_command.cpp

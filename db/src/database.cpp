@@ -3,6 +3,7 @@
 #include <sar/geo/error.hpp>
 #include <sar/geo/numbers.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/polygon_file.hpp>
 
 #include "schema.hpp"
 #include "statement.hpp"
@@ -471,6 +472,7 @@ std::vector<ParsedRegion> parse_regions(const std::string& text, const std::stri
   std::vector<ParsedRegion> out;
   const std::vector<geo::PolygonFeature> features = geo::parse_polygon_features(text, source, frame);
   for (std::size_t i = 0; i < features.size(); ++i) {
+    if (!geo::is_exclusion(features[i])) continue;  // a plan's survey polygon or inclusion zone
     const auto& props = features[i].properties;
     ParsedRegion r;
     r.kind = props.contains("kind") && props["kind"].is_string() ? props["kind"].get<std::string>() : "custom";

@@ -4,6 +4,7 @@
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
 
+#include <chrono>
 #include <iostream>
 #include <memory>
 
@@ -11,16 +12,17 @@ namespace sar::executive {
 namespace {
 
 struct ExportOptions {
-  std::string db, geojson, kml, csv;
+  std::string db, geojson, kml, csv, gpx, cot;
   bool all = false;
 };
 
 int run_export(const ExportOptions& o) {
-  if (o.geojson.empty() && o.kml.empty() && o.csv.empty())
-    throw InputError("sar db export: give at least one of --geojson, --kml, --csv");
+  if (o.geojson.empty() && o.kml.empty() && o.csv.empty() && o.gpx.empty() && o.cot.empty())
+    throw InputError("sar db export: give at least one of --geojson, --kml, --csv, --gpx, --cot");
   // Never write over the map being read (nor one output over another).
   std::error_code ec;
-  const std::vector<std::pair<const char*, std::string>> outputs = {{"--geojson", o.geojson}, {"--kml", o.kml}, {"--csv", o.csv}};
+  const std::vector<std::pair<const char*, std::string>> outputs = {
+      {"--geojson", o.geojson}, {"--kml", o.kml}, {"--csv", o.csv}, {"--gpx", o.gpx}, {"--cot", o.cot}};
   for (std::size_t i = 0; i < outputs.size(); ++i) {
     const auto& [flag, file] = outputs[i];
     if (file.empty()) continue;
@@ -35,6 +37,13 @@ int run_export(const ExportOptions& o) {
   if (!o.geojson.empty()) db::write_text(o.geojson, db::to_geojson(locations, map.frame()));
   if (!o.kml.empty()) db::write_text(o.kml, db::to_kml(locations, map.frame()));
   if (!o.csv.empty()) db::write_text(o.csv, db::to_csv(locations));
+  if (!o.gpx.empty()) db::write_text(o.gpx, db::to_gpx(locations, {}));
+  if (!o.cot.empty()) {  // one event after another, as a TAK stream carries them; dated now
+    const double now_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    std::string events;
+    for (const auto& l : locations) events += db::to_cot(l, "sar-" + std::filesystem::path(o.db).stem().string(), now_s);
+    db::write_text(o.cot, events);
+  }
   std::cout << locations.size() << (o.all ? " locations" : " confirmed bodies") << " exported from " << o.db << "\n";
   return 0;
 }
@@ -86,11 +95,13 @@ void add_db_commands(CLI::App& app, Action& action) {
   dbc->require_subcommand(1);
 
   auto e = std::make_shared<ExportOptions>();
-  CLI::App* ex = dbc->add_subcommand("export", "Confirmed bodies (or every location) as GeoJSON, KML or CSV");
+  CLI::App* ex = dbc->add_subcommand("export", "Confirmed bodies (or every location) as GeoJSON, KML, CSV, GPX or Cursor on Target");
   ex->add_option("DB", e->db, "map file")->required();
   ex->add_option("--geojson", e->geojson, "GeoJSON output");
   ex->add_option("--kml", e->kml, "KML output");
   ex->add_option("--csv", e->csv, "CSV output");
+  ex->add_option("--gpx", e->gpx, "GPX output (waypoints for a handheld GPS)");
+  ex->add_option("--cot", e->cot, "Cursor on Target events (TAK), one after another");
   ex->add_flag("--all", e->all, "every location, not only confirmed bodies");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });
 

@@ -272,6 +272,7 @@ void add_detect_command(CLI::App& app, Action& action, Evaluator evaluator) {
   cmd->add_option("--ground-alt", o->ground_alt_m, "the ground's height (the recordings' datum) when they do not say")
       ->check(finite_number() & CLI::Range(-1000.0, 20000.0));
   cmd->add_flag("--quiet", o->run.quiet, "no progress or summary");
+  add_output_options(cmd, o->run);
   cmd->add_flag("--json", o->run.json, "print report.json at the end");
   cmd->callback([&action, o] { action = [o] { return run_detect(*o); }; });
 }

@@ -4,6 +4,8 @@
 #include <sar/geo/camera.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/polygon_file.hpp>
+#include <sar/report/map_picture.hpp>
 #include <sar/geo/json_node.hpp>
 #include <sar/planning/plan_files.hpp>
 
@@ -73,39 +75,52 @@ planning::ScanConfig scan_config(const Node& n) {
 const std::set<std::string> kCameraKeys = {"thermal_camera", "colour_camera", "colour_offset_m", "ptu",
                                            "frame_rate_hz"};
 
+// Excluded regions into the mission: every one for the map, those of kind no_fly for the routes too.
+void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::LocalFrame& frame, Mission& out) {
+  for (const auto& f : features) {
+    if (geo::kind_of(f) == geo::kNoFlyKind)
+      for (const auto& p : f.shape) out.no_fly.push_back(p);
+    out.excluded_geojson["features"].push_back(
+        {{"type", "Feature"},
+         {"properties", f.properties.is_object() ? f.properties : nlohmann::json::object()},
+         {"geometry", geo::polygon_geometry(f.shape, frame)}});
+  }
+}
+
 }  // namespace
 
 Mission parse_mission(const nlohmann::json& doc, const std::string& source, const fs::path& base_dir) {
   const Node m(doc, source + ": mission");
   m.only({"name", "origin", "search_area", "excluded_regions", "vehicles", "scan", "detection", "saliency",
-          "platform", "detector", "plugin_dirs", "delivery", "terrain"});
+          "platform", "detector", "plugin_dirs", "delivery", "terrain", "basemap"});
   Mission out;
   out.name = m.string("name", "mission");
   out.origin = geodetic(m.object("origin"), true);
   const geo::LocalFrame frame(out.origin);
+  out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
 
   // Search area (a platform that flies routes needs it: the plan stage says so) and excluded regions.
   if (m.has("search_area")) {
     std::string where;
     const std::string text = geojson_text(m.json()["search_area"], m.at("search_area"), base_dir, where);
-    for (auto& f : geo::parse_polygon_features(text, where, frame))
-      for (auto& p : f.shape) out.area.push_back(p);
-    if (out.area.empty()) throw InputError(m.at("search_area") + ": no polygon");
-    out.area_geojson = geo::parse_json(text, where);
+    // GeoJSON, KML or a QGroundControl plan; a plan's geofence cuts the area, and excluded
+    // regions drawn in the same file join the others.
+    geo::SearchAreaPolygons area = geo::search_area_of(geo::parse_polygon_features(text, where, frame), where);
+    out.area = std::move(area.area);
+    out.area_geojson = {{"type", "FeatureCollection"},
+                        {"features", {{{"type", "Feature"},
+                                       {"properties", nlohmann::json::object()},
+                                       {"geometry", geo::polygon_geometry(out.area, frame)}}}}};
+    add_excluded(area.excluded, frame, out);
   }
-  out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
   const auto& excluded = m.array("excluded_regions");
   for (std::size_t i = 0; i < excluded.size(); ++i) {
     std::string where;
     const std::string at = m.at("excluded_regions[" + std::to_string(i) + "]");
     const std::string text = geojson_text(excluded[i], at, base_dir, where);
-    for (auto& f : geo::parse_polygon_features(text, where, frame)) {
-      nlohmann::json props = f.properties.is_object() ? f.properties : nlohmann::json::object();
-      if (props.value("kind", "") == "no_fly")
-        for (auto& p : f.shape) out.no_fly.push_back(p);
-      out.excluded_geojson["features"].push_back(
-          {{"type", "Feature"}, {"properties", props}, {"geometry", f.geometry}});
-    }
+    std::vector<geo::PolygonFeature> features = geo::parse_polygon_features(text, where, frame);
+    std::erase_if(features, [](const geo::PolygonFeature& f) { return !geo::is_exclusion(f); });  // a plan's survey
+    add_excluded(features, frame, out);
   }
 
   // Vehicles: the planner's keys (docs/planning.md) plus their cameras.
@@ -164,6 +179,14 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
       throw InputError(t.at("file") + ": " + e.what());
     }
     out.terrain = c;
+  }
+  if (m.has("basemap")) {
+    out.basemap = existing_file(m, "basemap", base_dir);
+    try {
+      report::check_basemap(out.basemap);  // checked before anything flies: the map is drawn after landing
+    } catch (const InputError& e) {
+      throw InputError(m.at("basemap") + ": " + e.what());
+    }
   }
   if (m.has("scan")) out.scan = scan_config(m.object("scan"));
   if (m.has("detection")) {

@@ -47,6 +47,7 @@ struct Mission {
   geo::MultiPolygon no_fly;          ///< excluded regions of kind no_fly (the planner avoids them)
   std::vector<MissionVehicle> vehicles;
   std::optional<TerrainChoice> terrain;  ///< none: flat ground at each vehicle's home
+  std::filesystem::path basemap;         ///< an orthophoto GeoTIFF under map.png; empty: none
   planning::ScanConfig scan;
   nlohmann::json detection = nlohmann::json::object();  ///< body_detector keys (validated by it)
   nlohmann::json saliency = nlohmann::json::object();

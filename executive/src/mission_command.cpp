@@ -103,6 +103,7 @@ void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator) {
   run_cmd->add_option("--out", o->out, "output directory (new or empty)")->required();
   run_cmd->add_flag("--realtime", o->realtime, "pace the mission clock to real time");
   run_cmd->add_flag("--quiet", o->quiet, "no progress or summary");
+  add_output_options(run_cmd, *o);
   run_cmd->add_flag("--json", o->json, "print report.json at the end");
   run_cmd->add_option("--seed", o->seed, "the platform's seed (overrides platform.config.seed)")
       ->check(CLI::Range(0L, 4294967295L));

@@ -1,6 +1,7 @@
 // The stages of a run (mission_run.hpp): a live mission, a replayed one and a post-flight
 // detection are the same stages over different platforms.
 #include "mission_run.hpp"
+#include "cot_sender.hpp"
 
 #include "delivery_bodies.hpp"
 
@@ -8,12 +9,16 @@
 #include <sar/db/export.hpp>
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
+#include <sar/geo/polygon_file.hpp>
 #include <sar/planning/plan_files.hpp>
 #include <sar/report/map_picture.hpp>
 
 #include <malloc.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
@@ -93,6 +98,17 @@ Covered covered_ground(const std::vector<std::unique_ptr<VehicleRun>>& vehicles)
   return out;
 }
 
+// search-area.kml: the area and the excluded regions, for Google Earth.
+void write_area_kml(const fs::path& file, const Mission& m, const geo::LocalFrame& frame) {
+  std::vector<geo::NamedShape> shapes;
+  if (!m.area.empty()) shapes.push_back({"search area", "", m.area});
+  for (const auto& f : geo::parse_polygon_features(m.excluded_geojson.dump(), "excluded regions", frame))
+    shapes.push_back({f.properties.contains("name") && f.properties["name"].is_string() ? f.properties["name"].get<std::string>()
+                                                                                     : "excluded region",
+                      geo::kind_of(f), f.shape});
+  db::write_text(file, geo::kml_of(shapes, frame, m.name + " search area"));
+}
+
 // track.geojson: each vehicle's measured track and the ground the cameras covered.
 nlohmann::json track_geojson(const std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Covered& covered,
                              const geo::LocalFrame& frame) {
@@ -110,16 +126,13 @@ nlohmann::json track_geojson(const std::vector<std::unique_ptr<VehicleRun>>& veh
                           {"properties", {{"kind", "track"}, {"vehicle", v->id}}},
                           {"geometry", {{"type", "LineString"}, {"coordinates", line}}}});
   }
-  nlohmann::json polys = nlohmann::json::array();
-  for (const auto& p : covered.outline) {
-    nlohmann::json ring = nlohmann::json::array();
-    for (const auto& q : p.outer()) ring.push_back(lon_lat(q.y(), q.x()));
-    polys.push_back({ring});
-  }
-  if (!polys.empty())
+  if (!covered.outline.empty()) {
+    nlohmann::json geometry = geo::polygon_geometry(covered.outline, frame);  // RFC 7946 rings, holes kept
+    if (geometry["type"] == "Polygon") geometry = {{"type", "MultiPolygon"}, {"coordinates", {geometry["coordinates"]}}};
     features.push_back({{"type", "Feature"},
                         {"properties", {{"kind", "covered"}, {"area_m2", covered.area_m2}}},
-                        {"geometry", {{"type", "MultiPolygon"}, {"coordinates", polys}}}});
+                        {"geometry", geometry}});
+  }
   return {{"type", "FeatureCollection"}, {"features", features}};
 }
 
@@ -385,6 +398,50 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& runs, const Mission& m, con
   db::write_text(out / "bodies.csv", db::to_csv(bodies));
 }
 
+// bodies.gpx: the confirmed bodies as waypoints and the planned routes as tracks, for a handheld GPS.
+void write_gpx(const fs::path& out) {
+  const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
+  std::vector<db::Track> tracks;
+  for (const auto& [file, label] : {std::pair{"scan-routes.geojson", "scan"}, std::pair{"delivery-routes.geojson", "delivery"}})
+    if (fs::exists(out / file))
+      for (auto& t : db::tracks_of(geo::parse_json(geo::read_text_file(out / file), (out / file).string()), label))
+        tracks.push_back(std::move(t));
+  db::write_text(out / "bodies.gpx", db::to_gpx(merged.locations(db::LocationStatus::confirmed), tracks));
+}
+
+// --cot: each vehicle's confirmations sent on as they happen, with the map's ellipse when the
+// onboard map already holds the body (the detector may not have committed it yet).
+std::unique_ptr<CotSender> send_cot(const RunOptions& o, const Mission& m, const fs::path& out,
+                                    std::vector<std::unique_ptr<VehicleRun>>& runs) {
+  if (o.cot.empty()) return nullptr;
+  const double start_utc_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  auto sender = std::make_unique<CotSender>(o.cot, "--cot", start_utc_s);
+  for (auto& r : runs) {
+    // Onboard ids are each vehicle's own: the vehicle is part of the event's uid.
+    r->on_confirmed = [s = sender.get(), map = out / onboard_map_name(r->id), run = r.get(),
+                       uid = "sar-" + m.name + "-" + r->id](const sar_event& e) {
+      db::Location body;
+      body.id = e.location_id;
+      body.north_m = e.north_m;
+      body.east_m = e.east_m;
+      body.lat_deg = e.lat_deg;
+      body.lon_deg = e.lon_deg;
+      body.t_frame_s = e.t_frame_s;
+      body.t_body_s = e.p_body * e.t_frame_s;
+      try {
+        const db::Database onboard = db::Database::open_existing(map, {.read_only = true});
+        if (const auto stored = onboard.nearest_location(e.north_m, e.east_m, 0.5); stored && stored->id == e.location_id)
+          body = *stored;
+      } catch (const std::exception& ex) {
+        run->log->line(e.t_s, run->id, std::string("cot: the onboard map could not be read, sent without its ellipse: ") + ex.what());
+      }
+      if (const std::string error = s->send(body, uid, e.t_s); !error.empty())
+        run->log->line(e.t_s, run->id, "cot: body " + std::to_string(e.location_id) + " not sent: " + error, true);
+    };
+  }
+  return sender;
+}
+
 nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
   if (!m.delivery) return nullptr;
   const geo::LocalFrame frame(m.origin);
@@ -449,6 +506,19 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
                                                                                       {"features", nlohmann::json::array()}})
                                                                    : m.area_geojson);
   write_json(out / "excluded.geojson", m.excluded_geojson);
+  write_area_kml(out / "search-area.kml", m, frame);
+  nlohmann::json map_inputs = {{"title", "sar mission '" + m.name + "': confirmed bodies"}};
+  fs::path basemap = m.basemap;
+  if (!o.basemap.empty()) {
+    basemap = fs::absolute(o.basemap);
+    try {
+      report::check_basemap(basemap);
+    } catch (const InputError& e) {
+      throw InputError(std::string("--basemap ") + e.what());
+    }
+  }
+  if (!basemap.empty()) map_inputs["basemap"] = basemap.string();
+  write_json(out / "map.json", map_inputs);
   if (scan) {
     log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) + " vehicles, scan planned (" +
                                  std::to_string(static_cast<int>(scan->metrics.max_flight_time_s)) + " s longest flight)");
@@ -457,12 +527,14 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
                                  " recorded flights replayed (the recorded track is what was flown)");
   }
   auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
+  const std::unique_ptr<CotSender> cot = send_cot(o, m, out, runs);
   folder.keep();  // from here on, the outputs are the run's record
 
   const auto fly0 = Clock::now();
   const double fly_wall_s = fly(runs, *plugins.platform, o);
   merge(runs, m, out, log);
   const nlohmann::json delivery = deliver(m, out, log);
+  write_gpx(out);
   const Covered covered = covered_ground(runs);
   write_json(out / "track.geojson", track_geojson(runs, covered, frame));
   const nlohmann::json evaluation = evaluate(plugins, out, o);
@@ -545,6 +617,12 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
     print_summary(report, vehicles, out, o, runs.size());
   }
   return 0;
+}
+
+void add_output_options(CLI::App* cmd, RunOptions& o) {
+  cmd->add_option("--cot", o.cot,
+                  "send each body as it is confirmed to a TAK device, as a Cursor on Target event (udp://HOST:PORT)");
+  cmd->add_option("--basemap", o.basemap, "an orthophoto GeoTIFF drawn under map.png and map.svg (over the mission's basemap)");
 }
 
 }  // namespace sar::executive

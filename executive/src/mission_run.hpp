@@ -18,6 +18,10 @@
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace sar::executive {
 
 struct RunOptions {
@@ -25,6 +29,8 @@ struct RunOptions {
   bool realtime = false, quiet = false, json = false, beside_paper = false;
   std::optional<long> seed;
   std::string record;  ///< --record DIR: the flight of every vehicle in the project's format
+  std::string cot;     ///< --cot udp://HOST:PORT: each confirmed body as Cursor on Target
+  std::string basemap;  ///< --basemap FILE: an orthophoto GeoTIFF under map.png (over the mission's)
   std::string command = "mission run";  ///< for the report and the summary
   /// Against the truth, when the platform has one: the figures (tools::evaluate_mission in the
   /// `sar` binary; none in the onboard binary, which leaves truth.geojson for `sar eval mission`).
@@ -91,5 +97,8 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Mission& mi
 int run_mission(const Mission& mission, const RunOptions& options);
 /// The same into a folder the caller has made and may have written into already.
 int run_mission(const Mission& mission, const RunOptions& options, OutputFolder& folder);
+
+/// The options of the commands that fly or replay a mission for what goes out: --cot, --basemap.
+void add_output_options(CLI::App* cmd, RunOptions& o);
 
 }  // namespace sar::executive

@@ -7,6 +7,7 @@
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/polygon_file.hpp>
 #include <sar/planning/plan_files.hpp>
 
 #include <cstdio>
@@ -40,14 +41,12 @@ struct PathOptions {
   }
 };
 
-geo::MultiPolygon read_polygons(const std::string& file, const geo::LocalFrame& frame) {
-  geo::MultiPolygon all;
-  for (const auto& f : geo::read_polygon_features(file, frame)) {
-    geo::MultiPolygon merged;
-    bg::union_(all, f.shape, merged);
-    all = std::move(merged);
-  }
-  return all;
+// No-fly zones: every polygon of the file but a plan's survey polygons and inclusion zones.
+geo::MultiPolygon read_no_fly(const std::string& file, const geo::LocalFrame& frame) {
+  std::vector<geo::Polygon> all;
+  for (const auto& f : geo::read_polygon_features(file, frame))
+    if (geo::is_exclusion(f)) all.insert(all.end(), f.shape.begin(), f.shape.end());
+  return geo::union_all(all);
 }
 
 struct ScanOptions {
@@ -62,8 +61,14 @@ int run_scan(const ScanOptions& o) {
   const std::vector<planning::VehicleSpec> vehicles = planning::read_vehicles(o.vehicles);
   const geo::LocalFrame frame(vehicles.front().home);  // ground height: the first home's
   planning::ScanProblem problem(frame, geo::Camera::load_yaml(o.camera));
-  problem.area = read_polygons(o.area, frame);
-  if (!o.nofly.empty()) problem.no_fly = read_polygons(o.nofly, frame);
+  geo::SearchAreaPolygons area = geo::search_area_of(geo::read_polygon_features(o.area, frame), o.area);
+  problem.area = std::move(area.area);
+  problem.no_fly = std::move(area.no_fly);  // a plan's geofence exclusions
+  if (!o.nofly.empty()) {
+    geo::MultiPolygon merged;
+    bg::union_(problem.no_fly, read_no_fly(o.nofly, frame), merged);
+    problem.no_fly = std::move(merged);
+  }
   problem.vehicles = vehicles;
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
   planning::ScanConfig config;
@@ -158,7 +163,7 @@ int run_delivery(const DeliveryOptions& o) {
   problem.bodies = map.extension() == ".geojson" || map.extension() == ".json"
                        ? bodies_from_geojson(o.map, problem.frame)
                        : bodies_from_map(o.map, problem.frame);
-  if (!o.nofly.empty()) problem.no_fly = read_polygons(o.nofly, problem.frame);
+  if (!o.nofly.empty()) problem.no_fly = read_no_fly(o.nofly, problem.frame);
   planning::DeliveryConfig config;
   config.paths = o.paths.config();
   const planning::DeliveryPlan plan = planning::plan_delivery(problem, config);

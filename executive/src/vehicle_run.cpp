@@ -97,6 +97,7 @@ void VehicleRun::on_event(const sar_event& e) {
     std::snprintf(text, sizeof text, "body confirmed: location %lld at %.6f, %.6f (p_body %.2f, seen %.1f s)",
                   static_cast<long long>(e.location_id), e.lat_deg, e.lon_deg, e.p_body, e.t_frame_s);
     log->line(e.t_s, id, text);
+    if (on_confirmed) on_confirmed(e);
   } else {
     const std::string text(e.text, strnlen(e.text, sizeof e.text));
     if (e.kind == SAR_EVENT_INFO) notes.push_back(text);

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -79,6 +80,7 @@ struct VehicleRun : EventHandler {
   long frames_written = 0;  // into the recording
   std::vector<Eigen::Vector2d> track_ne_m;           // measured positions, about once a second
   std::vector<geo::Polygon> covered;                 // footprints, about twice a second
+  std::function<void(const sar_event&)> on_confirmed;  // beside the log: --cot sends the body on
 
   void on_event(const sar_event& e) override;
   void drop(double t_s, const std::string& reason);

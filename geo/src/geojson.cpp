@@ -3,11 +3,13 @@
 #include <sar/geo/json_node.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include "sar/geo/error.hpp"
+#include "sar/geo/polygon_file.hpp"
 
 namespace sar::geo {
 namespace {
@@ -29,10 +31,10 @@ RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std
   }
   if (lonlat.size() < 4 || lonlat.front() != lonlat.back())
     throw InputError(where + ": ring is not closed (the last position must repeat the first)");
-  std::vector<Eigen::Vector2d> distinct;
-  for (std::size_t i = 0; i + 1 < lonlat.size(); ++i)
-    if (std::find(distinct.begin(), distinct.end(), lonlat[i]) == distinct.end())
-      distinct.push_back(lonlat[i]);
+  std::vector<std::pair<double, double>> distinct;
+  for (std::size_t i = 0; i + 1 < lonlat.size(); ++i) distinct.emplace_back(lonlat[i].x(), lonlat[i].y());
+  std::sort(distinct.begin(), distinct.end());  // n log n: a ring of 10^6 vertices is checked in a blink
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
   if (distinct.size() < 3) throw InputError(where + ": ring has fewer than 3 distinct points");
   // Local metres are a tangent plane at the origin: far from it, areas and distances in them are
   // wrong (20 % at 5 000 km), so a polygon that far belongs to another map.
@@ -120,7 +122,7 @@ Geodetic first_position(const std::string& text, const std::string& source, doub
 namespace {
 std::vector<PolygonFeature> parse_polygon_features_of(const std::string& text, const std::string& source,
                                                       const LocalFrame& frame) {
-  const nlohmann::json doc = parse_json(text, source);
+  const nlohmann::json doc = polygons_as_geojson(text, source);
   const std::string type = doc.is_object() ? doc.value("type", "") : "";
   std::vector<PolygonFeature> out;
   if (type == "FeatureCollection") {
@@ -140,6 +142,37 @@ std::vector<PolygonFeature> parse_polygon_features_of(const std::string& text, c
 }
 }  // namespace
 
+double round_deg(double deg) { return std::round(deg * 1e7) / 1e7; }
+
+std::vector<std::array<double, 2>> lonlat_ring(const Polygon::ring_type& ring, bool counterclockwise,
+                                               const LocalFrame& frame) {
+  std::vector<PointEN> points(ring.begin(), ring.end());
+  // Boost.Geometry's rings are clockwise (x east, y north): its area is positive for those.
+  if ((boost::geometry::area(ring) > 0) == counterclockwise) std::reverse(points.begin(), points.end());
+  std::vector<std::array<double, 2>> out;
+  for (const auto& p : points) {
+    const Geodetic g = frame.to_geodetic({p.y(), p.x(), 0.0});
+    out.push_back({round_deg(g.lon_deg), round_deg(g.lat_deg)});
+  }
+  return out;
+}
+
+nlohmann::json polygon_geometry(const MultiPolygon& shape, const LocalFrame& frame) {
+  auto ring = [&](const Polygon::ring_type& r, bool counterclockwise) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& p : lonlat_ring(r, counterclockwise, frame)) out.push_back({p[0], p[1]});
+    return out;
+  };
+  nlohmann::json polygons = nlohmann::json::array();
+  for (const auto& p : shape) {
+    nlohmann::json rings = nlohmann::json::array({ring(p.outer(), true)});
+    for (const auto& hole : p.inners()) rings.push_back(ring(hole, false));
+    polygons.push_back(rings);
+  }
+  if (polygons.size() == 1) return {{"type", "Polygon"}, {"coordinates", polygons[0]}};
+  return {{"type", "MultiPolygon"}, {"coordinates", polygons}};
+}
+
 std::string read_text_file(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file.string() + ": cannot read");
@@ -155,7 +188,7 @@ std::vector<PolygonFeature> read_polygon_features(const std::filesystem::path& f
 
 namespace {
 Geodetic first_position_of(const std::string& text, const std::string& source, double alt_m) {
-  const nlohmann::json doc = parse_json(text, source);
+  const nlohmann::json doc = polygons_as_geojson(text, source);
   const nlohmann::json* g = &doc;
   if (doc.is_object() && doc.value("type", "") == "FeatureCollection" && doc.contains("features") &&
       doc["features"].is_array() && !doc["features"].empty())

@@ -70,6 +70,23 @@ MultiPolygon difference(const Polygon& a, const Polygon& b) {
   return out;
 }
 
+MultiPolygon union_all(const std::vector<Polygon>& polygons) {
+  std::vector<MultiPolygon> level;
+  for (const auto& p : polygons) level.push_back({p});
+  if (level.empty()) return {};
+  while (level.size() > 1) {
+    std::vector<MultiPolygon> next;
+    for (std::size_t i = 0; i + 1 < level.size(); i += 2) {
+      MultiPolygon joined;
+      bg::union_(level[i], level[i + 1], joined);
+      next.push_back(std::move(joined));
+    }
+    if (level.size() % 2 == 1) next.push_back(std::move(level.back()));
+    level = std::move(next);
+  }
+  return level.front();
+}
+
 MultiPolygon union_of(const MultiPolygon& a, const Polygon& b) {
   MultiPolygon out;
   bg::union_(a, b, out);

@@ -10,6 +10,7 @@
 
 #include "sar/geo/error.hpp"
 #include "sar/geo/geojson.hpp"
+#include "sar/geo/polygon_file.hpp"
 
 namespace bg = boost::geometry;
 
@@ -137,20 +138,6 @@ class Mission {
   nlohmann::json items_ = nlohmann::json::array();
 };
 
-nlohmann::json geofence(const geo::MultiPolygon& no_fly, const geo::LocalFrame& frame) {
-  nlohmann::json polygons = nlohmann::json::array();
-  for (const auto& polygon : no_fly) {
-    nlohmann::json ring = nlohmann::json::array();
-    const auto& outer = polygon.outer();  // QGC fences have no holes: the outer ring is conservative
-    for (std::size_t i = 0; i + 1 < outer.size(); ++i) {
-      const geo::Geodetic g = to_geodetic(frame, outer[i]);
-      ring.push_back({g.lat_deg, g.lon_deg});
-    }
-    polygons.push_back({{"inclusion", false}, {"polygon", ring}, {"version", 1}});
-  }
-  return {{"version", 2}, {"circles", nlohmann::json::array()}, {"polygons", polygons}};
-}
-
 nlohmann::json plan_document(const Mission& mission, const geo::Geodetic& home, double cruise_mps,
                              double hover_mps, const geo::MultiPolygon& no_fly,
                              const geo::LocalFrame& frame) {
@@ -165,7 +152,7 @@ nlohmann::json plan_document(const Mission& mission, const geo::Geodetic& home, 
             {"hoverSpeed", hover_mps},
             {"plannedHomePosition", {home.lat_deg, home.lon_deg, home.alt_m}},
             {"items", mission.items()}}},
-          {"geoFence", geofence(no_fly, frame)},
+          {"geoFence", geo::qgc_geofence(no_fly, frame)},
           {"rallyPoints", {{"version", 2}, {"points", nlohmann::json::array()}}}};
 }
 

@@ -6,4 +6,4 @@ sar_add_test(db_tests LABEL db
     crash_test.cpp
     database_test.cpp
     regions_test.cpp
-  LIBS sar::db sar::detection SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  LIBS sar::db sar::detection SQLite::SQLite3 nlohmann_json::nlohmann_json pugixml)

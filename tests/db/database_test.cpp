@@ -5,7 +5,10 @@
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
+#include <pugixml.hpp>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
 
@@ -364,6 +367,69 @@ TEST(Export, GeojsonKmlCsv) {
   const std::string csv = to_csv(all);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2);
   EXPECT_EQ(csv.rfind("id,status,evidence,lat_deg,lon_deg", 0), 0u);
+  // RFC 7946: the ellipse counterclockwise, positions to 0.1 m (a body is found to metres).
+  double twice_area = 0;
+  for (std::size_t i = 0; i + 1 < ring.size(); ++i)
+    twice_area += ring[i][0].get<double>() * ring[i + 1][1].get<double>() - ring[i + 1][0].get<double>() * ring[i][1].get<double>();
+  EXPECT_GT(twice_area, 0);
+  const double lon = gj["features"][0]["geometry"]["coordinates"][0].get<double>();
+  EXPECT_EQ(lon, std::round(lon * 1e6) / 1e6);
+  EXPECT_NEAR(lon, all[0].lon_deg, 5e-7);
+}
+
+TEST(Export, GpxWaypointsAndTracksCursorOnTargetEvents) {
+  const auto dir = sar::test::scratch_dir("db-export-gpx");
+  Database db = Database::open(dir / "map.sqlite", kOrigin);
+  Location l = at(10, 20, 1, 6.0, 4.0);
+  for (double d : {0.5, -0.5, 0.3}) l.add_observation(10 + d, 20 - d);
+  db.insert_location(l);
+  const auto all = db.locations();
+  const nlohmann::json routes = nlohmann::json::parse(R"({"type": "FeatureCollection", "features": [
+    {"type": "Feature", "properties": {"vehicle": "uav1", "kind": "transit"}, "geometry": {"type": "LineString", "coordinates": [[13.40, 55.70], [13.41, 55.70]]}},
+    {"type": "Feature", "properties": {"vehicle": "uav1", "kind": "sweep"}, "geometry": {"type": "LineString", "coordinates": [[13.41, 55.70], [13.41, 55.71]]}},
+    {"type": "Feature", "properties": {"vehicle": "uav2", "trip": 1}, "geometry": {"type": "LineString", "coordinates": [[13.40, 55.70], [13.40, 55.72]]}},
+    {"type": "Feature", "properties": {"body": 3}, "geometry": {"type": "Point", "coordinates": [13.40, 55.70]}}]})");
+  const auto tracks = tracks_of(routes, "scan");
+  ASSERT_EQ(tracks.size(), 2u);  // one line per vehicle and trip, its segments joined
+  EXPECT_EQ(tracks[0].name, "uav1 scan");
+  EXPECT_EQ(tracks[0].points.size(), 3u);
+  EXPECT_EQ(tracks[1].name, "uav2 scan trip 1");
+
+  pugi::xml_document gpx;
+  ASSERT_TRUE(gpx.load_string(to_gpx(all, tracks).c_str()));
+  const pugi::xml_node root = gpx.child("gpx");
+  EXPECT_STREQ(root.attribute("version").value(), "1.1");
+  EXPECT_STREQ(root.attribute("xmlns").value(), "http://www.topografix.com/GPX/1/1");
+  // GPX 1.1's sequence: metadata, then waypoints, then tracks; a waypoint's name before its desc.
+  std::vector<std::string> order;
+  for (pugi::xml_node c = root.first_child(); c; c = c.next_sibling()) order.push_back(c.name());
+  EXPECT_EQ(order, (std::vector<std::string>{"metadata", "wpt", "trk", "trk"}));
+  const pugi::xml_node wpt = root.child("wpt");
+  EXPECT_NEAR(wpt.attribute("lat").as_double(), all[0].lat_deg, 1e-6);
+  EXPECT_NEAR(wpt.attribute("lon").as_double(), all[0].lon_deg, 1e-6);
+  EXPECT_STREQ(wpt.child("name").child_value(), ("body " + std::to_string(all[0].id)).c_str());
+  EXPECT_EQ(std::string(wpt.first_child().name()), "name");
+  const std::string desc = wpt.child("desc").child_value();
+  EXPECT_NE(desc.find("p_body 0.67"), std::string::npos) << desc;
+  char radius[32];
+  std::snprintf(radius, sizeof radius, "95 %% radius %.1f m", all[0].error_ellipse_95().semi_major_m);
+  EXPECT_NE(desc.find(radius), std::string::npos) << desc;
+  EXPECT_EQ(std::distance(root.child("trk").child("trkseg").children("trkpt").begin(),
+                          root.child("trk").child("trkseg").children("trkpt").end()),
+            3);
+
+  pugi::xml_document cot;
+  ASSERT_TRUE(cot.load_string(to_cot(all[0], "sar-test", 1'800'000'000.25).c_str()));
+  const pugi::xml_node event = cot.child("event");
+  EXPECT_STREQ(event.attribute("type").value(), "b-r-f-h-c");
+  EXPECT_STREQ(event.attribute("uid").value(), ("sar-test-body-" + std::to_string(all[0].id)).c_str());
+  EXPECT_STREQ(event.attribute("time").value(), "2027-01-15T08:00:00.250Z");
+  EXPECT_STREQ(event.attribute("stale").value(), "2027-01-15T09:00:00.250Z");
+  EXPECT_NEAR(event.child("point").attribute("ce").as_double(), all[0].error_ellipse_95().semi_major_m, 0.05);
+  Location once = all[0];
+  once.n_obs = 1;  // one observation has no ellipse: the error is unknown, not zero
+  ASSERT_TRUE(cot.load_string(to_cot(once, "sar-test", 0).c_str()));
+  EXPECT_STREQ(cot.child("event").child("point").attribute("ce").value(), "9999999.0");
 }
 
 }  // namespace

@@ -92,6 +92,14 @@ TEST(OnboardBinary, HoldsNeitherTheSimulatorNorTheTools) {
   EXPECT_EQ(eval.exit_code, 2) << eval.output;  // not a command of this binary
 }
 
+namespace {
+int count_of(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+}  // namespace
+
 TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("cli-export");
   {
@@ -117,6 +125,16 @@ TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
   const auto gj = nlohmann::json::parse(sar::test::read_text(dir / "b.geojson"));
   EXPECT_EQ(gj["features"].size(), 2u);  // the point and its ellipse
   EXPECT_NE(sar::test::read_text(dir / "b.kml").find("<Placemark>"), std::string::npos);
+  // For a handheld GPS and a TAK device: one waypoint and one event per confirmed body.
+  r = sar_run("db export " + map + " --gpx " + (dir / "b.gpx").string() + " --cot " + (dir / "b.cot").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string gpx = sar::test::read_text(dir / "b.gpx"), cot = sar::test::read_text(dir / "b.cot");
+  EXPECT_EQ(count_of(gpx, "<wpt "), 1) << gpx;
+  EXPECT_EQ(count_of(cot, "<event "), 1) << cot;
+  EXPECT_NE(cot.find("uid=\"sar-map-body-1\""), std::string::npos) << cot;
+  r = sar_run("db export " + map + " --gpx " + map);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--gpx " + map + ": that is the map being exported"), std::string::npos) << r.output;
   r = sar_run("db export " + map + " --all --csv " + (dir / "all.csv").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string csv = sar::test::read_text(dir / "all.csv");
@@ -155,7 +173,7 @@ PlanInputs write_plan_inputs(const std::string& name) {
   in.nofly = in.dir / "nofly.geojson";
   in.vehicles = in.dir / "vehicles.json";
   std::ofstream(in.area) << sar::tools::polygons_geojson(scan.area, scan.frame).dump();
-  std::ofstream(in.nofly) << sar::tools::polygons_geojson(scan.no_fly, scan.frame).dump();
+  std::ofstream(in.nofly) << sar::tools::polygons_geojson(scan.no_fly, scan.frame, "no_fly").dump();
   std::ofstream(in.vehicles) << sar::tools::vehicles_json(scan.vehicles).dump();
   const auto delivery = sar::tools::delivery_problem();
   nlohmann::json features = nlohmann::json::array();
@@ -167,7 +185,7 @@ PlanInputs write_plan_inputs(const std::string& name) {
   }
   in.bodies = in.dir / "bodies.geojson";
   std::ofstream(in.bodies) << nlohmann::json{{"type", "FeatureCollection"}, {"features", features}}.dump();
-  std::ofstream(in.dir / "delivery-nofly.geojson") << sar::tools::polygons_geojson(delivery.no_fly, scan.frame).dump();
+  std::ofstream(in.dir / "delivery-nofly.geojson") << sar::tools::polygons_geojson(delivery.no_fly, scan.frame, "no_fly").dump();
   return in;
 }
 

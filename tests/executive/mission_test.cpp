@@ -40,9 +40,9 @@ TEST(MissionRun, SmallSearchFindsTheBodiesAndWritesEveryOutput) {
   SmallMission m("mission-small");
   const CommandResult r = m.run();
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  for (const char* f : {"report.json", "bodies.geojson", "bodies.kml", "bodies.csv", "map.png", "errors.png",
-                        "saliency-uav1.sqlite", "merged.sqlite", "scan-uav1.plan", "delivery-uav1.plan", "mission.log",
-                        "truth.geojson"})
+  for (const char* f : {"report.json", "bodies.geojson", "bodies.kml", "bodies.gpx", "bodies.csv", "map.png", "map.svg",
+                        "map.json", "errors.png", "saliency-uav1.sqlite", "merged.sqlite", "scan-uav1.plan",
+                        "delivery-uav1.plan", "mission.log", "truth.geojson", "search-area.kml"})
     EXPECT_TRUE(fs::exists(m.dir / "out" / f)) << f;
   for (const char* f : {"saliency-uav1.sqlite", "merged.sqlite"})  // closed maps are single files
     for (const char* suffix : {"-wal", "-shm"})

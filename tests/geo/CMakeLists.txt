@@ -1,6 +1,7 @@
 sar_add_test(geo_tests LABEL geo
   SOURCES
     camera_test.cpp
+    polygon_file_test.cpp
     dem_test.cpp
     geodesy_test.cpp
     ground_test.cpp

@@ -85,7 +85,7 @@ int run(const BenchPlanOptions& o) {
       {"rrt_star", planning::PathAlgorithm::RrtStar},
       {"bit_star", planning::PathAlgorithm::BitStar}};
 
-  auto configure = [&o](benchmark::internal::Benchmark* b, int reps) {
+  auto configure = [](benchmark::internal::Benchmark* b, int reps) {
     b->Repetitions(reps)->ReportAggregatesOnly(true)->UseRealTime()->MinTime(0.05)->Unit(
         benchmark::kMillisecond);
   };

@@ -1,5 +1,6 @@
 // Scenario builders and the visibility-graph reference for the planners.
 #include <sar/tools/plan_scenarios.hpp>
+#include <sar/geo/geojson.hpp>
 
 #include <sar/geo/error.hpp>
 
@@ -122,24 +123,12 @@ planning::DeliveryProblem delivery_problem(unsigned seed) {
   return p;
 }
 
-nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons, const geo::LocalFrame& frame) {
+nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons, const geo::LocalFrame& frame, const std::string& kind) {
   nlohmann::json features = nlohmann::json::array();
-  for (const auto& polygon : polygons) {
-    nlohmann::json rings = nlohmann::json::array();
-    auto add = [&](const auto& ring) {
-      nlohmann::json r = nlohmann::json::array();
-      for (const auto& q : ring) {
-        const geo::Geodetic g = frame.to_geodetic({q.y(), q.x(), 0.0});
-        r.push_back({g.lon_deg, g.lat_deg});
-      }
-      rings.push_back(r);
-    };
-    add(polygon.outer());
-    for (const auto& h : polygon.inners()) add(h);
+  for (const auto& polygon : polygons)
     features.push_back({{"type", "Feature"},
-                        {"properties", {{"kind", "no_fly"}}},
-                        {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}});
-  }
+                        {"properties", kind.empty() ? nlohmann::json::object() : nlohmann::json{{"kind", kind}}},
+                        {"geometry", geo::polygon_geometry({polygon}, frame)}});
   return {{"type", "FeatureCollection"}, {"features", features}};
 }
 

@@ -1,8 +1,9 @@
-// Reading polygons from GeoJSON (RFC 7946: [lon, lat] positions, WGS84) into the local frame.
+// Reading polygons from GeoJSON (and writing them) (RFC 7946: [lon, lat] positions, WGS84) into the local frame.
 // Shared by the database's excluded regions and the planner's search areas and no-fly zones, so
 // that every polygon an operator draws is checked by the same rules with the same messages.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -35,6 +36,17 @@ struct PolygonFeature {
 /// The first position of the first polygon of a GeoJSON text, as a geodetic point at `alt_m`:
 /// a natural local origin for a file whose frame is not given otherwise.
 [[nodiscard]] Geodetic first_position(const std::string& text, const std::string& source, double alt_m);
+
+/// A local polygon set as a GeoJSON geometry (Polygon for one, else MultiPolygon) as RFC 7946 has
+/// it: [lon, lat] on WGS84, exterior rings counterclockwise, holes clockwise, 7 decimals (1 cm).
+[[nodiscard]] nlohmann::json polygon_geometry(const MultiPolygon& shape, const LocalFrame& frame);
+
+/// A ring as closed [lon, lat] positions at 7 decimals, counterclockwise or clockwise as asked.
+[[nodiscard]] std::vector<std::array<double, 2>> lonlat_ring(const Polygon::ring_type& ring, bool counterclockwise,
+                                                             const LocalFrame& frame);
+
+/// Rounds degrees to 7 decimals (about 1 cm), the precision of every GeoJSON position written.
+[[nodiscard]] double round_deg(double deg);
 
 /// Reads a whole text file (sar::InputError naming the file when it cannot be read).
 [[nodiscard]] std::string read_text_file(const std::filesystem::path& file);

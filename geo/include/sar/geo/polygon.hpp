@@ -40,6 +40,9 @@ using RingNE = std::vector<Eigen::Vector2d>;
 [[nodiscard]] MultiPolygon intersection(const Polygon& a, const Polygon& b);
 [[nodiscard]] MultiPolygon difference(const Polygon& a, const Polygon& b);
 [[nodiscard]] MultiPolygon union_of(const MultiPolygon& a, const Polygon& b);
+/// The union of many polygons, pairwise in a balanced tree: n log n merges of small operands
+/// where adding one polygon at a time to a growing union costs n^2.
+[[nodiscard]] MultiPolygon union_all(const std::vector<Polygon>& polygons);
 /// Grows (distance_m > 0) or shrinks (< 0) a polygon with round joins of `points_per_circle`.
 [[nodiscard]] MultiPolygon buffer(const Polygon& polygon, double distance_m, int points_per_circle = 32);
 

@@ -26,11 +26,18 @@ struct MapMarks {
   std::vector<int> missed_truth;          ///< truths no confirmed body matched (red rings)
 };
 
-/// Writes outdir/map.png from outdir/{search-area, excluded, scan-routes, track}.geojson (what is
-/// there) and the marks; without truth every confirmed body is labelled with its id.
+/// Writes outdir/map.png and map.svg from outdir/{search-area, excluded, scan-routes,
+/// track}.geojson (what is there) and the marks: a scale bar, a north arrow, a metric grid from
+/// the origin, a legend naming each vehicle's colour, each confirmed body with its id, p_body and
+/// 95 % ellipse. outdir/map.json, when present, gives the "title" and a "basemap": an orthophoto
+/// GeoTIFF drawn underneath.
 void draw_map(const std::filesystem::path& outdir, const db::Database& map, const MapMarks& marks);
 
-/// Writes outdir/errors.png: each (north, east) error in metres, with 1-5 m rings.
+/// sar::InputError naming `file` unless it is a georeferenced raster a map can draw underneath.
+void check_basemap(const std::filesystem::path& file);
+
+/// Writes outdir/errors.png: each (north, east) error in metres on labelled axes, with 1-5 m
+/// rings, their mean and the 95 % ellipse of their scatter.
 void draw_errors(const std::filesystem::path& outdir, const std::vector<std::pair<double, double>>& errors_ne_m);
 
 /// The marks of a map without truth: its confirmed locations.

@@ -25,9 +25,10 @@ namespace sar::tools {
 /// 11 bodies among 20 no-fly polygons, 2 vehicles of 3 packages each, base in a corner.
 [[nodiscard]] planning::DeliveryProblem delivery_problem(unsigned seed = 7);
 
-/// Polygons as a GeoJSON FeatureCollection (for writing test inputs).
-[[nodiscard]] nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons,
-                                              const geo::LocalFrame& frame);
+/// Polygons as a GeoJSON FeatureCollection (for writing test inputs), each of properties.kind
+/// `kind` when one is given ("no_fly" for no-fly zones; none for a search area).
+[[nodiscard]] nlohmann::json polygons_geojson(const geo::MultiPolygon& polygons, const geo::LocalFrame& frame,
+                                              const std::string& kind = "");
 /// Vehicles as vehicles.json.
 [[nodiscard]] nlohmann::json vehicles_json(const std::vector<planning::VehicleSpec>& vehicles);
 

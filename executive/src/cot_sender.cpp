@@ -1,0 +1,61 @@
+// Cursor on Target over UDP, with Boost.Asio.
+#include "cot_sender.hpp"
+
+#include <sar/db/export.hpp>
+#include <sar/geo/error.hpp>
+
+#include <boost/asio.hpp>
+
+#include <charconv>
+
+namespace sar::executive {
+
+namespace asio = boost::asio;
+
+struct CotSender::Socket {
+  asio::io_context io;
+  asio::ip::udp::socket socket{io};
+  asio::ip::udp::endpoint to;
+};
+
+CotSender::CotSender(const std::string& url, const std::string& flag, double start_utc_s)
+    : socket_(std::make_unique<Socket>()), start_utc_s_(start_utc_s) {
+  const std::string scheme = "udp://";
+  if (url.rfind(scheme, 0) != 0) throw InputError(flag + " " + url + ": expected udp://HOST:PORT");
+  const std::string rest = url.substr(scheme.size());
+  const std::size_t colon = rest.rfind(':');
+  if (colon == std::string::npos || colon == 0) throw InputError(flag + " " + url + ": expected udp://HOST:PORT");
+  std::string host = rest.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);  // [::1]
+  const std::string port_text = rest.substr(colon + 1);
+  int port = 0;
+  const auto [end, ec] = std::from_chars(port_text.data(), port_text.data() + port_text.size(), port);
+  if (ec != std::errc() || end != port_text.data() + port_text.size() || port < 1 || port > 65535)
+    throw InputError(flag + " " + url + ": the port must be 1..65535");
+  boost::system::error_code error;
+  asio::ip::udp::resolver resolver(socket_->io);
+  const auto found = resolver.resolve(asio::ip::udp::v4(), host, port_text, error);
+  if (error || found.empty()) {
+    const auto found6 = resolver.resolve(asio::ip::udp::v6(), host, port_text, error);
+    if (error || found6.empty()) throw InputError(flag + " " + url + ": cannot resolve '" + host + "'");
+    socket_->to = *found6.begin();
+  } else {
+    socket_->to = *found.begin();
+  }
+  socket_->socket.open(socket_->to.protocol(), error);
+  if (error) throw InputError(flag + " " + url + ": cannot open a UDP socket (" + error.message() + ")");
+}
+
+CotSender::~CotSender() = default;
+
+std::string CotSender::send(const db::Location& body, const std::string& uid_prefix, double t_s) {
+  const std::string event = db::to_cot(body, uid_prefix, start_utc_s_ + t_s);
+  std::lock_guard lock(mutex_);
+  boost::system::error_code error;
+  socket_->socket.send_to(asio::buffer(event), socket_->to, 0, error);
+  if (error) return error.message();
+  ++sent_;
+  return {};
+}
+
+}  // namespace sar::executive
