@@ -144,8 +144,9 @@ std::string to_gpx(const std::vector<Location>& locations, const std::vector<Tra
     const std::string desc = "p_body " + fixed(l.p_body(), 2) + ", 95 % radius " + fixed(e.semi_major_m, 1) + " m (" +
                              to_text(l.status) + ", " + evidence(l) + ", seen " + fixed(l.t_frame_s, 1) + " s)";
     w.append_child("desc").text().set(desc.c_str());
-    w.append_child("sym").text().set("Flag, Red");
-    w.append_child("type").text().set("casualty");
+    const bool confirmed = l.status == LocationStatus::confirmed;  // `db export --all` writes candidates too
+    w.append_child("sym").text().set(confirmed ? "Flag, Red" : "Flag, Blue");
+    w.append_child("type").text().set(confirmed ? "casualty" : "candidate");
   }
   for (const auto& t : tracks) {
     pugi::xml_node trk = gpx.append_child("trk");
@@ -177,7 +178,7 @@ std::vector<Track> tracks_of(const nlohmann::json& routes, const std::string& la
   return out;
 }
 
-std::string to_cot(const Location& l, const std::string& uid_prefix, double time_utc_s) {
+std::string to_cot(const Location& l, const std::string& uid, double time_utc_s) {
   pugi::xml_document doc;
   auto declaration = doc.append_child(pugi::node_declaration);
   declaration.append_attribute("version") = "1.0";
@@ -186,8 +187,9 @@ std::string to_cot(const Location& l, const std::string& uid_prefix, double time
   pugi::xml_node event = doc.append_child("event");
   const std::string now = iso8601(time_utc_s);
   event.append_attribute("version") = "2.0";
-  event.append_attribute("uid") = (uid_prefix + "-body-" + std::to_string(l.id)).c_str();
-  event.append_attribute("type") = "b-r-f-h-c";  // a casualty (ATAK's CASEVAC marker)
+  event.append_attribute("uid") = uid.c_str();
+  // A confirmed body is a casualty (ATAK's CASEVAC marker); a candidate only something unknown on the ground.
+  event.append_attribute("type") = l.status == LocationStatus::confirmed ? "b-r-f-h-c" : "a-u-G";
   event.append_attribute("how") = "m-i";         // machine-derived: a position mensurated from imagery
   event.append_attribute("time") = now.c_str();
   event.append_attribute("start") = now.c_str();
@@ -223,7 +225,8 @@ void write_text(const std::filesystem::path& file, const std::string& text) {
   std::ofstream out(file, std::ios::binary);
   if (!out) throw InputError(file.string() + ": cannot write");
   out << text;
-  if (!out) throw InputError(file.string() + ": write failed");
+  out.close();  // a full disk shows at the flush, not before
+  if (!out) throw InputError(file.string() + ": write failed (disk full?)");
 }
 
 }  // namespace sar::db

@@ -6,7 +6,9 @@
 
 #include <boost/asio.hpp>
 
+#include <algorithm>
 #include <charconv>
+#include <cmath>
 
 namespace sar::executive {
 
@@ -18,8 +20,8 @@ struct CotSender::Socket {
   asio::ip::udp::endpoint to;
 };
 
-CotSender::CotSender(const std::string& url, const std::string& flag, double start_utc_s)
-    : socket_(std::make_unique<Socket>()), start_utc_s_(start_utc_s) {
+CotSender::CotSender(const std::string& url, const std::string& flag, double start_utc_s, double same_body_m)
+    : socket_(std::make_unique<Socket>()), start_utc_s_(start_utc_s), same_body_m_(same_body_m) {
   const std::string scheme = "udp://";
   if (url.rfind(scheme, 0) != 0) throw InputError(flag + " " + url + ": expected udp://HOST:PORT");
   const std::string rest = url.substr(scheme.size());
@@ -49,8 +51,16 @@ CotSender::CotSender(const std::string& url, const std::string& flag, double sta
 CotSender::~CotSender() = default;
 
 std::string CotSender::send(const db::Location& body, const std::string& uid_prefix, double t_s) {
-  const std::string event = db::to_cot(body, uid_prefix, start_utc_s_ + t_s);
   std::lock_guard lock(mutex_);
+  std::string uid = uid_prefix + "-body-" + std::to_string(body.id);
+  const auto same = std::find_if(sent_bodies_.begin(), sent_bodies_.end(), [&](const Sent& s) {
+    return std::hypot(s.north_m - body.north_m, s.east_m - body.east_m) <= same_body_m_;
+  });
+  if (same != sent_bodies_.end())
+    uid = same->uid;
+  else
+    sent_bodies_.push_back({body.north_m, body.east_m, uid});
+  const std::string event = db::to_cot(body, uid, start_utc_s_ + t_s);
   boost::system::error_code error;
   socket_->socket.send_to(asio::buffer(event), socket_->to, 0, error);
   if (error) return error.message();

@@ -29,7 +29,9 @@ int run_export(const ExportOptions& o) {
     if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, o.db, ec))
       throw InputError(std::string(flag) + " " + file + ": that is the map being exported; not overwritten");
     for (std::size_t j = i + 1; j < outputs.size(); ++j)
-      if (!outputs[j].second.empty() && std::filesystem::absolute(outputs[j].second) == std::filesystem::absolute(file))
+      if (!outputs[j].second.empty() && (std::filesystem::weakly_canonical(outputs[j].second, ec) ==
+                                             std::filesystem::weakly_canonical(file, ec) ||
+                                         std::filesystem::equivalent(outputs[j].second, file, ec)))
         throw InputError(std::string(outputs[j].first) + " " + file + ": already the file of " + flag);
   }
   const db::Database map = db::Database::open_existing(o.db, {.read_only = true});
@@ -41,7 +43,8 @@ int run_export(const ExportOptions& o) {
   if (!o.cot.empty()) {  // one event after another, as a TAK stream carries them; dated now
     const double now_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     std::string events;
-    for (const auto& l : locations) events += db::to_cot(l, "sar-" + std::filesystem::path(o.db).stem().string(), now_s);
+    for (const auto& l : locations)
+      events += db::to_cot(l, "sar-" + std::filesystem::path(o.db).stem().string() + "-body-" + std::to_string(l.id), now_s);
     db::write_text(o.cot, events);
   }
   std::cout << locations.size() << (o.all ? " locations" : " confirmed bodies") << " exported from " << o.db << "\n";
@@ -117,9 +120,9 @@ void add_db_commands(CLI::App& app, Action& action) {
   mg->callback([&action, m] { action = [m] { return run_merge(*m); }; });
 
   auto i = std::make_shared<ImportOptions>();
-  CLI::App* im = dbc->add_subcommand("import-regions", "Import excluded regions from GeoJSON (all or nothing)");
+  CLI::App* im = dbc->add_subcommand("import-regions", "Import excluded regions from GeoJSON, KML or a .plan's exclusion geofence (all or nothing)");
   im->add_option("DB", i->db, "map file (created when absent)")->required();
-  im->add_option("GEOJSON", i->geojson, "FeatureCollection of Polygon/MultiPolygon with a 'kind'")->required();
+  im->add_option("FILE", i->geojson, "polygons with a kind: GeoJSON, KML or a .plan (docs/operator-files.md)")->required();
   im->add_option("--origin", i->origin, "LAT,LON,ALT of a new map's local frame")->delimiter(',');
   im->callback([&action, i] { action = [i] { return run_import(*i); }; });
 }

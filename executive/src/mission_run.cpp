@@ -41,7 +41,7 @@ nlohmann::json truth_geojson(const std::vector<PlatformInstance::TruthBody>& bod
   for (const auto& b : bodies)
     features.push_back({{"type", "Feature"},
                         {"properties", {{"id", b.id}, {"kind", b.dummy ? "dummy" : "person"}}},
-                        {"geometry", {{"type", "Point"}, {"coordinates", {b.lon_deg, b.lat_deg}}}}});
+                        {"geometry", {{"type", "Point"}, {"coordinates", {geo::round_deg(b.lon_deg), geo::round_deg(b.lat_deg)}}}}});
   return {{"type", "FeatureCollection"}, {"features", features}};
 }
 
@@ -114,7 +114,7 @@ nlohmann::json track_geojson(const std::vector<std::unique_ptr<VehicleRun>>& veh
                              const geo::LocalFrame& frame) {
   auto lon_lat = [&](double n, double e) {
     const geo::Geodetic g = frame.to_geodetic({n, e, 0.0});
-    return nlohmann::json::array({g.lon_deg, g.lat_deg});
+    return nlohmann::json::array({geo::round_deg(g.lon_deg), geo::round_deg(g.lat_deg)});
   };
   nlohmann::json features = nlohmann::json::array();
   for (const auto& v : vehicles) {
@@ -415,7 +415,7 @@ std::unique_ptr<CotSender> send_cot(const RunOptions& o, const Mission& m, const
                                     std::vector<std::unique_ptr<VehicleRun>>& runs) {
   if (o.cot.empty()) return nullptr;
   const double start_utc_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  auto sender = std::make_unique<CotSender>(o.cot, "--cot", start_utc_s);
+  auto sender = std::make_unique<CotSender>(o.cot, "--cot", start_utc_s, m.saliency_rule.revisit_merge_radius_m);
   for (auto& r : runs) {
     // Onboard ids are each vehicle's own: the vehicle is part of the event's uid.
     r->on_confirmed = [s = sender.get(), map = out / onboard_map_name(r->id), run = r.get(),
@@ -620,9 +620,12 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
 }
 
 void add_output_options(CLI::App* cmd, RunOptions& o) {
+  const auto non_empty = [](const std::string& s) { return s.empty() ? std::string("must not be empty") : std::string(); };
   cmd->add_option("--cot", o.cot,
-                  "send each body as it is confirmed to a TAK device, as a Cursor on Target event (udp://HOST:PORT)");
-  cmd->add_option("--basemap", o.basemap, "an orthophoto GeoTIFF drawn under map.png and map.svg (over the mission's basemap)");
+                  "send each body as it is confirmed to a TAK device, as a Cursor on Target event (udp://HOST:PORT)")
+      ->check(non_empty);
+  cmd->add_option("--basemap", o.basemap, "an orthophoto GeoTIFF drawn under map.png and map.svg (over the mission's basemap)")
+      ->check(non_empty);
 }
 
 }  // namespace sar::executive

@@ -213,9 +213,9 @@ void add_plan_commands(CLI::App& app, Action& action) {
 
   auto s = std::make_shared<ScanOptions>();
   CLI::App* scan = plan->add_subcommand("scan", "Coverage routes for the search area, one per vehicle");
-  scan->add_option("--area", s->area, "search area: GeoJSON Polygon/MultiPolygon (holes allowed)")
+  scan->add_option("--area", s->area, "search area: GeoJSON, KML or a QGroundControl .plan (docs/operator-files.md)")
       ->required();
-  scan->add_option("--nofly", s->nofly, "no-fly zones: GeoJSON Polygon/MultiPolygon");
+  scan->add_option("--nofly", s->nofly, "no-fly zones: GeoJSON, KML or a .plan's exclusion geofence");
   scan->add_option("--vehicles", s->vehicles, "vehicles.json (docs/planning.md)")->required();
   scan->add_option("--camera", s->camera, "camera calibration, OpenCV YAML")->required();
   scan->add_option("--out", s->out, "output folder")->required();
@@ -234,7 +234,7 @@ void add_plan_commands(CLI::App& app, Action& action) {
   CLI::App* del = plan->add_subcommand("delivery", "Supply trips to the confirmed bodies");
   del->add_option("--map", d->map, "merged map (.sqlite) or bodies (.geojson)")->required();
   del->add_option("--base", d->base, "LAT,LON[,ALT] of the base")->delimiter(',')->required();
-  del->add_option("--nofly", d->nofly, "no-fly zones: GeoJSON Polygon/MultiPolygon");
+  del->add_option("--nofly", d->nofly, "no-fly zones: GeoJSON, KML or a .plan's exclusion geofence");
   del->add_option("--vehicles", d->vehicles, "vehicles.json (docs/planning.md)")->required();
   del->add_option("--out", d->out, "output folder")->required();
   del->add_flag("--json", d->json, "print the plan as JSON");

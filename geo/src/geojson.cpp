@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 
@@ -174,10 +175,20 @@ nlohmann::json polygon_geometry(const MultiPolygon& shape, const LocalFrame& fra
 }
 
 std::string read_text_file(const std::filesystem::path& file) {
-  std::ifstream in(file);
+  // A polygon file is kilobytes; /dev/zero, a FIFO or a directory would read for ever or as nothing.
+  constexpr std::uintmax_t kMaxBytes = 256u << 20;
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw InputError(file.string() + ": is a directory, not a file");
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw InputError(file.string() + (std::filesystem::exists(file, ec) ? ": not a regular file" : ": no such file"));
+  const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
+  if (ec || bytes > kMaxBytes)
+    throw InputError(file.string() + ": " + (ec ? "cannot read its size" : std::to_string(bytes >> 20) + " MiB; at most 256 MiB is read"));
+  std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot read");
   std::stringstream ss;
   ss << in.rdbuf();
+  if (bytes > 0 && ss.str().empty()) throw InputError(file.string() + ": cannot read");
   return ss.str();
 }
 

@@ -23,6 +23,8 @@ namespace {
 using LonLat = std::array<double, 2>;
 using Ring = std::vector<LonLat>;
 
+constexpr const char* kExcludedKinds[] = {"water", "building", "road", "no_fly", "custom"};
+
 // So many vertices no operator draws; a ring beyond it is an attack on the geometry checks.
 constexpr std::size_t kMaxVertices = 200'000;
 
@@ -133,10 +135,15 @@ Ring coordinates(const pugi::xml_node& ring, const std::string& where) {
       throw InputError(where + ": more than " + std::to_string(kMaxVertices) + " vertices in one ring");
     i = end;
   }
+  if (out.size() < 3) throw InputError(where + ": a ring needs at least 3 positions, got " + std::to_string(out.size()));
   return out;
 }
 
 std::vector<Ring> kml_polygon(const pugi::xml_node& polygon, const std::string& where) {
+  int outers = 0;
+  for (pugi::xml_node b = polygon.first_child(); b; b = b.next_sibling())
+    outers += b.type() == pugi::node_element && local_name(b) == "outerBoundaryIs";
+  if (outers > 1) throw InputError(where + ": " + std::to_string(outers) + " <outerBoundaryIs>; a Polygon has one (use a MultiGeometry)");
   const pugi::xml_node outer = child(child(polygon, "outerBoundaryIs"), "LinearRing");
   if (!outer) throw InputError(where + ": a Polygon without <outerBoundaryIs><LinearRing>");
   std::vector<Ring> rings{coordinates(outer, where + " outerBoundaryIs")};
@@ -181,7 +188,8 @@ nlohmann::json kml_as_geojson(const std::string& text, const std::string& source
   const std::vector<pugi::xml_node> placemarks = descendants(root, "Placemark");
   for (std::size_t i = 0; i < placemarks.size(); ++i) {
     const std::string name = text_of(child(placemarks[i], "name"));
-    const std::string where = source + ": Placemark " + std::to_string(i) + (name.empty() ? "" : " '" + name + "'");
+    const std::string shown = name.size() > 60 ? name.substr(0, 57) + "..." : name;  // messages stay readable
+    const std::string where = source + ": Placemark " + std::to_string(i) + (name.empty() ? "" : " '" + shown + "'");
     std::vector<std::vector<Ring>> polygons;
     const std::vector<pugi::xml_node> found = descendants(placemarks[i], "Polygon");
     for (std::size_t k = 0; k < found.size(); ++k)
@@ -207,6 +215,7 @@ Ring plan_ring(const nlohmann::json& polygon, const std::string& where) {
     check_position(p[1].get<double>(), p[0].get<double>(), at);
     out.push_back({p[1].get<double>(), p[0].get<double>()});
   }
+  if (out.size() < 3) throw InputError(where + ": a polygon needs at least 3 positions, got " + std::to_string(out.size()));
   return out;
 }
 
@@ -228,7 +237,7 @@ Ring circle(const Node& c) {
 }
 
 nlohmann::json plan_as_geojson(const nlohmann::json& doc, const std::string& source) {
-  const Node plan(doc, source);
+  const Node plan(doc, source + ": plan");
   nlohmann::json features = nlohmann::json::array();
   if (plan.has("mission")) {
     const Node mission = plan.object("mission");
@@ -287,6 +296,9 @@ SearchAreaPolygons search_area_of(const std::vector<PolygonFeature>& features, c
       limits.insert(limits.end(), f.shape.begin(), f.shape.end());
     } else if (kind.empty() || kind == kSearchAreaKind) {
       area.insert(area.end(), f.shape.begin(), f.shape.end());
+    } else if (std::find(std::begin(kExcludedKinds), std::end(kExcludedKinds), kind) == std::end(kExcludedKinds)) {
+      throw InputError(source + ": a polygon of kind '" + kind.substr(0, 40) +
+                       "': neither the area nor an excluded region (water, building, road, no_fly, custom)");
     } else {
       out.excluded.push_back(f);
       if (kind == kNoFlyKind) no_fly.insert(no_fly.end(), f.shape.begin(), f.shape.end());

@@ -230,7 +230,7 @@ nlohmann::json line_feature(const std::vector<geo::PointEN>& points, const geo::
   nlohmann::json coords = nlohmann::json::array();
   for (const auto& p : points) {
     const geo::Geodetic g = to_geodetic(frame, p);
-    coords.push_back({g.lon_deg, g.lat_deg});
+    coords.push_back({geo::round_deg(g.lon_deg), geo::round_deg(g.lat_deg)});  // 1 cm: RFC 7946 precision
   }
   return {{"type", "Feature"},
           {"properties", std::move(properties)},
@@ -289,7 +289,7 @@ nlohmann::json delivery_routes_geojson(const DeliveryPlan& plan, const DeliveryP
     props["p_body"] = b.p_body;
     return nlohmann::json{{"type", "Feature"},
                           {"properties", props},
-                          {"geometry", {{"type", "Point"}, {"coordinates", {g.lon_deg, g.lat_deg}}}}};
+                          {"geometry", {{"type", "Point"}, {"coordinates", {geo::round_deg(g.lon_deg), geo::round_deg(g.lat_deg)}}}}};
   };
   for (const auto& v : plan.vehicles)
     for (std::size_t t = 0; t < v.trips.size(); ++t)

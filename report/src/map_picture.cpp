@@ -52,7 +52,7 @@ struct Scene {
 // Local metres -> device units of a north-up map with margins for the labels and the legend.
 struct View {
   double min_n = 1e300, min_e = 1e300, max_n = -1e300, max_e = -1e300, px_per_m = 1;
-  double left = 80, top = 50, right = 260, bottom = 60;
+  double left = 80, top = 50, right = 260, bottom = 72;
   [[nodiscard]] double x(double e) const { return left + (e - min_e) * px_per_m; }
   [[nodiscard]] double y(double n) const { return top + (max_n - n) * px_per_m; }
   [[nodiscard]] double map_width() const { return (max_e - min_e) * px_per_m; }
@@ -135,13 +135,24 @@ struct Orthophoto {
 };
 
 Orthophoto open_orthophoto(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + (fs::exists(file, ec) ? ": not a regular file" : ": no such file"));
   GDALAllRegister();
   Orthophoto o;
   o.dataset.reset(GDALDataset::Open(file.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
   if (!o.dataset) throw InputError(file.string() + ": not a raster GDAL can read");
   if (o.dataset->GetGeoTransform(o.geotransform.data()) != CE_None || !o.dataset->GetSpatialRef())
     throw InputError(file.string() + ": no georeferencing (a geotransform and a CRS)");
-  if (o.dataset->GetRasterCount() < 1) throw InputError(file.string() + ": no raster band");
+  const int bands = o.dataset->GetRasterCount();
+  if (bands != 1 && bands != 3 && bands != 4)
+    throw InputError(file.string() + ": " + std::to_string(bands) + " bands; an orthophoto has 1 (grey), 3 (RGB) or 4 (RGBA)");
+  double inverse[6];
+  if (!GDALInvGeoTransform(o.geotransform.data(), inverse) || !std::isfinite(o.geotransform[1]) || !std::isfinite(o.geotransform[5]))
+    throw InputError(file.string() + ": a geotransform that cannot be inverted (a pixel of zero size?)");
+  OGRSpatialReference wgs84, image_srs(*o.dataset->GetSpatialRef());
+  wgs84.SetWellKnownGeogCS("WGS84");
+  std::unique_ptr<OGRCoordinateTransformation> to_image(OGRCreateCoordinateTransformation(&wgs84, &image_srs));
+  if (!to_image) throw InputError(file.string() + ": its CRS cannot be reached from WGS84");
   return o;
 }
 
@@ -202,11 +213,17 @@ std::optional<std::vector<std::uint32_t>> basemap_pixels(const fs::path& file, c
   return out;
 }
 
-void draw_basemap(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFrame& frame) {
-  if (s.basemap.empty()) return;
+// The orthophoto, or why it is not there: the map is drawn after landing and must not be lost.
+std::string draw_basemap(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFrame& frame) {
+  if (s.basemap.empty()) return {};
   const int w = std::max(1, static_cast<int>(v.map_width())), h = std::max(1, static_cast<int>(v.map_height()));
-  auto pixels = basemap_pixels(s.basemap, v, frame, w, h);
-  if (!pixels) return;
+  std::optional<std::vector<std::uint32_t>> pixels;
+  try {
+    pixels = basemap_pixels(s.basemap, v, frame, w, h);
+  } catch (const InputError& e) {
+    return std::string("basemap not drawn: ") + e.what();
+  }
+  if (!pixels) return "basemap not drawn: " + s.basemap.filename().string() + " does not reach the map";
   // Cairo's own image: an SVG surface keeps the source until it is written, longer than `pixels`.
   cairo_surface_t* img = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h);
   cairo_surface_flush(img);
@@ -218,6 +235,7 @@ void draw_basemap(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFr
   cairo_set_source_surface(cr, img, v.left, v.top);
   cairo_paint(cr);
   cairo_surface_destroy(img);
+  return {};
 }
 
 double grid_step_m(const View& v) { return nice(std::max(v.max_n - v.min_n, v.max_e - v.min_e) / 6); }
@@ -391,7 +409,7 @@ void draw_scene(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFram
   cairo_save(cr);
   cairo_rectangle(cr, v.left, v.top, v.map_width(), v.map_height());
   cairo_clip(cr);
-  draw_basemap(cr, s, v, frame);
+  const std::string basemap_note = draw_basemap(cr, s, v, frame);
   cairo_set_fill_rule(cr, CAIRO_FILL_RULE_EVEN_ODD);
   polygons_path(cr, s.covered, v);
   cairo_set_source_rgba(cr, 0.55, 0.75, 0.95, 0.45);
@@ -476,6 +494,10 @@ void draw_scene(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFram
   draw_legend(cr, s, v);
   cairo_set_source_rgb(cr, 0, 0, 0);
   text(cr, v.left, 30, s.title, 16, true);
+  if (!basemap_note.empty()) {
+    cairo_set_source_rgb(cr, 0.8, 0, 0);
+    text(cr, v.left, v.y(v.min_n) + 54, basemap_note.substr(0, 160), 10);
+  }
 }
 
 void check(cairo_status_t status, const fs::path& file) {

@@ -419,7 +419,7 @@ TEST(Export, GpxWaypointsAndTracksCursorOnTargetEvents) {
             3);
 
   pugi::xml_document cot;
-  ASSERT_TRUE(cot.load_string(to_cot(all[0], "sar-test", 1'800'000'000.25).c_str()));
+  ASSERT_TRUE(cot.load_string(to_cot(all[0], "sar-test-body-" + std::to_string(all[0].id), 1'800'000'000.25).c_str()));
   const pugi::xml_node event = cot.child("event");
   EXPECT_STREQ(event.attribute("type").value(), "b-r-f-h-c");
   EXPECT_STREQ(event.attribute("uid").value(), ("sar-test-body-" + std::to_string(all[0].id)).c_str());
@@ -428,7 +428,7 @@ TEST(Export, GpxWaypointsAndTracksCursorOnTargetEvents) {
   EXPECT_NEAR(event.child("point").attribute("ce").as_double(), all[0].error_ellipse_95().semi_major_m, 0.05);
   Location once = all[0];
   once.n_obs = 1;  // one observation has no ellipse: the error is unknown, not zero
-  ASSERT_TRUE(cot.load_string(to_cot(once, "sar-test", 0).c_str()));
+  ASSERT_TRUE(cot.load_string(to_cot(once, "sar-test-body-1", 0).c_str()));
   EXPECT_STREQ(cot.child("event").child("point").attribute("ce").value(), "9999999.0");
 }
 

@@ -28,7 +28,9 @@ sar_abi1_plugin(abi1_detector 2)
 
 sar_add_test(executive_tests LABEL executive
   SOURCES abi_test.cpp cli_test.cpp hostile_test.cpp mission_test.cpp operator_files_test.cpp replay_test.cpp
-  LIBS sar::db sar::flight sar::tools nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio sqlite3 pugixml)
+  LIBS sar::db sar::flight sar::tools sar::executive nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio sqlite3 pugixml)
+# The CoT sender's rule (one body, one marker) is tested directly.
+target_include_directories(executive_tests PRIVATE ${CMAKE_SOURCE_DIR}/executive/src)
 target_compile_definitions(executive_tests PRIVATE SAR_BINARY="$<TARGET_FILE:sar>"
   SAR_TEST_PLUGIN_DIR="${SAR_TEST_PLUGIN_DIR}" SAR_PLUGIN_DIR="${SAR_PLUGIN_DIR}")
 add_dependencies(executive_tests sar sar-onboard faulty_detector contract_platform bad_version null_function no_entry abi1_platform abi1_detector)

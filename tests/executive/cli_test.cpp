@@ -132,6 +132,12 @@ TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
   EXPECT_EQ(count_of(gpx, "<wpt "), 1) << gpx;
   EXPECT_EQ(count_of(cot, "<event "), 1) << cot;
   EXPECT_NE(cot.find("uid=\"sar-map-body-1\""), std::string::npos) << cot;
+  r = sar_run("db export " + map + " --gpx " + (dir / "same").string() + " --cot " + (dir / "." / "same").string());
+  EXPECT_EQ(r.exit_code, 2);  // one file spelled two ways is still one file
+  EXPECT_NE(r.output.find("already the file of --gpx"), std::string::npos) << r.output;
+  r = sar_run("db export " + map + " --gpx /dev/full");
+  EXPECT_EQ(r.exit_code, 2);  // a full disk is a failure, not "exported"
+  EXPECT_NE(r.output.find("/dev/full: write failed"), std::string::npos) << r.output;
   r = sar_run("db export " + map + " --gpx " + map);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--gpx " + map + ": that is the map being exported"), std::string::npos) << r.output;

@@ -4,6 +4,7 @@
 #include <sar/geo/polygon_file.hpp>
 #include <sar/sim/pedestrians.hpp>
 
+#include "cot_sender.hpp"
 #include "run_sar.hpp"
 #include "small_mission.hpp"
 #include "test_data.hpp"
@@ -19,6 +20,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -234,6 +236,41 @@ TEST(OperatorFiles, ABadCotAddressIsRefusedNamingItAndWritesNothing) {
     EXPECT_NE(r.output.find("--cot " + url + ": "), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(m.dir / "out") && !fs::is_empty(m.dir / "out")) << url;
   }
+}
+
+}  // namespace
+
+namespace {
+
+// Two vehicles confirming one body (their onboard ids differ) update one TAK marker; a body
+// farther than the revisit radius is a marker of its own.
+TEST(OperatorFiles, ConfirmationsOfOneBodyUpdateOneTakMarker) {
+  UdpListener tak;
+  sar::executive::CotSender cot("udp://127.0.0.1:" + std::to_string(tak.port()), "--cot", 1.8e9, 6.0);
+  auto body = [](long id, double n, double e) {
+    sar::db::Location l;
+    l.id = id;
+    l.north_m = n;
+    l.east_m = e;
+    l.lat_deg = 55.7 + n * 1e-5;
+    l.lon_deg = 13.4 + e * 1e-5;
+    l.status = sar::db::LocationStatus::confirmed;
+    return l;
+  };
+  EXPECT_EQ(cot.send(body(1, 0, 0), "m-uav1", 10), "");
+  EXPECT_EQ(cot.send(body(7, 3, 4), "m-uav2", 20), "");  // 5 m away: the same body
+  EXPECT_EQ(cot.send(body(2, 30, 0), "m-uav1", 30), "");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // loopback delivers at once; the reader drains it
+  const std::vector<std::string> events = tak.stop();
+  ASSERT_EQ(events.size(), 3u);
+  std::vector<std::string> uids;
+  for (const auto& e : events) {
+    pugi::xml_document d;
+    ASSERT_TRUE(d.load_string(e.c_str()));
+    uids.push_back(d.child("event").attribute("uid").value());
+  }
+  EXPECT_EQ(uids, (std::vector<std::string>{"m-uav1-body-1", "m-uav1-body-1", "m-uav1-body-2"}));
+  EXPECT_EQ(cot.sent(), 3);
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+
+#include <sys/stat.h>
 #include <string>
 
 namespace sar::geo {
@@ -151,6 +153,36 @@ TEST(PolygonFile, ThousandsOfPlacemarksUnionToTheirArea) {
   EXPECT_NEAR(area_m2(s.area), 50 * 305.0 * 10.0, 50 * 305.0 * 10.0 * 1e-4);
 }
 
+// A kind that is neither the area nor an excluded region is a mistake to say, not to guess.
+TEST(PolygonFile, AnAreaFileWithAnUnknownKindIsRefusedNamingIt) {
+  const Polygon square = make_polygon({{0, 0}, {0, 50}, {50, 50}, {50, 0}, {0, 0}});
+  const auto features = parse_polygon_features(kml_of({{"area", "", {square}}, {"flow", "lava", {square}}}, kFrame, "k"), "k.kml", kFrame);
+  try {
+    (void)search_area_of(features, "k.kml");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("k.kml: a polygon of kind 'lava'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PolygonFile, ADirectoryOrAFifoIsNotReadAsAnEmptyFile) {
+  const auto dir = sar::test::scratch_dir("polygon-file-special");
+  EXPECT_THROW((void)read_polygon_features(dir, kFrame), InputError);
+  try {
+    (void)read_text_file(dir);
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+  const auto fifo = dir / "area.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    (void)read_text_file(fifo);  // would block for ever on open
+    ADD_FAILURE() << "read a FIFO";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PolygonFile, GeoJsonWrittenFollowsRfc7946) {
   const Polygon area = make_polygon({{0, 0}, {0, 400}, {300, 400}, {300, 0}, {0, 0}}, {{{100, 100}, {200, 100}, {200, 150}, {100, 100}}});
   const nlohmann::json g = polygon_geometry({area}, kFrame);
@@ -188,7 +220,14 @@ TEST(PolygonFile, BadFilesAreRefusedNamingTheElementOrKey) {
       {R"({"fileType": "Plan", "geoFence": {"circles": [{"inclusion": false, "circle": {"center": [55.703, 13.405], "radius": -5}}]}})",
        "geoFence.circles[0].circle.radius"},
       {R"({"fileType": "Plan", "mission": {"items": []}})", "no survey polygon and no geofence"},
-      {R"({"fileType": "Plan", "geoFence": {"polygons": [{"inclusion": "yes", "polygon": []}]}})", "geoFence.polygons[0].inclusion"}};
+      {R"({"fileType": "Plan", "geoFence": {"polygons": [{"inclusion": "yes", "polygon": []}]}})", "geoFence.polygons[0].inclusion"},
+      {placemark(""), "a ring needs at least 3 positions, got 0"},
+      {placemark("13.405,55.703 13.408,55.703"), "a ring needs at least 3 positions, got 2"},
+      {R"({"fileType": "Plan", "geoFence": {"polygons": [{"inclusion": false, "polygon": [[55.7, 13.4], [55.71, 13.4]]}]}})",
+       "plan.geoFence.polygons[0].polygon: a polygon needs at least 3 positions, got 2"},
+      {"<kml><Placemark><Polygon><outerBoundaryIs><LinearRing><coordinates>" + ring +
+           "</coordinates></LinearRing></outerBoundaryIs><outerBoundaryIs/></Polygon></Placemark></kml>",
+       "2 <outerBoundaryIs>; a Polygon has one"}};
   for (const auto& [text, reason] : cases) {
     const std::string message = refusal(text, "drawn.file");
     EXPECT_NE(message.find("drawn.file"), std::string::npos) << message;

@@ -134,6 +134,27 @@ TEST(MapPicture, ABasemapThatIsNotAGeoreferencedRasterIsRefusedNamingIt) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("no georeferencing"), std::string::npos) << e.what();
   }
+  // A pixel of zero size passes a look at the header and fails only when drawn: refused now,
+  // before a mission flies, since the map is drawn after landing.
+  ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create((dir / "zero.tif").c_str(), 4, 4, 3, GDT_Byte, nullptr);
+  double gt[6] = {13.404, 0.0, 0, 55.705, 0, 0.0};
+  ds->SetGeoTransform(gt);
+  OGRSpatialReference wgs84;
+  wgs84.SetWellKnownGeogCS("WGS84");
+  ds->SetSpatialRef(&wgs84);
+  GDALClose(ds);
+  try {
+    check_basemap(dir / "zero.tif");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot be inverted"), std::string::npos) << e.what();
+  }
+  try {
+    check_basemap(dir / "absent.tif");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("absent.tif: no such file"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ErrorsPicture, AxesRingsTheMeanAndThe95PercentEllipse) {

@@ -32,8 +32,8 @@ struct Track {
 
 /// One Cursor on Target event (TAK) for a confirmed body: type b-r-f-h-c (casualty), ce the 95 %
 /// ellipse's semi-major axis (unknown, 9999999, under two observations), `time_utc_s` its time
-/// (Unix seconds) and stale an hour later; uid "<uid_prefix>-body-<id>".
-[[nodiscard]] std::string to_cot(const Location& location, const std::string& uid_prefix, double time_utc_s);
+/// (Unix seconds) and stale an hour later. A candidate (`db export --all`) is type a-u-G.
+[[nodiscard]] std::string to_cot(const Location& location, const std::string& uid, double time_utc_s);
 
 /// CSV with a header line.
 [[nodiscard]] std::string to_csv(const std::vector<Location>& locations);
