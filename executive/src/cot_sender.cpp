@@ -28,7 +28,10 @@ CotSender::CotSender(const std::string& url, const std::string& flag, double sta
   const std::size_t colon = rest.rfind(':');
   if (colon == std::string::npos || colon == 0) throw InputError(flag + " " + url + ": expected udp://HOST:PORT");
   std::string host = rest.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);  // [::1]
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);  // [::1]
+  else if (host.find_first_of(":[]") != std::string::npos)  // udp://::1:4242: which colon is the port's?
+    throw InputError(flag + " " + url + ": an IPv6 address goes in brackets, udp://[ADDRESS]:PORT");
   const std::string port_text = rest.substr(colon + 1);
   int port = 0;
   const auto [end, ec] = std::from_chars(port_text.data(), port_text.data() + port_text.size(), port);

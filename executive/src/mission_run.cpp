@@ -409,16 +409,20 @@ void write_gpx(const fs::path& out) {
   db::write_text(out / "bodies.gpx", db::to_gpx(merged.locations(db::LocationStatus::confirmed), tracks));
 }
 
-// --cot: each vehicle's confirmations sent on as they happen, with the map's ellipse when the
-// onboard map already holds the body (the detector may not have committed it yet).
-std::unique_ptr<CotSender> send_cot(const RunOptions& o, const Mission& m, const fs::path& out,
-                                    std::vector<std::unique_ptr<VehicleRun>>& runs) {
+// --cot: a UDP socket to the TAK device, or none.
+std::unique_ptr<CotSender> cot_sender(const RunOptions& o, const Mission& m) {
   if (o.cot.empty()) return nullptr;
   const double start_utc_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  auto sender = std::make_unique<CotSender>(o.cot, "--cot", start_utc_s, m.saliency_rule.revisit_merge_radius_m);
+  return std::make_unique<CotSender>(o.cot, "--cot", start_utc_s, m.saliency_rule.revisit_merge_radius_m);
+}
+
+// Each vehicle's confirmations sent on as they happen, with the map's ellipse when the onboard
+// map already holds the body (the detector may not have committed it yet).
+void send_confirmations(CotSender& sender, const Mission& m, const fs::path& out,
+                        std::vector<std::unique_ptr<VehicleRun>>& runs) {
   for (auto& r : runs) {
     // Onboard ids are each vehicle's own: the vehicle is part of the event's uid.
-    r->on_confirmed = [s = sender.get(), map = out / onboard_map_name(r->id), run = r.get(),
+    r->on_confirmed = [s = &sender, map = out / onboard_map_name(r->id), run = r.get(),
                        uid = "sar-" + m.name + "-" + r->id](const sar_event& e) {
       db::Location body;
       body.id = e.location_id;
@@ -439,7 +443,6 @@ std::unique_ptr<CotSender> send_cot(const RunOptions& o, const Mission& m, const
         run->log->line(e.t_s, run->id, "cot: body " + std::to_string(e.location_id) + " not sent: " + error, true);
     };
   }
-  return sender;
 }
 
 nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
@@ -497,6 +500,19 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   platform_events.id = "platform";
   platform_events.log = &log;
 
+  // What goes out after landing or during the flight is checked first: a mistake there must not
+  // cost the planning, let alone the flight.
+  fs::path basemap = m.basemap;
+  if (!o.basemap.empty()) {
+    basemap = fs::absolute(o.basemap);
+    try {
+      report::check_basemap(basemap);
+    } catch (const InputError& e) {
+      throw InputError(std::string("--basemap ") + e.what());
+    }
+  }
+  std::unique_ptr<CotSender> cot = cot_sender(o, m);
+
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
   const std::optional<geo::TerrainGrid> terrain =
@@ -508,15 +524,6 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   write_json(out / "excluded.geojson", m.excluded_geojson);
   write_area_kml(out / "search-area.kml", m, frame);
   nlohmann::json map_inputs = {{"title", "sar mission '" + m.name + "': confirmed bodies"}};
-  fs::path basemap = m.basemap;
-  if (!o.basemap.empty()) {
-    basemap = fs::absolute(o.basemap);
-    try {
-      report::check_basemap(basemap);
-    } catch (const InputError& e) {
-      throw InputError(std::string("--basemap ") + e.what());
-    }
-  }
   if (!basemap.empty()) map_inputs["basemap"] = basemap.string();
   write_json(out / "map.json", map_inputs);
   if (scan) {
@@ -527,7 +534,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
                                  " recorded flights replayed (the recorded track is what was flown)");
   }
   auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
-  const std::unique_ptr<CotSender> cot = send_cot(o, m, out, runs);
+  if (cot) send_confirmations(*cot, m, out, runs);
   folder.keep();  // from here on, the outputs are the run's record
 
   const auto fly0 = Clock::now();

@@ -230,7 +230,8 @@ namespace {
 
 TEST(OperatorFiles, ABadCotAddressIsRefusedNamingItAndWritesNothing) {
   sar::test::SmallMission m("operator-bad-cot");
-  for (const std::string url : {"http://127.0.0.1:4242", "udp://127.0.0.1:99999", "udp://127.0.0.1", "udp://:4242"}) {
+  for (const std::string url :
+       {"http://127.0.0.1:4242", "udp://127.0.0.1:99999", "udp://127.0.0.1", "udp://:4242", "udp://::1:4242", "udp://[::1:4242"}) {
     const CommandResult r = m.run("out", "--cot " + url);
     EXPECT_EQ(r.exit_code, 2) << url;
     EXPECT_NE(r.output.find("--cot " + url + ": "), std::string::npos) << r.output;
