@@ -294,11 +294,10 @@ SearchAreaPolygons search_area_of(const std::vector<PolygonFeature>& features, c
     const std::string kind = kind_of(f);
     if (kind == kAreaLimitKind) {
       limits.insert(limits.end(), f.shape.begin(), f.shape.end());
-    } else if (kind.empty() || kind == kSearchAreaKind) {
-      area.insert(area.end(), f.shape.begin(), f.shape.end());
     } else if (std::find(std::begin(kExcludedKinds), std::end(kExcludedKinds), kind) == std::end(kExcludedKinds)) {
-      throw InputError(source + ": a polygon of kind '" + kind.substr(0, 40) +
-                       "': neither the area nor an excluded region (water, building, road, no_fly, custom)");
+      // No kind, search_area, or a kind of the operator's own ("sector B"): the area, as an area
+      // file has always been read.
+      area.insert(area.end(), f.shape.begin(), f.shape.end());
     } else {
       out.excluded.push_back(f);
       if (kind == kNoFlyKind) no_fly.insert(no_fly.end(), f.shape.begin(), f.shape.end());

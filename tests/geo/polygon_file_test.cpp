@@ -153,16 +153,18 @@ TEST(PolygonFile, ThousandsOfPlacemarksUnionToTheirArea) {
   EXPECT_NEAR(area_m2(s.area), 50 * 305.0 * 10.0, 50 * 305.0 * 10.0 * 1e-4);
 }
 
-// A kind that is neither the area nor an excluded region is a mistake to say, not to guess.
-TEST(PolygonFile, AnAreaFileWithAnUnknownKindIsRefusedNamingIt) {
-  const Polygon square = make_polygon({{0, 0}, {0, 50}, {50, 50}, {50, 0}, {0, 0}});
-  const auto features = parse_polygon_features(kml_of({{"area", "", {square}}, {"flow", "lava", {square}}}, kFrame, "k"), "k.kml", kFrame);
-  try {
-    (void)search_area_of(features, "k.kml");
-    ADD_FAILURE() << "accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("k.kml: a polygon of kind 'lava'"), std::string::npos) << e.what();
-  }
+// A kind of the operator's own in an area file is area, as area files were always read: only
+// the excluded regions' kinds and a plan's inclusion fences mean something else.
+TEST(PolygonFile, AnAreaFileWithAKindOfItsOwnIsArea) {
+  const Polygon a = make_polygon({{0, 0}, {0, 50}, {50, 50}, {50, 0}, {0, 0}});
+  const Polygon b = make_polygon({{0, 100}, {0, 150}, {50, 150}, {50, 100}, {0, 100}});
+  const Polygon pond = make_polygon({{10, 10}, {10, 20}, {20, 20}, {20, 10}, {10, 10}});
+  const auto features = parse_polygon_features(
+      kml_of({{"sector A", "", {a}}, {"sector B", "sector", {b}}, {"pond", "water", {pond}}}, kFrame, "k"), "k.kml", kFrame);
+  const SearchAreaPolygons s = search_area_of(features, "k.kml");
+  EXPECT_NEAR(area_m2(s.area), 2 * 2500.0, 1.0);
+  ASSERT_EQ(s.excluded.size(), 1u);
+  EXPECT_EQ(kind_of(s.excluded[0]), "water");
 }
 
 TEST(PolygonFile, ADirectoryOrAFifoIsNotReadAsAnEmptyFile) {

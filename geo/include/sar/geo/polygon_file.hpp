@@ -36,7 +36,7 @@ struct SearchAreaPolygons {
 };
 
 /// Splits features by kind: area_limit into the limits, an excluded region's kind into excluded
-/// (and no_fly), any other (none, search_area) into the area. sar::InputError naming `source`
+/// (and no_fly), any other (none, search_area, a kind of the operator's own) into the area. sar::InputError naming `source`
 /// when no area remains.
 [[nodiscard]] SearchAreaPolygons search_area_of(const std::vector<PolygonFeature>& features, const std::string& source);
 
