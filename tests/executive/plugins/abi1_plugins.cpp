@@ -17,13 +17,13 @@
 
 namespace {
 
-constexpr int kFrames = 40;
-
 void say(char* message, size_t size, const char* text) {
   if (message && size) std::snprintf(message, size, "%s", text);
 }
 
 #if ABI1_KIND == 1  // the platform
+constexpr int kFrames = 40;
+
 struct Vehicle {
   int width = 0, height = 0, next = 0;
   double north = 0, east = 0, down = 0;
