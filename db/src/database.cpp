@@ -736,9 +736,12 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   for (const Source& entry : all) {
     const Location& l = entry.l;
     const std::size_t source = entry.index;  // named, not bound: lambdas below capture them
+    // A location counts every frame that sees its position, also after its last observation: it
+    // was in view from its first observation for at least t_frame_s.
+    const double in_view_until_s = std::max(l.last_seen_s, l.first_seen_s + l.t_frame_s);
     // Seen by this map over the same stretch of time as a body's stretch s.
     const auto together = [&](const Stretch& s) {
-      return s.source == source && s.first_s <= l.last_seen_s && l.first_seen_s <= s.last_s;
+      return s.source == source && s.first_s <= in_view_until_s && l.first_seen_s <= s.last_s;
     };
     // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
     // location of this map was seen together with (two locations seen at once that far apart are
@@ -752,7 +755,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       if (d <= rule.merge_radius_m || std::none_of(stretches[k].begin(), stretches[k].end(), together))
         best = d, into = k;
     }
-    const Stretch mine{source, l.first_seen_s, l.last_seen_s, l.t_frame_s, l.t_body_s};
+    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s};
     if (into == merged.size()) {
       merged.push_back(l);
       stretches.push_back({mine});
@@ -775,17 +778,25 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     if (same == stretches[into].end()) {
       stretches[into].push_back(mine);
     } else {
+      // Each observation went to one of the parts, so their classified frames add up; the frames
+      // in view were shared.
       same->first_s = std::min(same->first_s, mine.first_s);
       same->last_s = std::max(same->last_s, mine.last_s);
       same->t_frame_s = std::max(same->t_frame_s, mine.t_frame_s);
-      same->t_body_s = std::max(same->t_body_s, mine.t_body_s);
+      same->t_body_s = std::min(same->t_frame_s, same->t_body_s + mine.t_body_s);
     }
     m.t_frame_s = m.t_body_s = 0.0;
     for (const Stretch& s : stretches[into]) m.t_frame_s += s.t_frame_s, m.t_body_s += s.t_body_s;
   }
   Database::Transaction tx(out);
-  for (Location& m : merged) {
+  for (std::size_t k = 0; k < merged.size(); ++k) {
+    // A body that one look confirmed on its own stays confirmed: another pass that saw it at the
+    // edge of the frame, blurred or from afar adds frames in view but no evidence against it (the
+    // classifier almost never fires on ground), and the vehicle has already announced it.
+    Location& m = merged[k];
     m.status = rule.status(m.t_frame_s, m.t_body_s);
+    for (const Stretch& s : stretches[k])
+      if (rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed) m.status = LocationStatus::confirmed;
     out.insert_location(m);
   }
   tx.commit();

@@ -16,6 +16,40 @@ const cv::Size kFullNative(14, 28), kUpperNative(22, 18), kLowerNative(19, 23);
 // Share of the body's length each cascade's window spans.
 constexpr double kFullShare = 1.0, kUpperShare = 0.45, kLowerShare = 0.6;
 
+// The window through the affine m (source to window) that scales by `scale`. Bilinear taps that
+// shrink a 4K body by 2 or more skip pixels and alias fine detail: below 0.8 the patch under the
+// window is first area-averaged to the window's scale, and only rotated after. (The simulator's
+// 4K frames hold no detail finer than its PAL walkers: there both ways classify 0.96-0.97.)
+cv::Mat warp_window(const cv::Mat& image, const cv::Mat& m, const cv::Size& out, double scale, const cv::Rect& footprint) {
+  cv::Mat window;
+  if (scale >= 0.8) {
+    cv::warpAffine(image, window, m, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    return window;
+  }
+  const int margin = static_cast<int>(std::ceil(2.0 / scale));
+  const cv::Rect roi = cv::Rect(footprint.x - margin, footprint.y - margin, footprint.width + 2 * margin,
+                                footprint.height + 2 * margin) &
+                       cv::Rect(0, 0, image.cols, image.rows);
+  if (roi.area() == 0) {
+    cv::warpAffine(image, window, m, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    return window;
+  }
+  const cv::Size small(std::max(1, static_cast<int>(std::lround(roi.width * scale))),
+                       std::max(1, static_cast<int>(std::lround(roi.height * scale))));
+  cv::Mat shrunk;
+  cv::resize(image(roi), shrunk, small, 0, 0, cv::INTER_AREA);
+  // A pixel of the shrunk patch at q is the source's (q + 0.5) / f - 0.5 + roi corner.
+  const double fx = static_cast<double>(small.width) / roi.width, fy = static_cast<double>(small.height) / roi.height;
+  cv::Mat from_shrunk = (cv::Mat_<double>(3, 3) << 1.0 / fx, 0, 0.5 / fx - 0.5 + roi.x, 0, 1.0 / fy, 0.5 / fy - 0.5 + roi.y,
+                         0, 0, 1);
+  cv::Mat m3 = cv::Mat::eye(3, 3, CV_64F);
+  m.copyTo(m3.rowRange(0, 2));
+  const cv::Mat product = m3 * from_shrunk;
+  const cv::Mat m_shrunk = product.rowRange(0, 2);
+  cv::warpAffine(shrunk, window, m_shrunk, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  return window;
+}
+
 cv::CascadeClassifier load(const std::filesystem::path& file) {
   if (!std::filesystem::exists(file)) throw InputError(file.string() + ": cascade file not found (opencv-data)");
   cv::CascadeClassifier c;
@@ -43,6 +77,8 @@ const std::vector<Parameter<ClassifierConfig>>& classifier_parameters() {
       {"upper_rows_share", "1", 0.3, 1.0, "window rows from the top the upper-body cascade scans", &C::upper_rows_share},
       {"lower_rows_share", "1", 0.3, 1.0, "window rows from the bottom the lower-body cascade scans",
        &C::lower_rows_share},
+      {"sharpen_gain", "1", 0.0, 3.0, "unsharp-mask gain on the resampled window (0: off)", &C::sharpen_gain},
+      {"sharpen_sigma_px", "px", 0.3, 5.0, "blur the unsharp mask subtracts, in window pixels", &C::sharpen_sigma_px},
       {"hog_verify", "bool", 0, 1, "a cascade hit must also pass the HOG people detector", nullptr, nullptr,
        &C::hog_verify},
       {"hog_min_score", "1", -5.0, 10.0, "least HOG SVM margin of a person", &C::hog_min_score},
@@ -111,20 +147,24 @@ cv::Mat BodyClassifier::upright_window(const cv::Mat& colour, const Eigen::Vecto
                                       rotate_deg, scale);
   m.at<double>(0, 2) += 0.5 * out.width - centre_px.x();
   m.at<double>(1, 2) += 0.5 * out.height - centre_px.y();
-  if (footprint) {
-    cv::Mat inv;
-    cv::invertAffineTransform(m, inv);
-    std::vector<cv::Point2f> corners{{0, 0}, {float(out.width), 0}, {float(out.width), float(out.height)},
-                                     {0, float(out.height)}}, back;
-    cv::transform(corners, back, inv);
-    *footprint = cv::boundingRect(back);
-  }
-  cv::Mat window, grey;
-  cv::warpAffine(colour, window, m, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::Mat inv;
+  cv::invertAffineTransform(m, inv);
+  std::vector<cv::Point2f> corners{{0, 0}, {float(out.width), 0}, {float(out.width), float(out.height)},
+                                   {0, float(out.height)}}, back;
+  cv::transform(corners, back, inv);
+  const cv::Rect under = cv::boundingRect(back);
+  if (footprint) *footprint = under;
+  const cv::Mat window = warp_window(colour, m, out, scale, under);
+  cv::Mat grey;
   if (window.channels() == 3) {
     cv::cvtColor(window, grey, cv::COLOR_BGR2GRAY);
   } else {
     grey = window;
+  }
+  if (config_.sharpen_gain > 0) {
+    cv::Mat soft;
+    cv::GaussianBlur(grey, soft, cv::Size(0, 0), config_.sharpen_sigma_px);
+    cv::addWeighted(grey, 1.0 + config_.sharpen_gain, soft, -config_.sharpen_gain, 0.0, grey);
   }
   return grey;
 }

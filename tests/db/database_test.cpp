@@ -302,12 +302,69 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
   ASSERT_TRUE(body);
   EXPECT_EQ(body->n_obs, 389);
   EXPECT_NEAR(body->t_frame_s, 9.4, 1e-9);  // the longer of the two, not 18.7
-  EXPECT_NEAR(body->t_body_s, 9.3, 1e-9);
+  EXPECT_NEAR(body->t_body_s, 9.34, 1e-9);  // each observation went to one part
   EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed);
   const auto twice = m.nearest_location(50, 1, 3.0);
   ASSERT_TRUE(twice);
   EXPECT_NEAR(twice->t_frame_s, 6.0 + 4.0 + 3.0, 1e-9);  // two passes of a, one of b
   EXPECT_NEAR(twice->t_body_s, 5.0 + 1.0 + 2.0, 1e-9);
+}
+
+// A location counts the frames that see its position after its last observation too: a warm patch
+// 6 m from a body, observed for 1.4 s just before the body was, stayed in view with it for 9.4 s.
+// Those frames are the body's frames: merged as if seen at another time, the body's p_body fell
+// from 0.57 to 0.31 and the paper mission lost a body it had confirmed onboard.
+TEST(Merge, ALocationInViewAfterItsLastObservationSharedThoseFrames) {
+  const auto dir = sar::test::scratch_dir("db-merge-in-view");
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(0, 0, 285, 11.04, 6.24), 72.2, 83.3));  // the body
+    a.insert_location(seen(at(6.1, 0, 9, 9.36, 0.0), 70.5, 71.9));   // the patch, in view until ~80 s
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 2);
+  Database m = Database::open_existing(dir / "merged.sqlite");
+  const auto body = m.nearest_location(0, 0, 3.0);
+  ASSERT_TRUE(body);
+  EXPECT_NEAR(body->t_frame_s, 11.04, 1e-9);
+  EXPECT_NEAR(body->t_body_s, 6.24, 1e-9);
+  EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed);
+  ASSERT_TRUE(m.nearest_location(6.1, 0, 0.5));  // seen together with the body, 6 m away: another location
+}
+
+// The paper mission with realistic rendering, seed 4: a body the online map split into two
+// locations 2 m apart over the same passes, each classified in under half of the frames (9.1 of
+// 18.6 s, 10.4 of 22.0 s); and a body confirmed onboard on its second pass (10.6 of 10.6 s) that
+// the first pass had seen at the frame's edge, unclassified, for 18.4 s. Both were lost in the
+// merged map.
+TEST(Merge, SplitPartsAddTheirClassifiedFramesAndOneConfirmingLookIsEnough) {
+  const auto dir = sar::test::scratch_dir("db-merge-looks");
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(0, 0, 804, 22.0, 10.36), 199.5, 424.0));
+    a.insert_location(seen(at(0, 2.0, 371, 18.56, 9.08), 198.4, 424.4));
+    a.insert_location(seen(at(100, 0, 269, 10.64, 10.56), 230.8, 241.6));  // pass 2: confirmed
+    a.insert_location(seen(at(100, 5.0, 11, 18.4, 0.0), 94.2, 104.9));     // pass 1: never classified
+    a.insert_location(seen(at(200, 0, 300, 12.0, 0.5), 50.0, 62.0));       // ground, classified once or twice
+    a.insert_location(seen(at(200, 2.0, 200, 12.0, 0.4), 50.0, 62.0));
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 3);
+  Database m = Database::open_existing(dir / "merged.sqlite");
+  const auto split = m.nearest_location(0, 1, 3.0);
+  ASSERT_TRUE(split);
+  EXPECT_NEAR(split->t_frame_s, 22.0, 1e-9);
+  EXPECT_NEAR(split->t_body_s, 19.44, 1e-9);
+  EXPECT_EQ(split->status, sar::db::LocationStatus::confirmed);
+  const auto revisited = m.nearest_location(100, 1, 3.0);
+  ASSERT_TRUE(revisited);
+  EXPECT_NEAR(revisited->t_frame_s, 10.64 + 18.4, 1e-9);  // p_body 0.36 over both passes...
+  EXPECT_EQ(revisited->status, sar::db::LocationStatus::confirmed);  // ...but the second pass was sure
+  const auto ground = m.nearest_location(200, 1, 3.0);
+  ASSERT_TRUE(ground);
+  EXPECT_EQ(ground->status, sar::db::LocationStatus::rejected);
 }
 
 // One body seen by two vehicles, or on two passes, lies where each GPS bias put it: farther apart

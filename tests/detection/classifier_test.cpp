@@ -6,7 +6,11 @@
 #include <sar/sim/pedestrians.hpp>
 #include "test_data.hpp"
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -178,6 +182,46 @@ TEST(BodyClassifier, RowBandsOutOfRangeNameTheKey) {
     FAIL() << "accepted lower_rows_share 0.1";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("detection.classifier.lower_rows_share"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace sar::detection
+
+namespace sar::detection {
+namespace {
+
+// Real aerial ground, no one lying in it (Phantom 4 RTK frames over a river bank, manned-aircraft
+// frames over a town: ../shared/data/orthority): body-sized windows at random places and axes are
+// almost never a body, with the unsharp mask the blur needs and without it.
+TEST(BodyClassifier, QuietOnRealAerialGround) {
+  SAR_REQUIRE_SHARED_DATA("orthority");
+  if (!std::filesystem::exists(BodyClassifier::default_cascade_dir() / "haarcascade_fullbody.xml"))
+    GTEST_SKIP() << "Kruppa cascades not found at " << BodyClassifier::default_cascade_dir() << " (opencv-data)";
+  const auto dir = sar::test::shared_data_dir() / "orthority";
+  std::vector<cv::Mat> frames;
+  for (const char* name : {"odm/images/100_0005_0018.tif", "odm/images/100_0005_0136.tif",
+                           "ngi/3324c_2015_1004_05_0182_RGB.tif", "ngi/3324c_2015_1004_06_0251_RGB.tif"}) {
+    frames.push_back(cv::imread((dir / name).string(), cv::IMREAD_COLOR));
+    ASSERT_FALSE(frames.back().empty()) << name;
+  }
+  ClassifierConfig soft;
+  soft.sharpen_gain = 0;
+  for (const ClassifierConfig& config : {ClassifierConfig{}, soft}) {
+    BodyClassifier classifier(BodyClassifier::default_cascade_dir(), config);
+    std::mt19937 rng(3);
+    int windows = 0, bodies = 0;
+    for (const cv::Mat& f : frames)
+      for (const double body_px : {30.0, 45.0})
+        for (int i = 0; i < 150; ++i) {
+          const Eigen::Vector2d px(std::uniform_real_distribution<double>(body_px, f.cols - body_px)(rng),
+                                   std::uniform_real_distribution<double>(body_px, f.rows - body_px)(rng));
+          ++windows;
+          bodies += classifier.classify(f, px, body_px, std::uniform_real_distribution<double>(-M_PI, M_PI)(rng)).body();
+        }
+    std::printf("sharpen gain %.1f: %d of %d windows of real ground classified as bodies\n", config.sharpen_gain, bodies,
+                windows);
+    EXPECT_LE(bodies, windows / 100) << "sharpen gain " << config.sharpen_gain;
   }
 }
 

@@ -8,6 +8,7 @@
 #include <sar/sim/render.hpp>
 
 #include <cstdio>
+#include <map>
 #include <random>
 
 using namespace sar;
@@ -147,5 +148,107 @@ TEST(CascadeOnRendered, AnimalsOfHumanTemperatureAreRarelyClassified) {
     std::printf("animals at %.1f m: %d of %d candidate frames classified as bodies\n", altitude_m, classified, seen);
     EXPECT_GT(seen, 40);
     EXPECT_LE(classified, seen / 10) << body_px << " px";
+  }
+}
+
+// Motion blur: the colour window is classified through the blur a shutter gives. A helicopter at
+// 10 m/s with a 1/250 s shutter moves 4 cm, 1 px at 40 m; vibration of the camera platform adds
+// 1-2 px (docs/world-format.md). Bodies 35 px long (40 m up with the PAL camera), the colour frame
+// smeared along a line of each length in a direction that turns from frame to frame.
+TEST(CascadeOnRendered, BodiesStayClassifiedThroughMotionBlur) {
+  const auto video = sim::vtest_avi();
+  if (!video) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const sim::World world = body_world();
+  const sim::Orthomosaic ortho(world, sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir()));
+  sim::Renderer renderer(ortho, world, {}, 7);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50.0)));
+  const geo::LocalFrame frame(kOrigin);
+  detection::Detector detector({pal, {}, pal, {}}, frame, geo::Plane::level(0.0), {});
+  const double f_px = pal.intrinsics().fx_px, altitude_m = 1.75 * f_px / 35.0;
+  std::map<double, double> share_by_blur_px;
+  for (const double blur_px : {0.0, 1.0, 2.0, 3.0, 4.0, 6.0}) {
+    int bodies = 0, classified = 0, fired = 0;
+    for (int k = 0; k < 8; ++k) {
+      const geo::CameraPose pose = nadir_pose(k, altitude_m);
+      const double dir_rad = 0.7 * k;
+      sim::Exposure exposure{pose};
+      exposure.start.position_ned_m +=
+          blur_px * altitude_m / f_px * Eigen::Vector3d(std::cos(dir_rad), std::sin(dir_rad), 0.0);
+      const detection::FramePair pair{renderer.thermal(pal, pose), renderer.colour(pal, pose, &exposure),
+                                      vehicle_at(k, altitude_m), kDown, 0.04 * k, {}};
+      const detection::FrameResult res = detector.process(pair);
+      ASSERT_TRUE(res) << res.reason;
+      for (const auto& b : world.bodies) {
+        const auto px = geo::project_to_pixel(pal, pose, {b.position_ne_m.x(), b.position_ne_m.y(), 0.0});
+        if (!px || px->x() < 40 || px->y() < 40 || px->x() > 728 || px->y() > 536) continue;
+        ++bodies;
+        for (const auto& c : res.candidates)
+          if ((c.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && c.classification.cascade_fired()) {
+            ++fired;
+            classified += c.classification.body();
+            break;
+          }
+      }
+    }
+    share_by_blur_px[blur_px] = static_cast<double>(classified) / std::max(1, bodies);
+    std::printf("colour blur %.0f px: %d fired, %d of %d body frames classified (%.2f)\n", blur_px, fired, classified, bodies,
+                share_by_blur_px[blur_px]);
+    EXPECT_GT(bodies, 60);
+  }
+  // Measured 0.99, 0.92, 0.87, 0.78, 0.64, 0.12 (without the unsharp mask 0.95, 0.89, 0.78, 0.67,
+  // 0.51, 0.08): the saliency map needs more than half of a body's frames.
+  EXPECT_GE(share_by_blur_px[1.0], 0.85);
+  EXPECT_GE(share_by_blur_px[2.0], 0.8);
+  EXPECT_GE(share_by_blur_px[3.0], 0.7);
+  EXPECT_GE(share_by_blur_px[4.0], 0.55);
+}
+
+// A DJI Matrice 30T-like pair (640 x 512 thermal of 61 deg diagonal, a 3840 x 2160 wide camera of
+// 84 deg) at 60 m puts a body on 73 colour pixels, twice what the cascades were trained on: the
+// window is area-averaged down to their scale, so 4K classifies as PAL does.
+TEST(CascadeOnRendered, BodiesInFourKFramesAreClassifiedAsInPal) {
+  const auto video = sim::vtest_avi();
+  if (!video) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const sim::World world = body_world();
+  const sim::Orthomosaic ortho(world, sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir()));
+  const geo::LocalFrame frame(kOrigin);
+  auto from_diagonal = [](int w, int h, double diagonal_deg) {
+    const double f_px = 0.5 * std::hypot(w, h) / std::tan(geo::deg_to_rad(diagonal_deg) / 2);
+    return geo::Camera(geo::CameraIntrinsics::from_hfov(w, h, 2 * std::atan(0.5 * w / f_px)));
+  };
+  struct Rig {
+    const char* name;
+    geo::Camera thermal, colour;
+    double altitude_m;
+  };
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50.0)));
+  for (const Rig& rig : {Rig{"PAL at 40 m", pal, pal, 40.0},
+                         Rig{"M30T 4K at 60 m", from_diagonal(640, 512, 61.0), from_diagonal(3840, 2160, 84.0), 60.0}}) {
+    sim::Renderer renderer(ortho, world, {}, 7);
+    detection::Detector detector({rig.thermal, {}, rig.colour, {}}, frame, geo::Plane::level(0.0), {});
+    int bodies = 0, classified = 0;
+    for (int k = 0; k < 8; ++k) {
+      const geo::CameraPose pose = nadir_pose(k, rig.altitude_m);
+      const detection::FramePair pair{renderer.thermal(rig.thermal, pose), renderer.colour(rig.colour, pose),
+                                      vehicle_at(k, rig.altitude_m), kDown, 0.04 * k, {}};
+      const detection::FrameResult res = detector.process(pair);
+      ASSERT_TRUE(res) << res.reason;
+      for (const auto& b : world.bodies) {
+        const Eigen::Vector3d at{b.position_ne_m.x(), b.position_ne_m.y(), 0.0};
+        const auto t = geo::project_to_pixel(rig.thermal, pose, at);
+        const auto c = geo::project_to_pixel(rig.colour, pose, at);
+        if (!t || !c || !rig.thermal.in_image(*t) || !rig.colour.in_image(*c)) continue;
+        ++bodies;
+        for (const auto& cand : res.candidates)
+          if ((cand.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && cand.classification.body()) {
+            ++classified;
+            break;
+          }
+      }
+    }
+    const double share = static_cast<double>(classified) / std::max(1, bodies);
+    std::printf("%s: %d of %d body frames classified (%.2f)\n", rig.name, classified, bodies, share);
+    EXPECT_GT(bodies, 60) << rig.name;
+    EXPECT_GE(share, 0.85) << rig.name;
   }
 }
