@@ -266,8 +266,10 @@ class SimPlatform {
                                              n.string("thermal_encoding", "gray8"), n.at("thermal_encoding"));
     if (n.has("render")) {
       const geo::Node r = n.object("render");
-      r.only({"colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px", "agc_clip_fraction", "halo_gain",
+      r.only({"profile", "colour_noise_sd", "thermal_noise_sd_c", "optics_blur_px", "agc_clip_fraction", "halo_gain",
               "halo_sigma_px", "thermal_smear_s", "colour_exposure_s", "thermal_detector_scale"});
+      if (!geo::enum_of<bool>({{true, "realistic"}, {false, "clean"}}, r.string("profile", "realistic"), r.at("profile")))
+        render_.halo_gain = thermal_smear_s_ = colour_exposure_s_ = 0.0;
       render_.thermal_detector_scale =
           r.number("thermal_detector_scale", 0.1, 1, render_.thermal_detector_scale);
       render_.halo_gain = r.number("halo_gain", 0, 2, render_.halo_gain);
@@ -326,11 +328,16 @@ class SimPlatform {
   plugin::EventSink sink_;
   sim::World world_;
   std::uint32_t seed_ = 1;
-  sim::RenderConfig render_;
-  // Smear over the exposure: off by default, like the halo (sim/render.hpp). Realistic values are
-  // about 0.012 s (a microbolometer's time constant) and 0.004 s (a shutter).
-  double thermal_smear_s_ = 0.0;
-  double colour_exposure_s_ = 0.0;
+  // The realistic profile by default: a camera's edge-enhancement halo, a microbolometer's time
+  // constant and a 1/250 s shutter; render.profile "clean" turns all three off (docs/plugins.md).
+  sim::RenderConfig render_ = realistic_render();
+  double thermal_smear_s_ = 0.012;
+  double colour_exposure_s_ = 0.004;
+  static sim::RenderConfig realistic_render() {
+    sim::RenderConfig c;
+    c.halo_gain = 0.25;
+    return c;
+  }
   std::vector<Fault> faults_;
   std::vector<sim::PedestrianCrop> crops_;
   std::unique_ptr<sim::Orthomosaic> ortho_;

@@ -308,6 +308,7 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["vehicles"][0]["ptu"] = {{"tilt_deg", 30}}; }, "vehicles[0].ptu.tilt_deg"},
       {[](json& d) { d["platform"]["config"]["world"] = "no-world.json"; }, "world"},
       {[](json& d) { d["platform"]["config"]["faults"] = {{{"kind", "meteor"}}}; }, "faults[0].kind"},
+      {[](json& d) { d["platform"]["config"]["render"] = {{"profile", "blurry"}}; }, "render.profile"},
       {[](json& d) { d["detection"]["thermal"]["contrast"] = 3; }, "thermal.contrast: unknown key"},
       {[](json& d) { d["saliency"]["p_body_threshold"] = 2.0; }, "saliency.p_body_threshold"},
       {[](json& d) { d["saliency"]["merge_radius_m"] = 0.01; }, "saliency.merge_radius_m: 0.01"},

@@ -76,8 +76,8 @@ struct RenderConfig {
   double agc_clip_fraction = 0.0002;
   /// Thermal halo of the camera's edge enhancement: T + gain x (T - T blurred over halo_sigma_px),
   /// a bright rim inside and a dark ring around every hot object (8-bit output only: radiometric
-  /// streams carry no edge enhancement). 0 (the default) turns it off: at 0.25 with the smear
-  /// below, the paper mission found 9 of 11 bodies instead of 11 (docs/world-format.md).
+  /// streams carry no edge enhancement). 0 here turns it off; the simulated platform renders
+  /// with 0.25 unless its `render.profile` is clean (docs/plugins.md).
   double halo_gain = 0.0;
   double halo_sigma_px = 6.0;
   /// The thermal detector's pixel grid against the frame's: an uncooled microbolometer has far
