@@ -440,6 +440,15 @@ std::string Database::query_text(const std::string& sql) const {
   return s.step() ? s.s(0) : "";
 }
 
+double Database::body_time_s(const std::vector<std::int64_t>& location_ids) const {
+  if (location_ids.empty()) return 0.0;
+  std::string ids;
+  for (const std::int64_t id : location_ids) ids += (ids.empty() ? "" : ",") + std::to_string(id);
+  Statement s(db_, "SELECT COALESCE(SUM(dt_s), 0) FROM frames WHERE id IN (SELECT DISTINCT frame_id FROM observations "
+                   "WHERE body = 1 AND location_id IN (" + ids + "))");
+  return s.step() ? s.d(0) : 0.0;
+}
+
 void Database::load_origin() {
   Statement s(db_, "SELECT lat_deg, lon_deg, alt_m FROM map_origin WHERE id = 1");
   if (!s.step()) throw InputError(file_.string() + ": map_origin is empty");
@@ -715,6 +724,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   struct Stretch {
     std::size_t source;
     double first_s, last_s, t_frame_s, t_body_s;
+    std::vector<std::int64_t> ids;  // the source's locations in it
   };
   struct Source {
     Location l;
@@ -737,7 +747,8 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     const Location& l = entry.l;
     const std::size_t source = entry.index;  // named, not bound: lambdas below capture them
     // A location counts every frame that sees its position, also after its last observation: it
-    // was in view from its first observation for at least t_frame_s.
+    // was in view from its first observation for at least t_frame_s. (An approximation: t_frame_s
+    // gathered on a later pass lengthens it too; the map keeps no time of last view.)
     const double in_view_until_s = std::max(l.last_seen_s, l.first_seen_s + l.t_frame_s);
     // Seen by this map over the same stretch of time as a body's stretch s.
     const auto together = [&](const Stretch& s) {
@@ -755,7 +766,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       if (d <= rule.merge_radius_m || std::none_of(stretches[k].begin(), stretches[k].end(), together))
         best = d, into = k;
     }
-    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s};
+    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s, {l.id}};
     if (into == merged.size()) {
       merged.push_back(l);
       stretches.push_back({mine});
@@ -778,15 +789,26 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     if (same == stretches[into].end()) {
       stretches[into].push_back(mine);
     } else {
-      // Each observation went to one of the parts, so their classified frames add up; the frames
-      // in view were shared.
+      // The parts were in view in the same frames, and may both have been classified in one frame
+      // (the map credits each location once per frame): the larger of each stands for the look,
+      // until the frames below say how much of their body time they shared.
       same->first_s = std::min(same->first_s, mine.first_s);
       same->last_s = std::max(same->last_s, mine.last_s);
       same->t_frame_s = std::max(same->t_frame_s, mine.t_frame_s);
-      same->t_body_s = std::min(same->t_frame_s, same->t_body_s + mine.t_body_s);
+      same->t_body_s = std::max(same->t_body_s, mine.t_body_s);
+      same->ids.push_back(l.id);
     }
+  }
+  // A look of several parts: its body time is that of the frames any part was classified in, each
+  // once (a body the online map split in two is classified in one half's frames or the other's).
+  for (std::size_t k = 0; k < merged.size(); ++k) {
+    Location& m = merged[k];
     m.t_frame_s = m.t_body_s = 0.0;
-    for (const Stretch& s : stretches[into]) m.t_frame_s += s.t_frame_s, m.t_body_s += s.t_body_s;
+    for (Stretch& s : stretches[k]) {
+      if (s.ids.size() > 1)
+        s.t_body_s = std::min(s.t_frame_s, std::max(s.t_body_s, sources[s.source].body_time_s(s.ids)));
+      m.t_frame_s += s.t_frame_s, m.t_body_s += s.t_body_s;
+    }
   }
   Database::Transaction tx(out);
   for (std::size_t k = 0; k < merged.size(); ++k) {

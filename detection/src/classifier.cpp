@@ -4,6 +4,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <cstdlib>
@@ -13,6 +14,8 @@ namespace {
 
 // Native window sizes of the Kruppa cascades (width x height), from the XML files.
 const cv::Size kFullNative(14, 28), kUpperNative(22, 18), kLowerNative(19, 23);
+// A body longer than this (a view grazing the horizon) is not classified: no frame holds it.
+constexpr double kLongestBody_px = 8192.0;
 // Share of the body's length each cascade's window spans.
 constexpr double kFullShare = 1.0, kUpperShare = 0.45, kLowerShare = 0.6;
 
@@ -26,7 +29,7 @@ cv::Mat warp_window(const cv::Mat& image, const cv::Mat& m, const cv::Size& out,
     cv::warpAffine(image, window, m, out, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
     return window;
   }
-  const int margin = static_cast<int>(std::ceil(2.0 / scale));
+  const int margin = static_cast<int>(std::min(std::ceil(2.0 / scale), double(image.cols + image.rows)));
   const cv::Rect roi = cv::Rect(footprint.x - margin, footprint.y - margin, footprint.width + 2 * margin,
                                 footprint.height + 2 * margin) &
                        cv::Rect(0, 0, image.cols, image.rows);
@@ -137,7 +140,7 @@ cv::Mat BodyClassifier::upright_window(const cv::Mat& colour, const Eigen::Vecto
                                        double axis_rad, cv::Rect* footprint) const {
   // Resample so the expected body is body_to_native times the full-body cascade's native height.
   const double target_len_px = config_.body_to_native * kFullNative.height;
-  const double scale = target_len_px / std::max(body_length_px, 1.0);
+  const double scale = target_len_px / std::clamp(std::isfinite(body_length_px) ? body_length_px : 1.0, 1.0, kLongestBody_px);
   const cv::Size out(static_cast<int>(std::ceil(target_len_px * config_.window_width_share)),
                      static_cast<int>(std::ceil(target_len_px * config_.window_height_share)));
   // Rotate the body axis onto the window's vertical: angle (deg, counter-clockwise in OpenCV's
@@ -172,6 +175,8 @@ cv::Mat BodyClassifier::upright_window(const cv::Mat& colour, const Eigen::Vecto
 Classification BodyClassifier::classify(const cv::Mat& colour, const Eigen::Vector2d& centre_px,
                                         double body_length_px, double axis_rad) {
   Classification result;
+  if (!(body_length_px > 0 && body_length_px <= kLongestBody_px) || !centre_px.allFinite() || !std::isfinite(axis_rad))
+    return result;
   cv::Mat window = upright_window(colour, centre_px, body_length_px, axis_rad, &result.window_px);
   if ((result.window_px & cv::Rect(0, 0, colour.cols, colour.rows)).area() == 0) return result;
   result.ran = true;

@@ -302,7 +302,7 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
   ASSERT_TRUE(body);
   EXPECT_EQ(body->n_obs, 389);
   EXPECT_NEAR(body->t_frame_s, 9.4, 1e-9);  // the longer of the two, not 18.7
-  EXPECT_NEAR(body->t_body_s, 9.34, 1e-9);  // each observation went to one part
+  EXPECT_NEAR(body->t_body_s, 9.3, 1e-9);
   EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed);
   const auto twice = m.nearest_location(50, 1, 3.0);
   ASSERT_TRUE(twice);
@@ -311,7 +311,7 @@ TEST(Merge, ASplitLocationOfOneFlightCountsItsFramesOnce) {
 }
 
 // A location counts the frames that see its position after its last observation too: a warm patch
-// 6 m from a body, observed for 1.4 s just before the body was, stayed in view with it for 9.4 s.
+// 5-6 m from a body, observed for 1.4 s just before the body was, stayed in view with it for 9.4 s.
 // Those frames are the body's frames: merged as if seen at another time, the body's p_body fell
 // from 0.57 to 0.31 and the paper mission lost a body it had confirmed onboard.
 TEST(Merge, ALocationInViewAfterItsLastObservationSharedThoseFrames) {
@@ -320,7 +320,7 @@ TEST(Merge, ALocationInViewAfterItsLastObservationSharedThoseFrames) {
     Database a = Database::open(dir / "a.sqlite", kOrigin);
     Database::Transaction tx(a);
     a.insert_location(seen(at(0, 0, 285, 11.04, 6.24), 72.2, 83.3));  // the body
-    a.insert_location(seen(at(6.1, 0, 9, 9.36, 0.0), 70.5, 71.9));   // the patch, in view until ~80 s
+    a.insert_location(seen(at(5.0, 0, 9, 9.36, 0.0), 70.5, 71.9));   // the patch, in view until ~80 s
     tx.commit();
   }
   ASSERT_EQ(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 2);
@@ -330,41 +330,54 @@ TEST(Merge, ALocationInViewAfterItsLastObservationSharedThoseFrames) {
   EXPECT_NEAR(body->t_frame_s, 11.04, 1e-9);
   EXPECT_NEAR(body->t_body_s, 6.24, 1e-9);
   EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed);
-  ASSERT_TRUE(m.nearest_location(6.1, 0, 0.5));  // seen together with the body, 6 m away: another location
+  ASSERT_TRUE(m.nearest_location(5.0, 0, 0.5));  // seen together with the body, 5 m away: another location
 }
 
-// The paper mission with realistic rendering, seed 4: a body the online map split into two
-// locations 2 m apart over the same passes, each classified in under half of the frames (9.1 of
-// 18.6 s, 10.4 of 22.0 s); and a body confirmed onboard on its second pass (10.6 of 10.6 s) that
-// the first pass had seen at the frame's edge, unclassified, for 18.4 s. Both were lost in the
-// merged map.
-TEST(Merge, SplitPartsAddTheirClassifiedFramesAndOneConfirmingLookIsEnough) {
+// The paper mission with realistic rendering, seed 4: a body confirmed onboard on its second pass
+// (10.6 of 10.6 s) that the first pass had seen at the frame's edge, unclassified, for 18.4 s; the
+// merged map lost it. Seed 2: a body the online map held as two locations 1.2 m apart, observed in
+// the same frames, one classified in some frames and the other in others (never both): 5.0 and
+// 4.8 of 11 s each, 8.6 s together. Two warm patches seen together, each classified in 0.4 of the
+// frames, the same frames, stay what they are.
+TEST(Merge, OneConfirmingLookIsEnoughAndPartsOfOneLookShareTheirFrames) {
   const auto dir = sar::test::scratch_dir("db-merge-looks");
   {
     Database a = Database::open(dir / "a.sqlite", kOrigin);
     Database::Transaction tx(a);
-    a.insert_location(seen(at(0, 0, 804, 22.0, 10.36), 199.5, 424.0));
-    a.insert_location(seen(at(0, 2.0, 371, 18.56, 9.08), 198.4, 424.4));
     a.insert_location(seen(at(100, 0, 269, 10.64, 10.56), 230.8, 241.6));  // pass 2: confirmed
     a.insert_location(seen(at(100, 5.0, 11, 18.4, 0.0), 94.2, 104.9));     // pass 1: never classified
-    a.insert_location(seen(at(200, 0, 300, 12.0, 0.5), 50.0, 62.0));       // ground, classified once or twice
-    a.insert_location(seen(at(200, 2.0, 200, 12.0, 0.4), 50.0, 62.0));
+    // Twenty frames of 0.5 s; halves of a body classified in frames 0-7 and 8-15; two patches
+    // classified in frames 0-7 both.
+    const std::int64_t flight = a.add_flight("uav1", "m", 0.0);
+    const std::int64_t half_a = a.insert_location(seen(at(0, 0, 20, 10.0, 4.0), 100.0, 110.0));
+    const std::int64_t half_b = a.insert_location(seen(at(0, 1.2, 20, 10.0, 4.0), 100.0, 110.0));
+    const std::int64_t patch_a = a.insert_location(seen(at(200, 0, 20, 10.0, 4.0), 100.0, 110.0));
+    const std::int64_t patch_b = a.insert_location(seen(at(200, 1.2, 20, 10.0, 4.0), 100.0, 110.0));
+    for (int k = 0; k < 20; ++k) {
+      const double t = 100.0 + 0.5 * k;
+      const std::int64_t f = a.add_frame(flight, k, t, 0.5, 4, 0);
+      a.insert_observation(half_a, f, t, 0, 0, k < 8, k + 1);
+      a.insert_observation(half_b, f, t, 0, 1.2, k >= 8 && k < 16, k + 1);
+      a.insert_observation(patch_a, f, t, 200, 0, k < 8, k + 1);
+      a.insert_observation(patch_b, f, t, 200, 1.2, k < 8, k + 1);
+    }
     tx.commit();
   }
   ASSERT_EQ(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 3);
   Database m = Database::open_existing(dir / "merged.sqlite");
-  const auto split = m.nearest_location(0, 1, 3.0);
-  ASSERT_TRUE(split);
-  EXPECT_NEAR(split->t_frame_s, 22.0, 1e-9);
-  EXPECT_NEAR(split->t_body_s, 19.44, 1e-9);
-  EXPECT_EQ(split->status, sar::db::LocationStatus::confirmed);
   const auto revisited = m.nearest_location(100, 1, 3.0);
   ASSERT_TRUE(revisited);
   EXPECT_NEAR(revisited->t_frame_s, 10.64 + 18.4, 1e-9);  // p_body 0.36 over both passes...
   EXPECT_EQ(revisited->status, sar::db::LocationStatus::confirmed);  // ...but the second pass was sure
-  const auto ground = m.nearest_location(200, 1, 3.0);
-  ASSERT_TRUE(ground);
-  EXPECT_EQ(ground->status, sar::db::LocationStatus::rejected);
+  const auto halves = m.nearest_location(0, 0.6, 3.0);
+  ASSERT_TRUE(halves);
+  EXPECT_NEAR(halves->t_frame_s, 10.0, 1e-9);
+  EXPECT_NEAR(halves->t_body_s, 8.0, 1e-9);
+  EXPECT_EQ(halves->status, sar::db::LocationStatus::confirmed);
+  const auto patches = m.nearest_location(200, 0.6, 3.0);
+  ASSERT_TRUE(patches);
+  EXPECT_NEAR(patches->t_body_s, 4.0, 1e-9);
+  EXPECT_EQ(patches->status, sar::db::LocationStatus::rejected);
 }
 
 // One body seen by two vehicles, or on two passes, lies where each GPS bias put it: farther apart

@@ -227,3 +227,46 @@ TEST(BodyClassifier, QuietOnRealAerialGround) {
 
 }  // namespace
 }  // namespace sar::detection
+
+namespace sar::detection {
+namespace {
+
+double centroid_offset_px(const cv::Mat& window) {
+  // Intensity-weighted centre of what stands above the background, against the window's centre
+  // (index coordinates: the body's centre is put at half the window's size).
+  double sx = 0, sy = 0, sw = 0;
+  for (int r = 0; r < window.rows; ++r)
+    for (int c = 0; c < window.cols; ++c) {
+      const double w = std::max(0.0, window.at<uchar>(r, c) - 110.0);
+      sx += w * c, sy += w * r, sw += w;
+    }
+  return std::hypot(sx / sw - 0.5 * window.cols, sy / sw - 0.5 * window.rows);
+}
+
+// A 4K body shrunk into the cascade's window is area-averaged first: the body's centre must stay
+// at the window's centre (a half-pixel slip of the shrunk patch would move it by a quarter pixel).
+TEST(BodyClassifier, AShrunkWindowKeepsTheBodyAtItsCentre) {
+  if (!std::filesystem::exists(BodyClassifier::default_cascade_dir() / "haarcascade_fullbody.xml"))
+    GTEST_SKIP() << "Kruppa cascades not found at " << BodyClassifier::default_cascade_dir() << " (opencv-data)";
+  ClassifierConfig config;
+  config.sharpen_gain = 0;  // the window as resampled
+  BodyClassifier classifier(BodyClassifier::default_cascade_dir(), config);
+  const Eigen::Vector2d centre(1000.3, 999.6);
+  cv::Mat image(2000, 2000, CV_8UC3, cv::Scalar(100, 100, 100)), dot(image.size(), CV_32F, cv::Scalar(0));
+  for (int r = 980; r < 1020; ++r)
+    for (int c = 980; c < 1020; ++c)
+      dot.at<float>(r, c) = 150.0f * std::exp(-(std::pow(c - centre.x(), 2) + std::pow(r - centre.y(), 2)) / (2 * 36.0));
+  std::vector<cv::Mat> bgr(3);
+  for (auto& b : bgr) dot.convertTo(b, CV_8U, 1.0, 100.0);
+  cv::merge(bgr, image);
+  for (const double body_px : {35.0, 70.0, 140.0}) {  // scale 1, 1/2 (area-averaged), 1/4
+    const cv::Mat window = classifier.upright_window(image, centre, body_px, M_PI / 2);
+    EXPECT_LT(centroid_offset_px(window), 0.1) << body_px << " px";
+  }
+  // A body longer than any frame, or not a number, is not classified (and is no crash).
+  for (const double body_px : {1e9, std::nan("")})
+    EXPECT_FALSE(classifier.classify(image, centre, body_px, M_PI / 2).ran) << body_px;
+}
+
+}  // namespace
+}  // namespace sar::detection

@@ -206,6 +206,10 @@ class Database {
   /// Runs a query returning one integer (tests, tools); sar::RuntimeFault on SQL errors.
   [[nodiscard]] std::int64_t query_int(const std::string& sql) const;
   [[nodiscard]] std::string query_text(const std::string& sql) const;
+  /// Seconds of the frames in which any of these locations took an observation classified as a
+  /// body, each frame counted once: from the observations kept, so a lower bound when some of
+  /// them were pruned.
+  [[nodiscard]] double body_time_s(const std::vector<std::int64_t>& location_ids) const;
 
  private:
   Database(sqlite3* handle, std::filesystem::path file);
