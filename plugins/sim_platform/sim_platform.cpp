@@ -330,14 +330,9 @@ class SimPlatform {
   std::uint32_t seed_ = 1;
   // The realistic profile by default: a camera's edge-enhancement halo, a microbolometer's time
   // constant and a 1/250 s shutter; render.profile "clean" turns all three off (docs/plugins.md).
-  sim::RenderConfig render_ = realistic_render();
-  double thermal_smear_s_ = 0.012;
-  double colour_exposure_s_ = 0.004;
-  static sim::RenderConfig realistic_render() {
-    sim::RenderConfig c;
-    c.halo_gain = 0.25;
-    return c;
-  }
+  sim::RenderConfig render_ = sim::realistic_profile().render;
+  double thermal_smear_s_ = sim::realistic_profile().thermal_smear_s;
+  double colour_exposure_s_ = sim::realistic_profile().colour_exposure_s;
   std::vector<Fault> faults_;
   std::vector<sim::PedestrianCrop> crops_;
   std::unique_ptr<sim::Orthomosaic> ortho_;

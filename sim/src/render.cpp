@@ -82,6 +82,14 @@ std::vector<cv::Point> raster_polygon(const geo::Polygon& polygon, const Orthomo
 
 }  // namespace
 
+RenderProfile realistic_profile() {
+  RenderProfile p;
+  p.render.halo_gain = 0.25;
+  p.thermal_smear_s = 0.012;
+  p.colour_exposure_s = 0.004;
+  return p;
+}
+
 Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& crops, OrthoConfig config)
     : Orthomosaic(world, config) {
   paint_bodies(world, crops);

@@ -150,7 +150,7 @@ tools::ThermalEvalOptions shipped_filters() {
 TEST(ThermalOnHitUav, RecallAndFalseCandidatesAtTheCurrentLevel) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const auto root = sar::test::shared_data_dir() / "hit-uav";
-  const tools::ThermalEvalReport r = tools::evaluate_thermal(root / "images", root / "annotations", {});
+  const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, {});
   EXPECT_EQ(r.all.images, 462);
   EXPECT_EQ(r.all.persons, 3239);
   // Measured: recall 0.752 (day 0.698, night 0.786) at 25.4 false candidates per image.
@@ -167,7 +167,7 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   const auto root = sar::test::shared_data_dir() / "hit-uav";
   tools::ThermalEvalOptions options = shipped_filters();
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.yml.gz"));
-  const tools::ThermalEvalReport r = tools::evaluate_thermal(root / "images", root / "annotations", options);
+  const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, options);
   EXPECT_EQ(r.all.persons, 3239);
   // Measured: recall 0.950 (day 0.935, night 0.960) at 7.58 false candidates per image: every
   // person the filters found (depth-5 trees fit the persons they saw), and the dev-set
@@ -192,7 +192,7 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
   const auto root = sar::test::shared_data_dir() / "hit-uav";
   tools::ThermalEvalOptions options = shipped_filters();
   options.features = true;
-  const tools::LabelledRegions set = tools::collect_regions(root / "images", root / "annotations", options);
+  const tools::LabelledRegions set = tools::collect_regions({{root / "images", root / "annotations"}}, options);
   // Half the flights (by altitude: 60, 80, ... m train, 70, 90, ... m test), whole flights each.
   auto trains = [&](const tools::LabelledRegions::Region& g) {
     return static_cast<int>(set.images[g.image].name.altitude_m) / 10 % 2 == 0;

@@ -248,8 +248,9 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
 
 namespace {
 
-// The HIT-UAV frames of the 70 m flights (day and night, every camera angle), linked into `dir`.
-int link_hit_uav_70m(const std::filesystem::path& dir) {
+// The HIT-UAV frames of the 70 m flights (day and night, or those whose names start with one of
+// `prefixes`; every camera angle), linked into `dir`.
+int link_hit_uav_70m(const std::filesystem::path& dir, const std::vector<std::string>& prefixes = {"0_70_", "1_70_"}) {
   namespace fs = std::filesystem;
   const fs::path hit = sar::test::shared_data_dir() / "hit-uav";
   fs::create_directories(dir / "images");
@@ -257,7 +258,8 @@ int link_hit_uav_70m(const std::filesystem::path& dir) {
   int linked = 0;
   for (const auto& e : fs::directory_iterator(hit / "images")) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("0_70_", 0) != 0 && name.rfind("1_70_", 0) != 0) continue;
+    if (std::none_of(prefixes.begin(), prefixes.end(), [&](const std::string& p) { return name.rfind(p, 0) == 0; }))
+      continue;
     fs::create_symlink(e.path(), dir / "images" / name);
     const std::string xml = e.path().stem().string() + ".xml";
     if (fs::exists(hit / "annotations" / xml)) fs::create_symlink(hit / "annotations" / xml, dir / "annotations" / xml);
@@ -306,6 +308,35 @@ TEST(EvalThermal, ByDefaultTheShippedFiltersAndModel) {
   EXPECT_EQ(sar_run(common + " --filters-only --config x.json").exit_code, 2);  // one or the other
 }
 
+// Several folders of labelled images count as one set (HIT-UAV's dev images and the rest of its
+// train and val splits, say); an image in two of them, or folders without their annotations, are refused.
+TEST(EvalThermal, FoldersGivenInPairsCountAsOneSet) {
+  SAR_REQUIRE_SHARED_DATA("hit-uav");
+  const std::filesystem::path dir = sar::test::scratch_dir("eval-thermal-folders");
+  ASSERT_GT(link_hit_uav_70m(dir / "all"), 30);
+  ASSERT_GT(link_hit_uav_70m(dir / "day", {"0_70_"}), 10);
+  ASSERT_GT(link_hit_uav_70m(dir / "night", {"1_70_"}), 10);
+  auto folder = [&](const char* name) {
+    return " --images " + (dir / name / "images").string() + " --annotations " + (dir / name / "annotations").string();
+  };
+  const CommandResult one = sar_run("eval thermal --json" + folder("all"));
+  const CommandResult two = sar_run("eval thermal --json" + folder("day") + folder("night"));
+  ASSERT_EQ(one.exit_code, 0) << one.output;
+  ASSERT_EQ(two.exit_code, 0) << two.output;
+  nlohmann::json a = nlohmann::json::parse(one.output), b = nlohmann::json::parse(two.output);
+  a.erase("ms_per_image");
+  b.erase("ms_per_image");
+  EXPECT_EQ(a, b);
+  EXPECT_GT(a["persons"].get<int>(), 30);
+
+  const CommandResult twice = sar_run("eval thermal" + folder("all") + folder("day"));
+  EXPECT_EQ(twice.exit_code, 2) << twice.output;
+  EXPECT_NE(twice.output.find("is also in"), std::string::npos) << twice.output;
+  const CommandResult unpaired = sar_run("eval thermal" + folder("day") + " --images " + (dir / "night" / "images").string());
+  EXPECT_EQ(unpaired.exit_code, 2) << unpaired.output;
+  EXPECT_NE(unpaired.output.find("2 folders of images but 1 of annotations"), std::string::npos) << unpaired.output;
+}
+
 // `sar train thermal` on a few real flights: the folds and the final model are fitted side by side,
 // and how many at once changes nothing in the figures or the model.
 TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
@@ -341,7 +372,8 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   const auto written = sar::detection::RegionModel::load(dir / "one.yml.gz");
   EXPECT_DOUBLE_EQ(written.threshold(false), a["threshold"].get<double>());
   EXPECT_DOUBLE_EQ(written.threshold(true), a["threshold_night"].get<double>());
-  ASSERT_EQ(a["held_out_at_false_rate"].size(), 3u) << a.dump(1);
+  ASSERT_EQ(a["held_out_at_false_rate"].size(), 4u) << a.dump(1);  // at 3, 5, 10 and 15 false/img
+  EXPECT_EQ(a["held_out_at_false_rate"][0]["false_per_image_at_most"], 3.0);
   double last_recall = 0;
   for (const auto& t : a["held_out_at_false_rate"]) {
     EXPECT_LE(t["false_per_image"].get<double>(), t["false_per_image_at_most"].get<double>()) << t.dump();
@@ -486,6 +518,28 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   const CommandResult no_folds = sar_run(common + " --folds 0 --held-out-scores " + (dir / "x.csv").string());
   EXPECT_EQ(no_folds.exit_code, 2) << no_folds.output;
   EXPECT_NE(no_folds.output.find("--held-out-scores"), std::string::npos) << no_folds.output;
+}
+
+// `sar bench detect`'s frames are rendered as the simulated platform renders a flight, with the
+// simulator's bodies: the pipeline finds every body, classifies most, and calls no ground a body,
+// so the shares it reports beside the speed measure the classifier (before they were 4 of 14).
+TEST(BenchDetect, ItsBodiesAreOnesTheClassifierRecognises) {
+  const CommandResult r = sar_run("bench detect --json --repetitions 2 --min-time 0.01");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  double bodies = 0, classified = 0;
+  for (const auto& [n, share] : j["pal"]["classified_fraction_by_bodies"].items()) {
+    EXPECT_EQ(j["pal"]["found_fraction_by_bodies"][n], 1.0) << n << " bodies";
+    EXPECT_EQ(j["pal"]["false_bodies_by_bodies"][n], 0) << n << " bodies";
+    bodies += std::stoi(n);
+    classified += std::stoi(n) * share.get<double>();
+  }
+  EXPECT_EQ(bodies, 14);
+  EXPECT_GE(classified / bodies, 0.7) << j["pal"].dump(1);
+  EXPECT_EQ(j["hires"]["found_fraction"], 1.0);
+  EXPECT_GE(j["hires"]["classified_fraction"].get<double>(), 0.6) << j["hires"].dump(1);
+  EXPECT_EQ(j["hires"]["false_bodies"], 0);
+  EXPECT_GT(j["pal"]["pipeline_hz"].get<double>(), 0.0);
 }
 
 // `sar bench sim` renders the pairs it reports, at the thermal detector's resolution missions use.

@@ -32,14 +32,11 @@ struct BenchDetectOptions {
   double min_time_s = 0.3;
 };
 
-std::vector<sim::PedestrianCrop> firing_crops(detection::BodyClassifier& classifier) {
+// The simulator's bodies: the walkers its platform draws bodies from.
+std::vector<sim::PedestrianCrop> walkers() {
   const auto video = sim::vtest_avi();
   if (!video) throw InputError("vtest.avi not found (Debian opencv-doc; run scripts/setup)");
-  std::vector<sim::PedestrianCrop> out;
-  for (auto& c : sim::pedestrian_crops(*video, 100, 60, 60)) {
-    const Eigen::Vector2d centre(c.bgr.cols / 2.0, c.bgr.rows / 2.0);
-    if (classifier.classify(c.bgr, centre, 0.75 * c.bgr.rows, M_PI / 2).body()) out.push_back(c);
-  }
+  auto out = sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir());
   if (out.empty()) throw RuntimeFault("no vtest.avi walker makes the full-body cascade fire");
   return out;
 }
@@ -49,6 +46,7 @@ struct Measured {
   double classified_fraction = 0;
   double found_fraction = 0;
   int candidates = 0;
+  int false_bodies = 0;  // candidates on no body that the classifier called one
   double thermal_ms = 0, classification_ms = 0;  // the detector's own per-stage timings, mean of a few calls
 };
 
@@ -72,9 +70,7 @@ int run(const BenchDetectOptions& o) {
   char name[] = "sar-bench";
   char* argv[] = {name, nullptr};
   benchmark::Initialize(&argc, argv);
-  detection::BodyClassifier probe(detection::BodyClassifier::default_cascade_dir(), {});
-  const auto crops = firing_crops(probe);
-  const geo::LocalFrame frame({55.7, 13.4, 60.0});
+  const auto crops = walkers();
 
   struct Case {
     std::string name;
@@ -102,18 +98,25 @@ int run(const BenchDetectOptions& o) {
                                   config.classifier);
   }
   for (auto& c : cases) {
-    c.detector = std::make_unique<detection::Detector>(c.scene.rig, frame, geo::Plane::level(0),
-                                                       config);
+    c.detector = std::make_unique<detection::Detector>(c.scene.rig, geo::LocalFrame(c.scene.origin),
+                                                       geo::Plane::level(0), config);
     const detection::FrameResult r = c.detector->process(c.scene.pair);  // warm-up, and what it finds
     Measured& m = measured[c.name];
+    constexpr double kFoundWithin_m = 1.0;  // a body's half length: the candidate is on it
     int classified = 0, found = 0;
     for (const auto& truth : c.scene.bodies_ne_m)
       for (const auto& cand : r.candidates)
-        if ((cand.position_ned_m.head<2>() - truth).norm() < 0.5) {
+        if ((cand.position_ned_m.head<2>() - truth).norm() < kFoundWithin_m) {
           ++found;
           classified += cand.classification.body();
           break;
         }
+    for (const auto& cand : r.candidates) {
+      bool on_body = false;
+      for (const auto& truth : c.scene.bodies_ne_m)
+        on_body = on_body || (cand.position_ned_m.head<2>() - truth).norm() < kFoundWithin_m;
+      m.false_bodies += !on_body && cand.classification.body();
+    }
     const double n = static_cast<double>(c.scene.bodies_ne_m.size());
     m.found_fraction = n ? found / n : 1.0;
     m.candidates = static_cast<int>(r.candidates.size());
@@ -168,6 +171,7 @@ int run(const BenchDetectOptions& o) {
     j["pal"]["found_fraction_by_bodies"][std::to_string(bodies)] = measured[name].found_fraction;
     j["pal"]["classified_fraction_by_bodies"][std::to_string(bodies)] = measured[name].classified_fraction;
     j["pal"]["candidates_by_bodies"][std::to_string(bodies)] = measured[name].candidates;
+    j["pal"]["false_bodies_by_bodies"][std::to_string(bodies)] = measured[name].false_bodies;
     j["pal"]["thermal_ms_by_bodies"][std::to_string(bodies)] = measured[name].thermal_ms;
     j["pal"]["classification_ms_by_bodies"][std::to_string(bodies)] = measured[name].classification_ms;
   }
@@ -186,6 +190,7 @@ int run(const BenchDetectOptions& o) {
   j["hires"]["found_fraction"] = measured["hires_pipeline_3"].found_fraction;
   j["hires"]["classified_fraction"] = measured["hires_pipeline_3"].classified_fraction;
   j["hires"]["candidates"] = measured["hires_pipeline_3"].candidates;
+  j["hires"]["false_bodies"] = measured["hires_pipeline_3"].false_bodies;
   j["hires"]["thermal_ms"] = measured["hires_pipeline_3"].thermal_ms;
   j["hires"]["classification_ms"] = measured["hires_pipeline_3"].classification_ms;
   if (o.json) {

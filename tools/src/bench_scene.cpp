@@ -1,45 +1,37 @@
 #include <sar/tools/bench_scene.hpp>
 
-#include <opencv2/imgproc.hpp>
+#include <sar/sim/render.hpp>
 
 #include <random>
 
 namespace sar::tools {
 namespace {
 
-constexpr double kBodyLength_m = 1.8, kBodyWidth_m = 0.5;
+const geo::Geodetic kOrigin{55.7, 13.4, 60.0};
+constexpr double kSpeed_mps = 10.0;  // flying north, as a scan leg does
 
-// Grass-like texture: blurred noise around a green-grey.
-cv::Mat ground_texture(cv::Size size, cv::RNG& rng) {
-  cv::Mat noise(size, CV_8UC3);
-  rng.fill(noise, cv::RNG::NORMAL, cv::Scalar(70, 105, 85), cv::Scalar(18, 18, 18));
-  cv::GaussianBlur(noise, noise, {5, 5}, 1.5);
-  return noise;
-}
-
-void paste_walker(cv::Mat& colour, const sim::PedestrianCrop& crop, const Eigen::Vector2d& centre_px,
-                  double length_px, double axis_rad) {
-  // The crop's walker spans 3/4 of its height (the rest is margin) along +v.
-  const double scale = length_px / (0.75 * crop.bgr.rows);
-  const cv::Point2f c(crop.bgr.cols / 2.0f, crop.bgr.rows / 2.0f);
-  cv::Mat m = cv::getRotationMatrix2D(c, -(axis_rad - M_PI / 2) * 180.0 / M_PI, scale);
-  m.at<double>(0, 2) += centre_px.x() - c.x;
-  m.at<double>(1, 2) += centre_px.y() - c.y;
-  // The whole crop, with the street it was filmed on: the cascades were trained on people in their
-  // surroundings, and a cut-out on uniform grass is not what they saw.
-  cv::Mat warped, mask;
-  cv::warpAffine(crop.bgr, warped, m, colour.size());
-  cv::warpAffine(cv::Mat(crop.bgr.size(), CV_8U, cv::Scalar(255)), mask, m, colour.size(), cv::INTER_NEAREST);
-  warped.copyTo(colour, mask);
+sim::World bench_world(const std::vector<Eigen::Vector2d>& bodies_ne_m, const std::vector<double>& headings_deg,
+                       unsigned seed) {
+  const geo::LocalFrame frame(kOrigin);
+  nlohmann::json bodies = nlohmann::json::array();
+  for (std::size_t i = 0; i < bodies_ne_m.size(); ++i) {
+    const geo::Geodetic g = frame.to_geodetic({bodies_ne_m[i].x(), bodies_ne_m[i].y(), 0.0});
+    bodies.push_back({{"lat", g.lat_deg}, {"lon", g.lon_deg}, {"heading_deg", headings_deg[i]}, {"kind", "person"}});
+  }
+  return sim::parse_world({{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+                           {"seed", seed},
+                           {"bodies", bodies}},
+                          "bench world");
 }
 
 }  // namespace
 
 BenchScene make_bench_scene(cv::Size thermal_px, cv::Size colour_px, double hfov_deg, double altitude_m, int bodies,
-                            const std::vector<sim::PedestrianCrop>& crops, unsigned seed) {
+                            const std::vector<sim::PedestrianCrop>& walkers, unsigned seed) {
   geo::CameraMounting colour_mount;
   colour_mount.camera_offset_ptu_m = {0.0, 0.12, 0.0};
-  BenchScene s{detection::CameraRig{
+  BenchScene s{kOrigin,
+               detection::CameraRig{
                    geo::Camera(geo::CameraIntrinsics::from_hfov(thermal_px.width, thermal_px.height,
                                                                 geo::deg_to_rad(hfov_deg))),
                    {},
@@ -48,44 +40,37 @@ BenchScene make_bench_scene(cv::Size thermal_px, cv::Size colour_px, double hfov
                    colour_mount},
                {},
                {}};
-  s.pair.vehicle.position_ned_m = {0, 0, -altitude_m};
-  s.pair.ptu = {0, geo::deg_to_rad(-90)};
-  const geo::CameraPose thermal_pose = geo::camera_pose(s.pair.vehicle, s.pair.ptu, {});
-  const geo::CameraPose colour_pose = geo::camera_pose(s.pair.vehicle, s.pair.ptu, colour_mount);
 
-  cv::RNG rng(seed);
-  s.pair.thermal = cv::Mat(thermal_px, CV_8U);
-  rng.fill(s.pair.thermal, cv::RNG::NORMAL, 90, 2.5);
-  s.pair.colour = ground_texture(colour_px, rng);
-
-  // Bodies on a jittered grid well inside both footprints.
-  const double half_e = 0.6 * altitude_m * std::tan(geo::deg_to_rad(hfov_deg / 2));
-  const double half_n = half_e * thermal_px.height / thermal_px.width;
+  // Bodies on a jittered grid well inside both footprints, at random headings.
+  const double half_e_m = 0.6 * altitude_m * std::tan(geo::deg_to_rad(hfov_deg / 2));
+  const double half_n_m = half_e_m * thermal_px.height / thermal_px.width;
   std::mt19937 gen(seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0), heading(0.0, 2 * M_PI);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), heading_deg(0.0, 360.0);
   const int cols = std::max(1, static_cast<int>(std::ceil(std::sqrt(bodies * 1.4))));
   const int rows = std::max(1, (bodies + cols - 1) / cols);
+  std::vector<double> headings_deg;
   for (int i = 0; i < bodies; ++i) {
-    const double n = half_n * (rows == 1 ? 0.0 : -1.0 + 2.0 * (i / cols) / (rows - 1)) + 0.3 * unit(gen);
-    const double e = half_e * (cols == 1 ? 0.0 : -1.0 + 2.0 * (i % cols) / (cols - 1)) + 0.3 * unit(gen);
-    const double h = heading(gen);
+    const double n = half_n_m * (rows == 1 ? 0.0 : -1.0 + 2.0 * (i / cols) / (rows - 1)) + 0.3 * unit(gen);
+    const double e = half_e_m * (cols == 1 ? 0.0 : -1.0 + 2.0 * (i % cols) / (cols - 1)) + 0.3 * unit(gen);
     s.bodies_ne_m.emplace_back(n, e);
-    const Eigen::Vector3d centre(n, e, 0), along(std::cos(h), std::sin(h), 0);
-    // Thermal: a warm ellipse along the body.
-    const auto tc = geo::project_to_pixel(s.rig.thermal, thermal_pose, centre);
-    const auto ta = geo::project_to_pixel(s.rig.thermal, thermal_pose, centre + 0.5 * kBodyLength_m * along);
-    const double len_px = 2 * (*ta - *tc).norm();
-    const double angle_deg = std::atan2(ta->y() - tc->y(), ta->x() - tc->x()) * 180.0 / M_PI;
-    cv::ellipse(s.pair.thermal, cv::Point2d(tc->x(), tc->y()),
-                cv::Size2d(len_px / 2, len_px / 2 * kBodyWidth_m / kBodyLength_m), angle_deg, 0, 360,
-                cv::Scalar(175), cv::FILLED, cv::LINE_AA);
-    // Colour: a real walker lying along the same axis.
-    const auto cc = geo::project_to_pixel(s.rig.colour, colour_pose, centre);
-    const auto ca = geo::project_to_pixel(s.rig.colour, colour_pose, centre + 0.5 * kBodyLength_m * along);
-    paste_walker(s.pair.colour, crops[i % crops.size()], *cc, 2 * (*ca - *cc).norm(),
-                 std::atan2(ca->y() - cc->y(), ca->x() - cc->x()));
+    headings_deg.push_back(heading_deg(gen));
   }
-  cv::GaussianBlur(s.pair.thermal, s.pair.thermal, {3, 3}, 0.8);  // optics blur
+  const sim::World world = bench_world(s.bodies_ne_m, headings_deg, seed);
+  const sim::Orthomosaic ortho(world, walkers);
+  const sim::RenderProfile profile = sim::realistic_profile();
+  sim::Renderer renderer(ortho, world, profile.render, seed);
+
+  s.pair.vehicle.position_ned_m = {0, 0, -altitude_m};
+  s.pair.ptu = {0, geo::deg_to_rad(-90)};
+  auto pose_before = [&](double dt_s, const geo::CameraMounting& mount) {
+    geo::VehiclePose v = s.pair.vehicle;
+    v.position_ned_m.x() -= kSpeed_mps * dt_s;
+    return geo::camera_pose(v, s.pair.ptu, mount);
+  };
+  const sim::Exposure thermal_exposure{pose_before(profile.thermal_smear_s, {})};
+  const sim::Exposure colour_exposure{pose_before(profile.colour_exposure_s, colour_mount)};
+  s.pair.thermal = renderer.thermal(s.rig.thermal, pose_before(0, {}), &thermal_exposure);
+  s.pair.colour = renderer.colour(s.rig.colour, pose_before(0, colour_mount), &colour_exposure);
   return s;
 }
 

@@ -14,7 +14,8 @@ namespace sar::tools {
 namespace {
 
 struct EvalThermalOptions {
-  std::string images, annotations, config_file, model_file;
+  std::vector<std::string> images, annotations;
+  std::string config_file, model_file;
   double hfov_deg = 32.0;
   bool json = false, filters_only = false;
 };
@@ -44,7 +45,7 @@ int run(const EvalThermalOptions& o) {
   }
   if (!model_file.empty())
     options.model = std::make_shared<const detection::RegionModel>(detection::RegionModel::load(model_file));
-  const ThermalEvalReport r = evaluate_thermal(o.images, o.annotations, options);
+  const ThermalEvalReport r = evaluate_thermal(labelled_folders(o.images, o.annotations), options);
   if (o.json) {
     nlohmann::json j = r.to_json();
     j["config"] = config_file.empty() ? nlohmann::json("defaults") : nlohmann::json(config_file);
@@ -75,13 +76,24 @@ nlohmann::json read_json_file(const std::string& file) {
   return geo::parse_json(geo::read_text_file(file), file);
 }
 
+void add_labelled_folder_options(CLI::App& command, std::vector<std::string>& images,
+                                 std::vector<std::string>& annotations) {
+  command.add_option("--images", images, "folder of 8-bit thermal images (repeat for more, in pairs)")
+      ->required()
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  command.add_option("--annotations", annotations, "folder of their Pascal VOC annotations (one per --images)")
+      ->required()
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+}
+
 void add_eval_commands(CLI::App& app, Action& action) {
   CLI::App* eval = app.add_subcommand("eval", "Measure a stage against ground truth");
   eval->require_subcommand(1);
   auto o = std::make_shared<EvalThermalOptions>();
   CLI::App* thermal = eval->add_subcommand("thermal", "Thermal candidates on labelled drone thermal images (HIT-UAV)");
-  thermal->add_option("--images", o->images, "folder of 8-bit thermal images")->required();
-  thermal->add_option("--annotations", o->annotations, "folder of Pascal VOC annotations")->required();
+  add_labelled_folder_options(*thermal, o->images, o->annotations);
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
   auto* config = thermal->add_option("--config", o->config_file,
                                      "JSON object of thermal keys (docs/detection-config.md); alone: no region model");

@@ -72,15 +72,41 @@ nlohmann::json ThermalEvalReport::to_json() const {
   return j;
 }
 
-LabelledRegions collect_regions(const std::filesystem::path& images, const std::filesystem::path& annotations,
-                                const ThermalEvalOptions& options) {
-  if (!std::filesystem::is_directory(images)) throw InputError(images.string() + ": not a folder of images");
-  if (!std::filesystem::is_directory(annotations))
-    throw InputError(annotations.string() + ": not a folder of annotations");
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(images))
-    if (e.path().extension() == ".jpg" || e.path().extension() == ".png") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+std::vector<LabelledFolder> labelled_folders(const std::vector<std::string>& images,
+                                             const std::vector<std::string>& annotations) {
+  if (images.size() != annotations.size())
+    throw InputError("--images and --annotations: " + std::to_string(images.size()) + " folders of images but " +
+                     std::to_string(annotations.size()) + " of annotations; give one of each, in the same order");
+  std::vector<LabelledFolder> out;
+  for (std::size_t i = 0; i < images.size(); ++i) out.push_back({images[i], annotations[i]});
+  return out;
+}
+
+LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, const ThermalEvalOptions& options) {
+  struct File {
+    std::filesystem::path image, annotation;
+  };
+  std::vector<File> files;
+  std::map<std::string, std::filesystem::path> folder_of_stem;
+  for (const auto& folder : folders) {
+    if (!std::filesystem::is_directory(folder.images))
+      throw InputError(folder.images.string() + ": not a folder of images");
+    if (!std::filesystem::is_directory(folder.annotations))
+      throw InputError(folder.annotations.string() + ": not a folder of annotations");
+    std::vector<std::filesystem::path> in_folder;
+    for (const auto& e : std::filesystem::directory_iterator(folder.images))
+      if (e.path().extension() == ".jpg" || e.path().extension() == ".png") in_folder.push_back(e.path());
+    std::sort(in_folder.begin(), in_folder.end());
+    for (const auto& image : in_folder) {
+      auto xml = folder.annotations / (image.stem().string() + ".xml");
+      if (!std::filesystem::exists(xml)) continue;
+      const auto [seen, fresh] = folder_of_stem.emplace(image.stem().string(), folder.images);
+      if (!fresh)
+        throw InputError(image.string() + ": " + image.stem().string() + " is also in " + seen->second.string() +
+                         "; each image once");
+      files.push_back({image, std::move(xml)});
+    }
+  }
 
   // Each image by its own light: the file name says day or night, whatever the config's `night`.
   auto detector_for = [&](bool night) {
@@ -94,9 +120,7 @@ LabelledRegions collect_regions(const std::filesystem::path& images, const std::
   const detection::ThermalDetector day = detector_for(false), night = detector_for(true);
   LabelledRegions set;
   std::vector<cv::Mat> rows;
-  for (const auto& file : files) {
-    const auto xml = annotations / (file.stem().string() + ".xml");
-    if (!std::filesystem::exists(xml)) continue;
+  for (const auto& [file, xml] : files) {
     const HitUavName name = parse_hit_uav_name(file.stem().string());
     const cv::Mat image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
     if (image.empty()) throw InputError(file.string() + ": cannot decode the image");
@@ -190,9 +214,8 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
   return report;
 }
 
-ThermalEvalReport evaluate_thermal(const std::filesystem::path& images, const std::filesystem::path& annotations,
-                                   const ThermalEvalOptions& options) {
-  const LabelledRegions set = collect_regions(images, annotations, options);
+ThermalEvalReport evaluate_thermal(const std::vector<LabelledFolder>& folders, const ThermalEvalOptions& options) {
+  const LabelledRegions set = collect_regions(folders, options);
   return report_regions(set, [&](std::size_t k) { return set.regions[k].region.rejected; });
 }
 

@@ -25,7 +25,8 @@ namespace {
 enum class FoldsOf { flight, image };
 
 struct TrainThermalOptions {
-  std::string images, annotations, config_file, out;
+  std::vector<std::string> images, annotations;
+  std::string config_file, out;
   std::string scores_out;  // with folds: CSV of every region's held-out score
   FoldsOf folds_of = FoldsOf::flight;
   double hfov_deg = 32.0;
@@ -126,8 +127,8 @@ int run(const TrainThermalOptions& o) {
   if (!o.config_file.empty())
     detection::apply_parameters(detection::thermal_parameters(), read_json_file(o.config_file),
                                 o.config_file + ":thermal", options.config);
-  const LabelledRegions set = collect_regions(o.images, o.annotations, options);
-  if (set.features.empty()) throw InputError(o.images + ": no region passed the filters; nothing to train on");
+  const LabelledRegions set = collect_regions(labelled_folders(o.images, o.annotations), options);
+  if (set.features.empty()) throw InputError(o.images.front() + ": no region passed the filters; nothing to train on");
 
   std::map<std::string, int> fold_of;
   for (const auto& image : set.images) fold_of.emplace(flight_of(image.name), 0);
@@ -233,7 +234,7 @@ int run(const TrainThermalOptions& o) {
   const std::vector<double> all_held = o.folds > 0 ? held_scores({}) : std::vector<double>{};
   // One threshold, the lowest keeping the held-out false candidates per image within a rate.
   nlohmann::json at_rate = nlohmann::json::array();
-  for (const double rate : {5.0, 10.0, 15.0}) {
+  for (const double rate : {3.0, 5.0, 10.0, 15.0}) {
     const auto t = first_holding(all_held, [&](double t) {
       return held_out_at([&](int, bool) { return t; }).all.false_per_image() <= rate;
     });
@@ -374,8 +375,7 @@ void add_train_commands(CLI::App& app, Action& action) {
   train->require_subcommand(1);
   auto o = std::make_shared<TrainThermalOptions>();
   CLI::App* thermal = train->add_subcommand("thermal", "The thermal region model on labelled drone thermal images (HIT-UAV)");
-  thermal->add_option("--images", o->images, "folder of 8-bit thermal images")->required();
-  thermal->add_option("--annotations", o->annotations, "folder of Pascal VOC annotations")->required();
+  add_labelled_folder_options(*thermal, o->images, o->annotations);
   thermal->add_option("--out", o->out, "model file to write (.yml or .yml.gz)")->required();
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys: the candidate filters the model follows");

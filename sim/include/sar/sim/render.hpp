@@ -76,8 +76,7 @@ struct RenderConfig {
   double agc_clip_fraction = 0.0002;
   /// Thermal halo of the camera's edge enhancement: T + gain x (T - T blurred over halo_sigma_px),
   /// a bright rim inside and a dark ring around every hot object (8-bit output only: radiometric
-  /// streams carry no edge enhancement). 0 here turns it off; the simulated platform renders
-  /// with 0.25 unless its `render.profile` is clean (docs/plugins.md).
+  /// streams carry no edge enhancement). 0 here turns it off; realistic_profile() below turns it on.
   double halo_gain = 0.0;
   double halo_sigma_px = 6.0;
   /// The thermal detector's pixel grid against the frame's: an uncooled microbolometer has far
@@ -87,6 +86,17 @@ struct RenderConfig {
   /// frame pixel. Optics blur and halo widths stay in frame pixels.
   double thermal_detector_scale = 0.5;
 };
+
+/// What a camera's frames carry that the clean defaults above do not: the edge-enhancement halo, a
+/// microbolometer's time constant and a 1/250 s shutter. The simulated platform renders with it
+/// unless its `render.profile` is clean (docs/plugins.md); `sar bench detect` renders its scenes
+/// with it.
+struct RenderProfile {
+  RenderConfig render;
+  double thermal_smear_s = 0.0;    ///< thermal exposure (the detector's time constant)
+  double colour_exposure_s = 0.0;  ///< colour shutter time
+};
+[[nodiscard]] RenderProfile realistic_profile();
 
 /// Where the camera was when an exposure began: the image smears along the motion of the view
 /// between that pose and the frame's (thermal: the microbolometer's time constant, colour: the

@@ -80,9 +80,18 @@ struct LabelledRegions {
   double detect_ms = 0;  ///< thermal stage time over all images
 };
 
-/// Runs the thermal stage over every image with an annotation.
-[[nodiscard]] LabelledRegions collect_regions(const std::filesystem::path& images,
-                                              const std::filesystem::path& annotations,
+/// A folder of images and the folder of their annotations (same stems, .xml).
+struct LabelledFolder {
+  std::filesystem::path images, annotations;
+};
+/// Pairs --images and --annotations given in the same order (sar::InputError when the counts differ).
+[[nodiscard]] std::vector<LabelledFolder> labelled_folders(const std::vector<std::string>& images,
+                                                           const std::vector<std::string>& annotations);
+
+/// Runs the thermal stage over every image with an annotation, folder by folder in the order
+/// given, each in name order. An image stem in two folders is refused: the folds of flights and
+/// of images would count it twice.
+[[nodiscard]] LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders,
                                               const ThermalEvalOptions& options);
 
 /// Recall and false candidates when the regions for which `verdict` returns RejectReason::none are
@@ -93,8 +102,7 @@ struct LabelledRegions {
     const std::function<bool(std::size_t image)>& include = {});
 
 /// collect_regions + report_regions with the detector's own verdicts.
-[[nodiscard]] ThermalEvalReport evaluate_thermal(const std::filesystem::path& images,
-                                                 const std::filesystem::path& annotations,
+[[nodiscard]] ThermalEvalReport evaluate_thermal(const std::vector<LabelledFolder>& folders,
                                                  const ThermalEvalOptions& options);
 
 }  // namespace sar::tools
