@@ -76,9 +76,21 @@ int run_import(const ImportOptions& o) {
     if (o.origin.size() != 3) throw InputError("--origin LAT,LON,ALT is needed to create " + o.db);
     origin = {o.origin[0], o.origin[1], o.origin[2]};
   }
+  if (!created && !o.origin.empty() && o.origin.size() != 3)
+    throw InputError("--origin: LAT,LON,ALT (three numbers), got " + std::to_string(o.origin.size()));
   int n = 0;
   try {
     db::Database map = db::Database::open(o.db, origin);
+    // An existing map keeps its frame: an --origin that is not that frame's would place the
+    // regions where the operator did not mean, so it must agree or be left out.
+    if (!created && !o.origin.empty()) {
+      const geo::Geodetic given{o.origin[0], o.origin[1], o.origin[2]};
+      geo::validate_geodetic(given, "--origin");
+      const double off_m = map.frame().to_ned(given).norm();
+      if (off_m > 0.01)
+        throw InputError("--origin: " + o.db + " exists with its own origin, " + std::to_string(off_m) +
+                         " m from the one given; leave --origin out to import into its frame");
+    }
     n = map.import_excluded_regions_file(o.geojson);
   } catch (...) {
     // A map this command made and could not fill is removed, so the retry is not refused.
@@ -123,7 +135,7 @@ void add_db_commands(CLI::App& app, Action& action) {
   CLI::App* im = dbc->add_subcommand("import-regions", "Import excluded regions from GeoJSON, KML or a .plan's exclusion geofence (all or nothing)");
   im->add_option("DB", i->db, "map file (created when absent)")->required();
   im->add_option("FILE", i->geojson, "polygons with a kind: GeoJSON, KML or a .plan (docs/operator-files.md)")->required();
-  im->add_option("--origin", i->origin, "LAT,LON,ALT of a new map's local frame")->delimiter(',');
+  im->add_option("--origin", i->origin, "LAT,LON,ALT of a new map's local frame (an existing map's must agree)")->delimiter(',');
   im->callback([&action, i] { action = [i] { return run_import(*i); }; });
 }
 

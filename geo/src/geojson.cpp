@@ -72,6 +72,12 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
   PolygonFeature out;
   out.properties =
       f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+  // A kind that is not a name (a number, a list) would silently read as no kind: the search area,
+  // or a "custom" region, where the operator meant something else.
+  // (null is what QGIS writes for an empty field: no kind.)
+  if (out.properties.contains("kind") && !out.properties["kind"].is_string() && !out.properties["kind"].is_null())
+    throw InputError(where + ": properties.kind: " + std::string(out.properties["kind"].type_name()) +
+                     " where a name is due (docs/operator-files.md)");
   out.geometry = g;
   if (!g.contains("coordinates")) throw InputError(where + ": geometry has no coordinates");
   if (type == "Polygon") {

@@ -278,6 +278,10 @@ nlohmann::json polygons_as_geojson(const std::string& text, const std::string& s
   std::size_t first = text.rfind("\xEF\xBB\xBF", 0) == 0 ? 3 : 0;  // a UTF-8 byte order mark
   while (first < text.size() && std::isspace(static_cast<unsigned char>(text[first]))) ++first;
   if (first < text.size() && text[first] == '<') return kml_as_geojson(text, source);
+  // UTF-16 XML (with its byte order mark, or "<" and a zero byte): pugixml reads that encoding.
+  for (const std::string_view utf16_start : {std::string_view("\xFF\xFE<", 3), std::string_view("\xFE\xFF\0<", 4),
+                                             std::string_view("<\0", 2), std::string_view("\0<", 2)})
+    if (text.rfind(utf16_start, 0) == 0) return kml_as_geojson(text, source);
   nlohmann::json doc = parse_json(text, source);
   try {
     if (doc.is_object() && doc.contains("fileType") && doc["fileType"] == "Plan") return plan_as_geojson(doc, source);

@@ -160,6 +160,24 @@ TEST(DbImportRegions, BadFileImportsNothingAndNamesTheFeature) {
   EXPECT_NE(r.output.find("not closed"), std::string::npos) << r.output;
 }
 
+// An existing map keeps its origin: a different --origin is refused rather than ignored, the same
+// one (or none) imports into the map's frame.
+TEST(DbImportRegions, AnExistingMapsOriginIsNotSilentlyReplaced) {
+  const auto dir = sar::test::scratch_dir("cli-import-origin");
+  { std::ofstream(dir / "r.geojson") << R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"kind":"water"},"geometry":{"type":"Polygon","coordinates":[[[13.4,55.7],[13.401,55.7],[13.401,55.701],[13.4,55.7]]]}}]})"; }
+  const std::string import = "db import-regions " + (dir / "map.sqlite").string() + " " + (dir / "r.geojson").string();
+  CommandResult r = sar_run(import + " --origin 55.7,13.4,60");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = sar_run(import + " --origin 55.71,13.4,60");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--origin: " + (dir / "map.sqlite").string() + " exists with its own origin"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(sar_run(import + " --origin 55.7,13.4").exit_code, 2);
+  EXPECT_EQ(sar_run(import + " --origin 55.7,13.4,60").exit_code, 0);
+  EXPECT_EQ(sar_run(import).exit_code, 0);
+  EXPECT_EQ(sar::db::Database::open_existing(dir / "map.sqlite").count_rows("excluded_regions"), 3);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------

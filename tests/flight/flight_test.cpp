@@ -223,7 +223,9 @@ TEST(FlightFolder, HostileValuesAreRefusedNotGuessed) {
   // A byte-order mark before the header is no part of its first column.
   EXPECT_EQ(read_flight(folder_with_rows("h6", "\xEF\xBB\xBF" + kHeader, {good})).frames.size(), 1u);
   // A mask over (nearly) everything leaves nothing to search.
-  const fs::path all = folder_with_rows("h7", kHeader, {good}, R"(, "cameras": {"thermal": {"calibration": "thermal.yaml", "mask": [[0, 0, 768, 576]]}})");
+  const fs::path all = folder_with_rows("h7", kHeader, {good});
+  write_text(all / "flight.json", R"({"format": "sar-flight", "version": 1, "pointing": "ptu", "ground_alt_m": 0,
+    "cameras": {"thermal": {"calibration": "thermal.yaml", "mask": [[0, 0, 768, 576]]}}})");
   try {
     FrameSource source(read_flight(all));
     ADD_FAILURE() << "a mask over the whole frame accepted";

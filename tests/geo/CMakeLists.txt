@@ -4,6 +4,7 @@ sar_add_test(geo_tests LABEL geo
     polygon_file_test.cpp
     dem_test.cpp
     geodesy_test.cpp
+    json_node_test.cpp
     ground_test.cpp
     polygon_test.cpp
     projection_test.cpp

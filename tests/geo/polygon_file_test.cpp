@@ -167,6 +167,41 @@ TEST(PolygonFile, AnAreaFileWithAKindOfItsOwnIsArea) {
   EXPECT_EQ(kind_of(s.excluded[0]), "water");
 }
 
+// A kind that is not a name would read as no kind (area, or a custom region): refused, naming the
+// feature; null, what QGIS writes for an empty field, is no kind.
+TEST(PolygonFile, AKindThatIsNotANameIsRefused) {
+  auto feature = [](const std::string& kind) {
+    return R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"kind":)" + kind +
+           R"(},"geometry":{"type":"Polygon","coordinates":[[[13.405,55.703],[13.408,55.703],[13.408,55.705],[13.405,55.703]]]}}]})";
+  };
+  EXPECT_NE(refusal(feature("5"), "r.geojson").find("r.geojson: feature 0: properties.kind: number where a name is due"),
+            std::string::npos)
+      << refusal(feature("5"), "r.geojson");
+  EXPECT_NE(refusal(feature("[\"water\"]"), "r.geojson").find("properties.kind: array where"), std::string::npos);
+  EXPECT_EQ(kind_of(parse_polygon_features(feature("null"), "r.geojson", kFrame).at(0)), "");
+  EXPECT_EQ(kind_of(parse_polygon_features(feature("\"water\""), "r.geojson", kFrame).at(0)), "water");
+}
+
+// A KML saved as UTF-16 (with or without its byte order mark) reads as the UTF-8 one; a GeoJSON
+// saved so is named as UTF-16 rather than "invalid literal".
+TEST(PolygonFile, Utf16KmlIsReadAndUtf16GeoJsonNamed) {
+  const Polygon a = make_polygon({{0, 0}, {0, 50}, {50, 50}, {50, 0}, {0, 0}});
+  const std::string kml = kml_of({{"sector A", "water", {a}}}, kFrame, "k");
+  auto utf16le = [](const std::string& ascii) {
+    std::string out;
+    for (const char c : ascii) out += std::string{c, '\0'};
+    return out;
+  };
+  for (const std::string& text : {"\xFF\xFE" + utf16le(kml), utf16le(kml)}) {
+    const auto features = parse_polygon_features(text, "k.kml", kFrame);
+    ASSERT_EQ(features.size(), 1u);
+    EXPECT_EQ(kind_of(features[0]), "water");
+    EXPECT_NEAR(area_m2(shapes_of(features)), 2500.0, 1.0);
+  }
+  EXPECT_NE(refusal("\xFF\xFE" + utf16le(R"({"type":"FeatureCollection","features":[]})"), "r.geojson").find("r.geojson: UTF-16"),
+            std::string::npos);
+}
+
 TEST(PolygonFile, ADirectoryOrAFifoIsNotReadAsAnEmptyFile) {
   const auto dir = sar::test::scratch_dir("polygon-file-special");
   EXPECT_THROW((void)read_polygon_features(dir, kFrame), InputError);

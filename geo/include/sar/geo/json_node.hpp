@@ -32,12 +32,25 @@ inline constexpr int kMaxJsonDepth = 64;
 
 /// Parses JSON text from outside, refusing nesting deeper than kMaxJsonDepth: a document nested a
 /// hundred thousand levels deep parses iteratively but is serialised and destroyed recursively,
-/// which overflows the stack. sar::InputError names `source` (syntax, depth, a number like 1e999).
+/// which overflows the stack. A key given twice in one object is refused too: the parser would
+/// keep the last silently, and a mission whose second `altitude_m` wins is a plausible wrong
+/// answer. sar::InputError names `source` (syntax, depth, the key, a number like 1e999).
 [[nodiscard]] inline nlohmann::json parse_json(const std::string& text, const std::string& source) {
+  // Notepad's "Unicode" is UTF-16: the parser would only say "invalid literal" at byte 1.
+  const bool utf16 = text.rfind("\xFF\xFE", 0) == 0 || text.rfind("\xFE\xFF", 0) == 0 ||
+                     (text.size() >= 2 && (text[0] == '\0' || text[1] == '\0'));
+  if (utf16) throw InputError(source + ": UTF-16 (or UTF-32) text; JSON files must be UTF-8");
+  using Event = nlohmann::json::parse_event_t;
+  std::vector<std::set<std::string>> keys_of_open_objects;
   try {
-    return nlohmann::json::parse(text, [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+    return nlohmann::json::parse(text, [&](int depth, Event event, nlohmann::json& parsed) {
       if (depth > kMaxJsonDepth)
         throw InputError(source + ": nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      if (event == Event::object_start) keys_of_open_objects.emplace_back();
+      if (event == Event::object_end && !keys_of_open_objects.empty()) keys_of_open_objects.pop_back();
+      if (event == Event::key && !keys_of_open_objects.empty() &&
+          !keys_of_open_objects.back().insert(parsed.get<std::string>()).second)
+        throw InputError(source + ": key '" + parsed.get<std::string>() + "' appears twice in one object");
       return true;
     });
   } catch (const nlohmann::json::exception& e) {
