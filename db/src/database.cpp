@@ -498,12 +498,22 @@ std::vector<ParsedRegion> parse_regions(const std::string& text, const std::stri
 
 }  // namespace
 
-int Database::import_excluded_regions(const std::string& text, const std::string& source) {
+Database::RegionImport Database::import_excluded_regions(const std::string& text, const std::string& source) {
   const std::vector<ParsedRegion> regions = parse_regions(text, source, *frame_);  // all checked first
   Transaction tx(*this);
+  Statement stored(db_, "SELECT count(*) FROM excluded_regions WHERE kind = ? AND name = ? AND geojson = ?");
   Statement insert(db_, "INSERT INTO excluded_regions (kind, name, geojson, area_m2) VALUES (?, ?, ?, ?)");
   Statement rtree(db_, "INSERT INTO excluded_regions_rtree VALUES (?, ?, ?, ?, ?)");
+  RegionImport counts;
   for (const auto& r : regions) {
+    stored.reset().bind(r.kind).bind(r.name).bind(r.geojson);
+    const bool known = stored.step() && stored.i(0) > 0;
+    stored.reset();
+    if (known) {
+      ++counts.already_stored;
+      continue;
+    }
+    ++counts.imported;
     insert.reset().bind(r.kind).bind(r.name).bind(r.geojson).bind(geo::area_m2(r.shape)).run();
     const std::int64_t id = sqlite3_last_insert_rowid(db_);
     double min_n = 1e300, max_n = -1e300, min_e = 1e300, max_e = -1e300;
@@ -518,10 +528,10 @@ int Database::import_excluded_regions(const std::string& text, const std::string
   }
   tx.commit();
   load_regions();
-  return static_cast<int>(regions.size());
+  return counts;
 }
 
-int Database::import_excluded_regions_file(const std::filesystem::path& file) {
+Database::RegionImport Database::import_excluded_regions_file(const std::filesystem::path& file) {
   return import_excluded_regions(geo::read_text_file(file), file.string());
 }
 

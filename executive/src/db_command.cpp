@@ -78,7 +78,7 @@ int run_import(const ImportOptions& o) {
   }
   if (!created && !o.origin.empty() && o.origin.size() != 3)
     throw InputError("--origin: LAT,LON,ALT (three numbers), got " + std::to_string(o.origin.size()));
-  int n = 0;
+  db::Database::RegionImport n;
   try {
     db::Database map = db::Database::open(o.db, origin);
     // An existing map keeps its frame: an --origin that is not that frame's would place the
@@ -99,7 +99,9 @@ int run_import(const ImportOptions& o) {
       for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(o.db + suffix, ec);
     throw;
   }
-  std::cout << n << " excluded regions imported into " << o.db << "\n";
+  std::cout << n.imported << " excluded regions imported into " << o.db;
+  if (n.already_stored) std::cout << " (" << n.already_stored << " it held already)";
+  std::cout << "\n";
   return 0;
 }
 

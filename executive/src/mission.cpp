@@ -76,8 +76,10 @@ const std::set<std::string> kCameraKeys = {"thermal_camera", "colour_camera", "c
                                            "frame_rate_hz"};
 
 // Excluded regions into the mission: every one for the map, those of kind no_fly for the routes too.
-void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::LocalFrame& frame, Mission& out) {
+void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::LocalFrame& frame, Mission& out,
+                  std::vector<geo::Polygon>& excluded_shapes) {
   for (const auto& f : features) {
+    excluded_shapes.insert(excluded_shapes.end(), f.shape.begin(), f.shape.end());
     if (geo::kind_of(f) == geo::kNoFlyKind)
       for (const auto& p : f.shape) out.no_fly.push_back(p);
     out.excluded_geojson["features"].push_back(
@@ -98,6 +100,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   out.origin = geodetic(m.object("origin"), true);
   const geo::LocalFrame frame(out.origin);
   out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
+  std::vector<geo::Polygon> excluded_shapes;
 
   // Search area (a platform that flies routes needs it: the plan stage says so) and excluded regions.
   if (m.has("search_area")) {
@@ -111,7 +114,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
                         {"features", {{{"type", "Feature"},
                                        {"properties", nlohmann::json::object()},
                                        {"geometry", geo::polygon_geometry(out.area, frame)}}}}};
-    add_excluded(area.excluded, frame, out);
+    add_excluded(area.excluded, frame, out, excluded_shapes);
   }
   const auto& excluded = m.array("excluded_regions");
   for (std::size_t i = 0; i < excluded.size(); ++i) {
@@ -120,8 +123,14 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     const std::string text = geojson_text(excluded[i], at, base_dir, where);
     std::vector<geo::PolygonFeature> features = geo::parse_polygon_features(text, where, frame);
     std::erase_if(features, [](const geo::PolygonFeature& f) { return !geo::is_exclusion(f); });  // a plan's survey
-    add_excluded(features, frame, out);
+    add_excluded(features, frame, out, excluded_shapes);
   }
+  // Every candidate in an excluded region is dropped: an area they cover wholly would be flown
+  // in full and could find no one, while its coverage read 100 %.
+  if (!out.area.empty() && !excluded_shapes.empty() &&
+      geo::area_m2(geo::difference(out.area, geo::union_all(excluded_shapes))) < 1.0)
+    throw InputError(m.at("excluded_regions") + ": the excluded regions cover the whole search area; nothing is left "
+                     "where a body could be found");
 
   // Vehicles: the planner's keys (docs/planning.md) plus their cameras.
   const auto& list = m.array("vehicles");

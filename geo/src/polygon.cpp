@@ -70,6 +70,12 @@ MultiPolygon difference(const Polygon& a, const Polygon& b) {
   return out;
 }
 
+MultiPolygon difference(const MultiPolygon& a, const MultiPolygon& b) {
+  MultiPolygon out;
+  bg::difference(a, b, out);
+  return out;
+}
+
 MultiPolygon union_all(const std::vector<Polygon>& polygons) {
   std::vector<MultiPolygon> level;
   for (const auto& p : polygons) level.push_back({p});

@@ -40,8 +40,18 @@ TEST(ExcludedRegions, PolygonWithHoleAndMultiPolygon) {
   const auto lake = feature({{"type", "Polygon"}, {"coordinates", {ring(f, 0, 0, 20), ring(f, 0, 0, 5, true)}}}, "water");
   const auto roofs = feature(
       {{"type", "MultiPolygon"}, {"coordinates", {{ring(f, 100, 0, 5)}, {ring(f, 100, 50, 5)}}}}, "building");
-  EXPECT_EQ(db.import_excluded_regions(collection({lake, roofs}).dump(), "regions.geojson"), 2);
+  EXPECT_EQ(db.import_excluded_regions(collection({lake, roofs}).dump(), "regions.geojson").imported, 2);
   EXPECT_EQ(db.excluded_region_count(), 2);
+  // Again (a resumed flight imports its mission's regions once more), and with a new one: only
+  // that one is stored; the same shape under another kind is another region.
+  const auto pond = feature({{"type", "Polygon"}, {"coordinates", {ring(f, -100, 0, 5)}}}, "water");
+  const auto pond_as_road = feature({{"type", "Polygon"}, {"coordinates", {ring(f, -100, 0, 5)}}}, "road");
+  const Database::RegionImport twice = db.import_excluded_regions(collection({lake, roofs, pond, pond}).dump(), "r2.geojson");
+  EXPECT_EQ(twice.imported, 1);
+  EXPECT_EQ(twice.already_stored, 3);
+  EXPECT_EQ(db.import_excluded_regions(collection({pond_as_road}).dump(), "r3.geojson").imported, 1);
+  EXPECT_EQ(db.excluded_region_count(), 4);
+  EXPECT_EQ(db.count_rows("excluded_regions_rtree"), 4);
   EXPECT_TRUE(db.is_excluded(10, 10));     // in the lake
   EXPECT_FALSE(db.is_excluded(0, 0));      // on the island (the hole)
   EXPECT_FALSE(db.is_excluded(30, 0));     // outside

@@ -175,7 +175,12 @@ TEST(DbImportRegions, AnExistingMapsOriginIsNotSilentlyReplaced) {
   EXPECT_EQ(sar_run(import + " --origin 55.7,13.4").exit_code, 2);
   EXPECT_EQ(sar_run(import + " --origin 55.7,13.4,60").exit_code, 0);
   EXPECT_EQ(sar_run(import).exit_code, 0);
-  EXPECT_EQ(sar::db::Database::open_existing(dir / "map.sqlite").count_rows("excluded_regions"), 3);
+  r = sar_run(import);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 excluded regions imported into " + (dir / "map.sqlite").string() + " (1 it held already)"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(sar::db::Database::open_existing(dir / "map.sqlite").count_rows("excluded_regions"), 1);
 }
 
 }  // namespace

@@ -316,6 +316,12 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["scan"] = {{"min_observation_s", 5}}; }, "scan.min_observation_s: the minimum observation time is saliency.min_observation_s"},
       {[](json& d) { d["detection"]["thermal_model"] = "no-model.yml.gz"; }, "detection.thermal_model"},
       {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "thermal_model: "},
+      // Water over the whole area: flown in full, nothing could be found there.
+      {[](json& d) {
+         json water = {{"type", "Feature"}, {"properties", {{"kind", "water"}}}, {"geometry", d["search_area"]}};
+         d["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {water}}}};
+       },
+       "excluded_regions: the excluded regions cover the whole search area"},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

@@ -168,11 +168,16 @@ class Database {
   };
 
   // --- excluded regions -------------------------------------------------------------------
-  /// Imports a GeoJSON FeatureCollection (Polygon / MultiPolygon, holes, property `kind`) in one
+  struct RegionImport {
+    int imported = 0;        ///< regions stored
+    int already_stored = 0;  ///< regions the map held already (same kind, name and geometry)
+  };
+  /// Imports a polygon file (GeoJSON, KML, .plan: geo/polygon_file.hpp; property `kind`) in one
   /// transaction. Any bad feature -> sar::InputError naming `source`, the feature index and the
-  /// reason, and nothing imported. @return the number of regions imported.
-  int import_excluded_regions(const std::string& geojson_text, const std::string& source);
-  int import_excluded_regions_file(const std::filesystem::path& file);
+  /// reason, and nothing imported. A region the map already holds is not stored again: a flight
+  /// that resumes on its onboard map imports the mission's regions once more.
+  RegionImport import_excluded_regions(const std::string& geojson_text, const std::string& source);
+  RegionImport import_excluded_regions_file(const std::filesystem::path& file);
   /// Whether a local position lies in an excluded region (R*Tree, then the exact polygon).
   [[nodiscard]] bool is_excluded(double north_m, double east_m) const;
   [[nodiscard]] int excluded_region_count() const;

@@ -39,6 +39,7 @@ using RingNE = std::vector<Eigen::Vector2d>;
 
 [[nodiscard]] MultiPolygon intersection(const Polygon& a, const Polygon& b);
 [[nodiscard]] MultiPolygon difference(const Polygon& a, const Polygon& b);
+[[nodiscard]] MultiPolygon difference(const MultiPolygon& a, const MultiPolygon& b);
 [[nodiscard]] MultiPolygon union_of(const MultiPolygon& a, const Polygon& b);
 /// The union of many polygons, pairwise in a balanced tree: n log n merges of small operands
 /// where adding one polygon at a time to a growing union costs n^2.
