@@ -469,8 +469,6 @@ void Database::Transaction::commit() {
 
 namespace {
 
-const std::vector<std::string> kKinds = {"water", "building", "road", "no_fly", "custom"};
-
 struct ParsedRegion {
   std::string kind, name, geojson;
   geo::MultiPolygon shape;  // local metres
@@ -485,7 +483,7 @@ std::vector<ParsedRegion> parse_regions(const std::string& text, const std::stri
     const auto& props = features[i].properties;
     ParsedRegion r;
     r.kind = props.contains("kind") && props["kind"].is_string() ? props["kind"].get<std::string>() : "custom";
-    if (std::find(kKinds.begin(), kKinds.end(), r.kind) == kKinds.end())
+    if (std::find(std::begin(geo::kExcludedKinds), std::end(geo::kExcludedKinds), r.kind) == std::end(geo::kExcludedKinds))
       throw InputError(source + ": feature " + std::to_string(i) + ": properties.kind '" + r.kind +
                        "' is not one of water, building, road, no_fly, custom");
     r.name = props.contains("name") && props["name"].is_string() ? props["name"].get<std::string>() : "";

@@ -5,6 +5,7 @@
 #include <sar/geo/error.hpp>
 
 #include <chrono>
+#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -71,9 +72,14 @@ struct ImportOptions {
 
 int run_import(const ImportOptions& o) {
   geo::Geodetic origin;
-  const bool created = !std::filesystem::exists(o.db);
+  // An empty file (touched, or left by a tool) is no map yet: it needs an origin like an absent one.
+  std::error_code size_error;
+  const bool was_empty = std::filesystem::is_regular_file(o.db) && std::filesystem::file_size(o.db, size_error) == 0;
+  const bool created = !std::filesystem::exists(o.db) || was_empty;
   if (created) {
-    if (o.origin.size() != 3) throw InputError("--origin LAT,LON,ALT is needed to create " + o.db);
+    if (o.origin.size() != 3)
+      throw InputError("--origin LAT,LON,ALT (three numbers) is needed to create " + o.db +
+                       (o.origin.empty() ? std::string() : ", got " + std::to_string(o.origin.size())));
     origin = {o.origin[0], o.origin[1], o.origin[2]};
   }
   if (!created && !o.origin.empty() && o.origin.size() != 3)
@@ -97,10 +103,11 @@ int run_import(const ImportOptions& o) {
     std::error_code ec;
     if (created)
       for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(o.db + suffix, ec);
+    if (was_empty) std::ofstream(o.db, std::ios::trunc);  // as it was
     throw;
   }
   std::cout << n.imported << " excluded regions imported into " << o.db;
-  if (n.already_stored) std::cout << " (" << n.already_stored << " it held already)";
+  if (n.already_stored) std::cout << " (" << n.already_stored << " already held, or given twice)";
   std::cout << "\n";
   return 0;
 }

@@ -126,11 +126,17 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     add_excluded(features, frame, out, excluded_shapes);
   }
   // Every candidate in an excluded region is dropped: an area they cover wholly would be flown
-  // in full and could find no one, while its coverage read 100 %.
-  if (!out.area.empty() && !excluded_shapes.empty() &&
-      geo::area_m2(geo::difference(out.area, geo::union_all(excluded_shapes))) < 1.0)
-    throw InputError(m.at("excluded_regions") + ": the excluded regions cover the whole search area; nothing is left "
-                     "where a body could be found");
+  // in full and could find no one, while its coverage read 100 %. Cracks narrower than a body
+  // (regions drawn side by side that do not quite meet) leave no place either.
+  if (!out.area.empty() && !excluded_shapes.empty()) {
+    constexpr double kHalfBodyWidth_m = 0.25;
+    double room_m2 = 0;
+    for (const auto& left : geo::difference(out.area, geo::union_all(excluded_shapes)))
+      room_m2 += geo::area_m2(geo::buffer(left, -kHalfBodyWidth_m));
+    if (room_m2 <= 0.0)
+      throw InputError((excluded.empty() ? m.at("search_area") : m.at("excluded_regions")) +
+                       ": the excluded regions cover the whole search area (no place a body could lie is left)");
+  }
 
   // Vehicles: the planner's keys (docs/planning.md) plus their cameras.
   const auto& list = m.array("vehicles");

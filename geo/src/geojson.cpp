@@ -78,6 +78,9 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
   if (out.properties.contains("kind") && !out.properties["kind"].is_string() && !out.properties["kind"].is_null())
     throw InputError(where + ": properties.kind: " + std::string(out.properties["kind"].type_name()) +
                      " where a name is due (docs/operator-files.md)");
+  // "Water" or "no-fly" is what the operator meant by water and no_fly, not an area of their own.
+  if (out.properties.contains("kind") && out.properties["kind"].is_string())
+    out.properties["kind"] = canonical_kind(out.properties["kind"].get<std::string>());
   out.geometry = g;
   if (!g.contains("coordinates")) throw InputError(where + ": geometry has no coordinates");
   if (type == "Polygon") {

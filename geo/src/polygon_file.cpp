@@ -23,8 +23,6 @@ namespace {
 using LonLat = std::array<double, 2>;
 using Ring = std::vector<LonLat>;
 
-constexpr const char* kExcludedKinds[] = {"water", "building", "road", "no_fly", "custom"};
-
 // So many vertices no operator draws; a ring beyond it is an attack on the geometry checks.
 constexpr std::size_t kMaxVertices = 200'000;
 
@@ -173,10 +171,11 @@ std::string kml_kind(const pugi::xml_node& placemark, const std::string& name) {
   return {};
 }
 
-nlohmann::json kml_as_geojson(const std::string& text, const std::string& source) {
+nlohmann::json kml_as_geojson(const std::string& text, const std::string& source,
+                              pugi::xml_encoding encoding = pugi::encoding_auto) {
   pugi::xml_document doc;
   // Default parsing: no DTD entities are expanded and nothing is fetched, so no XML bomb.
-  const pugi::xml_parse_result parsed = doc.load_buffer(text.data(), text.size());
+  const pugi::xml_parse_result parsed = doc.load_buffer(text.data(), text.size(), pugi::parse_default, encoding);
   if (!parsed) {
     const auto line = 1 + std::count(text.begin(), text.begin() + std::min<std::ptrdiff_t>(parsed.offset, text.size()), '\n');
     throw InputError(source + ": line " + std::to_string(line) + ": not well-formed XML (" + parsed.description() + ")");
@@ -278,10 +277,28 @@ nlohmann::json polygons_as_geojson(const std::string& text, const std::string& s
   std::size_t first = text.rfind("\xEF\xBB\xBF", 0) == 0 ? 3 : 0;  // a UTF-8 byte order mark
   while (first < text.size() && std::isspace(static_cast<unsigned char>(text[first]))) ++first;
   if (first < text.size() && text[first] == '<') return kml_as_geojson(text, source);
-  // UTF-16 XML (with its byte order mark, or "<" and a zero byte): pugixml reads that encoding.
-  for (const std::string_view utf16_start : {std::string_view("\xFF\xFE<", 3), std::string_view("\xFE\xFF\0<", 4),
-                                             std::string_view("<\0", 2), std::string_view("\0<", 2)})
-    if (text.rfind(utf16_start, 0) == 0) return kml_as_geojson(text, source);
+  // UTF-16 or UTF-32 XML (a byte order mark, or zero bytes among the first): pugixml reads those
+  // encodings. Its first character that is not blank is "<"; the zero bytes are the wide units' rest.
+  const bool wide = text.rfind("\xFF\xFE", 0) == 0 || text.rfind("\xFE\xFF", 0) == 0 ||
+                    text.find('\0') < std::min<std::size_t>(text.size(), 4);
+  if (wide) {
+    std::size_t k = text.rfind("\xFF\xFE", 0) == 0 || text.rfind("\xFE\xFF", 0) == 0 ? 2 : 0;
+    if (text.rfind(std::string_view("\xFF\xFE\0\0", 4), 0) == 0) k = 4;  // UTF-32 LE's mark
+    if (text.rfind(std::string_view("\0\0\xFE\xFF", 4), 0) == 0) k = 4;  // UTF-32 BE's
+    while (k < text.size() && (text[k] == '\0' || std::isspace(static_cast<unsigned char>(text[k])))) ++k;
+    if (k < text.size() && text[k] == '<') {
+      // pugixml tells the encoding from a mark or from "<?" first; blanks before that hide it.
+      const auto z = [&](std::size_t i) { return i < text.size() && text[i] == '\0'; };
+      const bool marked = text.rfind("\xFF\xFE", 0) == 0 || text.rfind("\xFE\xFF", 0) == 0 ||
+                          text.rfind(std::string_view("\0\0\xFE\xFF", 4), 0) == 0;
+      const pugi::xml_encoding encoding = marked                       ? pugi::encoding_auto
+                                          : z(0) && z(1) && z(2)       ? pugi::encoding_utf32_be
+                                          : z(1) && z(2) && z(3)       ? pugi::encoding_utf32_le
+                                          : z(0)                       ? pugi::encoding_utf16_be
+                                                                       : pugi::encoding_utf16_le;
+      return kml_as_geojson(text, source, encoding);
+    }
+  }
   nlohmann::json doc = parse_json(text, source);
   try {
     if (doc.is_object() && doc.contains("fileType") && doc["fileType"] == "Plan") return plan_as_geojson(doc, source);
@@ -317,6 +334,21 @@ SearchAreaPolygons search_area_of(const std::vector<PolygonFeature>& features, c
   if (out.area.empty() || area_m2(out.area) < 1.0)
     throw InputError(source + (limits.empty() ? ": no search area polygon" : ": no search area is left inside the geofence"));
   return out;
+}
+
+std::string canonical_kind(const std::string& drawn) {
+  std::string k;
+  for (const char c : drawn) {
+    const auto u = static_cast<unsigned char>(c);
+    k += c == '-' || std::isspace(u) ? '_' : static_cast<char>(std::tolower(u));
+  }
+  const auto first = k.find_first_not_of('_'), last = k.find_last_not_of('_');
+  k = first == std::string::npos ? std::string() : k.substr(first, last - first + 1);
+  for (const char* known : kExcludedKinds)
+    if (k == known) return k;
+  for (const char* known : {kSearchAreaKind, kAreaLimitKind})
+    if (k == known) return k;
+  return drawn;
 }
 
 bool is_exclusion(const PolygonFeature& feature) {

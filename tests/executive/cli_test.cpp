@@ -177,10 +177,23 @@ TEST(DbImportRegions, AnExistingMapsOriginIsNotSilentlyReplaced) {
   EXPECT_EQ(sar_run(import).exit_code, 0);
   r = sar_run(import);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("0 excluded regions imported into " + (dir / "map.sqlite").string() + " (1 it held already)"),
+  EXPECT_NE(r.output.find("0 excluded regions imported into " + (dir / "map.sqlite").string() + " (1 already held, or given twice)"),
             std::string::npos)
       << r.output;
   EXPECT_EQ(sar::db::Database::open_existing(dir / "map.sqlite").count_rows("excluded_regions"), 1);
+
+  // An empty file is no map yet: it needs an origin, and keeps none it was not given.
+  { std::ofstream(dir / "empty.sqlite"); }
+  const std::string into_empty = "db import-regions " + (dir / "empty.sqlite").string() + " " + (dir / "r.geojson").string();
+  r = sar_run(into_empty);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--origin LAT,LON,ALT (three numbers) is needed to create"), std::string::npos) << r.output;
+  EXPECT_EQ(std::filesystem::file_size(dir / "empty.sqlite"), 0u);
+  r = sar_run(into_empty + " --origin 55.7,13.4");
+  EXPECT_NE(r.output.find("is needed to create " + (dir / "empty.sqlite").string() + ", got 2"), std::string::npos) << r.output;
+  r = sar_run(into_empty + " --origin 55.7,13.4,60");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NEAR(sar::db::Database::open_existing(dir / "empty.sqlite").frame().origin().lat_deg, 55.7, 1e-9);
 }
 
 }  // namespace
@@ -358,6 +371,12 @@ TEST(EvalThermal, FoldersGivenInPairsCountAsOneSet) {
   const CommandResult unpaired = sar_run("eval thermal" + folder("day") + " --images " + (dir / "night" / "images").string());
   EXPECT_EQ(unpaired.exit_code, 2) << unpaired.output;
   EXPECT_NE(unpaired.output.find("2 folders of images but 1 of annotations"), std::string::npos) << unpaired.output;
+  // A pair that matches nothing (the images given as their own annotations) is no set to judge.
+  const CommandResult swapped = sar_run("eval thermal --images " + (dir / "day" / "images").string() + " --annotations " +
+                                        (dir / "day" / "images").string());
+  EXPECT_EQ(swapped.exit_code, 2) << swapped.output;
+  EXPECT_NE(swapped.output.find("has an annotation (same name, .xml) in"), std::string::npos) << swapped.output;
+  EXPECT_EQ(a["images_without_annotation"], 0);
 }
 
 // `sar train thermal` on a few real flights: the folds and the final model are fitted side by side,

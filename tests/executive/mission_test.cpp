@@ -322,6 +322,17 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
          d["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {water}}}};
        },
        "excluded_regions: the excluded regions cover the whole search area"},
+      // Two regions drawn side by side that leave a 10 cm crack (3 m2): no room for a body either.
+      {[](json& d) {
+         auto water = [](const std::vector<std::pair<double, double>>& ne) {
+           return json{{"type", "Feature"}, {"properties", {{"kind", "water"}}},
+                       {"geometry", {{"type", "Polygon"}, {"coordinates", ring(ne)}}}};
+         };
+         d["excluded_regions"] = {{{"type", "FeatureCollection"},
+                                   {"features", {water({{-1, -1}, {-1, 18}, {31, 18}, {31, -1}}),
+                                                 water({{-1, 18.1}, {-1, 37}, {31, 37}, {31, 18.1}})}}}};
+       },
+       "excluded_regions: the excluded regions cover the whole search area"},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

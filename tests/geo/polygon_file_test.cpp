@@ -180,6 +180,11 @@ TEST(PolygonFile, AKindThatIsNotANameIsRefused) {
   EXPECT_NE(refusal(feature("[\"water\"]"), "r.geojson").find("properties.kind: array where"), std::string::npos);
   EXPECT_EQ(kind_of(parse_polygon_features(feature("null"), "r.geojson", kFrame).at(0)), "");
   EXPECT_EQ(kind_of(parse_polygon_features(feature("\"water\""), "r.geojson", kFrame).at(0)), "water");
+  // A known kind drawn another way is that kind, not an area of the operator's own.
+  for (const auto& [drawn, kind] : std::vector<std::pair<std::string, std::string>>{
+           {"Water", "water"}, {" no-fly ", "no_fly"}, {"No Fly", "no_fly"}, {"WATER", "water"},
+           {"Area-Limit", "area_limit"}, {"sector B", "sector B"}, {"no-fly-ish", "no-fly-ish"}})
+    EXPECT_EQ(kind_of(parse_polygon_features(feature("\"" + drawn + "\""), "r.geojson", kFrame).at(0)), kind) << drawn;
 }
 
 // A KML saved as UTF-16 (with or without its byte order mark) reads as the UTF-8 one; a GeoJSON
@@ -192,7 +197,19 @@ TEST(PolygonFile, Utf16KmlIsReadAndUtf16GeoJsonNamed) {
     for (const char c : ascii) out += std::string{c, '\0'};
     return out;
   };
-  for (const std::string& text : {"\xFF\xFE" + utf16le(kml), utf16le(kml)}) {
+  auto utf16be = [](const std::string& ascii) {
+    std::string out;
+    for (const char c : ascii) out += std::string{'\0', c};
+    return out;
+  };
+  auto utf32le = [](const std::string& ascii) {
+    std::string out;
+    for (const char c : ascii) out += std::string{c, '\0', '\0', '\0'};
+    return out;
+  };
+  for (const std::string& text : {"\xFF\xFE" + utf16le(kml), utf16le(kml), "\xFF\xFE" + utf16le(" \r\n" + kml),
+                                  utf16le("\n" + kml), "\xFE\xFF" + utf16be("\n" + kml), utf16be(kml),
+                                  std::string("\xFF\xFE\0\0", 4) + utf32le("\n" + kml), utf32le(kml)}) {
     const auto features = parse_polygon_features(text, "k.kml", kFrame);
     ASSERT_EQ(features.size(), 1u);
     EXPECT_EQ(kind_of(features[0]), "water");

@@ -67,6 +67,8 @@ int run(const EvalThermalOptions& o) {
   print_row("night", r.night);
   for (const auto& [angle, c] : r.by_angle_deg) print_row(("angle " + std::to_string(angle)).c_str(), c);
   std::cout << std::setprecision(2) << r.ms_per_image << " ms per image\n";
+  if (r.images_without_annotation)
+    std::cout << r.images_without_annotation << " images without an annotation left out\n";
   return 0;
 }
 

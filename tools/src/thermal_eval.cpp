@@ -4,6 +4,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <iostream>
 #include <fstream>
@@ -53,6 +55,7 @@ std::vector<VocBox> read_voc(const std::filesystem::path& file) {
 nlohmann::json ThermalEvalReport::to_json() const {
   nlohmann::json j;
   j["images"] = all.images;
+  j["images_without_annotation"] = images_without_annotation;  // left out
   j["persons"] = all.persons;
   j["recall"] = all.recall();
   j["recall_day"] = day.recall();
@@ -88,24 +91,37 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
   };
   std::vector<File> files;
   std::map<std::string, std::filesystem::path> folder_of_stem;
+  int unlabelled = 0;
   for (const auto& folder : folders) {
     if (!std::filesystem::is_directory(folder.images))
       throw InputError(folder.images.string() + ": not a folder of images");
     if (!std::filesystem::is_directory(folder.annotations))
       throw InputError(folder.annotations.string() + ": not a folder of annotations");
     std::vector<std::filesystem::path> in_folder;
-    for (const auto& e : std::filesystem::directory_iterator(folder.images))
-      if (e.path().extension() == ".jpg" || e.path().extension() == ".png") in_folder.push_back(e.path());
+    for (const auto& e : std::filesystem::directory_iterator(folder.images)) {
+      std::string ext = e.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (ext == ".jpg" || ext == ".jpeg" || ext == ".png") in_folder.push_back(e.path());
+    }
     std::sort(in_folder.begin(), in_folder.end());
+    std::size_t labelled = 0;
     for (const auto& image : in_folder) {
       auto xml = folder.annotations / (image.stem().string() + ".xml");
-      if (!std::filesystem::exists(xml)) continue;
+      if (!std::filesystem::exists(xml)) {
+        ++unlabelled;
+        continue;
+      }
+      ++labelled;
       const auto [seen, fresh] = folder_of_stem.emplace(image.stem().string(), folder.images);
       if (!fresh)
         throw InputError(image.string() + ": " + image.stem().string() + " is also in " + seen->second.string() +
                          "; each image once");
       files.push_back({image, std::move(xml)});
     }
+    // A pair that matches nothing would report recall 0 of nobody, or drop out of the set unseen.
+    if (labelled == 0)
+      throw InputError(folder.images.string() + ": none of its " + std::to_string(in_folder.size()) +
+                       " images (.jpg, .jpeg, .png) has an annotation (same name, .xml) in " + folder.annotations.string());
   }
 
   // Each image by its own light: the file name says day or night, whatever the config's `night`.
@@ -119,6 +135,7 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
   };
   const detection::ThermalDetector day = detector_for(false), night = detector_for(true);
   LabelledRegions set;
+  set.unlabelled_images = unlabelled;
   std::vector<cv::Mat> rows;
   for (const auto& [file, xml] : files) {
     const HitUavName name = parse_hit_uav_name(file.stem().string());
@@ -210,6 +227,7 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
       group->false_candidates += per_image[i].false_candidates;
     }
   }
+  report.images_without_annotation = set.unlabelled_images;
   report.ms_per_image = set.images.empty() ? 0.0 : set.detect_ms / static_cast<double>(set.images.size());
   return report;
 }

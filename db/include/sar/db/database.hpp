@@ -170,7 +170,7 @@ class Database {
   // --- excluded regions -------------------------------------------------------------------
   struct RegionImport {
     int imported = 0;        ///< regions stored
-    int already_stored = 0;  ///< regions the map held already (same kind, name and geometry)
+    int already_stored = 0;  ///< regions the map held already, or the file gave twice (same kind, name, geometry)
   };
   /// Imports a polygon file (GeoJSON, KML, .plan: geo/polygon_file.hpp; property `kind`) in one
   /// transaction. Any bad feature -> sar::InputError naming `source`, the feature index and the

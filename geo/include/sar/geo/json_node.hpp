@@ -40,6 +40,14 @@ inline constexpr int kMaxJsonDepth = 64;
   const bool utf16 = text.rfind("\xFF\xFE", 0) == 0 || text.rfind("\xFE\xFF", 0) == 0 ||
                      (text.size() >= 2 && (text[0] == '\0' || text[1] == '\0'));
   if (utf16) throw InputError(source + ": UTF-16 (or UTF-32) text; JSON files must be UTF-8");
+  // The parser takes a NUL byte for the end of the text: what follows one would be dropped unread.
+  if (const auto nul = text.find('\0'); nul != std::string::npos)
+    throw InputError(source + ": a NUL byte at offset " + std::to_string(nul) + "; not JSON text");
+  // A key as JSON writes it (control characters escaped), cut short: it goes into a message.
+  auto quoted = [](const std::string& key) {
+    const std::string q = nlohmann::json(key).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    return q.size() <= 66 ? q : q.substr(0, 60) + "...\"";
+  };
   using Event = nlohmann::json::parse_event_t;
   std::vector<std::set<std::string>> keys_of_open_objects;
   try {
@@ -50,7 +58,7 @@ inline constexpr int kMaxJsonDepth = 64;
       if (event == Event::object_end && !keys_of_open_objects.empty()) keys_of_open_objects.pop_back();
       if (event == Event::key && !keys_of_open_objects.empty() &&
           !keys_of_open_objects.back().insert(parsed.get<std::string>()).second)
-        throw InputError(source + ": key '" + parsed.get<std::string>() + "' appears twice in one object");
+        throw InputError(source + ": key " + quoted(parsed.get<std::string>()) + " appears twice in one object");
       return true;
     });
   } catch (const nlohmann::json::exception& e) {

@@ -16,6 +16,13 @@ namespace sar::geo {
 inline constexpr const char* kSearchAreaKind = "search_area";  ///< a survey's polygon
 inline constexpr const char* kAreaLimitKind = "area_limit";    ///< a geofence inclusion zone
 inline constexpr const char* kNoFlyKind = "no_fly";            ///< a geofence exclusion zone
+/// The kinds of excluded regions (candidates in them are dropped; no_fly is kept out of routes).
+inline constexpr const char* kExcludedKinds[] = {"water", "building", "road", "no_fly", "custom"};
+
+/// A kind as drawn ("Water", " no-fly ", "No Fly") as the project spells it ("water", "no_fly")
+/// when it is one of the kinds above or the .plan ones; any other text (an operator's own kind,
+/// "sector B") as it is.
+[[nodiscard]] std::string canonical_kind(const std::string& drawn);
 
 /// The polygons of a GeoJSON, KML or .plan text as a GeoJSON FeatureCollection ([lon, lat], rings
 /// closed), told apart by content: XML whose root is <kml>, JSON with "fileType": "Plan", other

@@ -45,6 +45,7 @@ struct ThermalEvalReport {
   EvalCounts all, day, night;
   std::map<int, EvalCounts> by_angle_deg;
   double ms_per_image = 0;
+  int images_without_annotation = 0;  ///< found in the folders but left out: nothing to judge them by
   std::map<std::string, int> missed_because;  ///< missed persons by the reject reason of a region on them
   std::map<std::string, int> false_on;  ///< candidates on no Person box, by the class of box they fell in
   [[nodiscard]] nlohmann::json to_json() const;
@@ -78,6 +79,7 @@ struct LabelledRegions {
   cv::Mat features;  ///< with options.features: one row per region that passed the filters, else empty
   std::vector<int> feature_row;  ///< per region: its row in features, or -1
   double detect_ms = 0;  ///< thermal stage time over all images
+  int unlabelled_images = 0;  ///< images without an annotation, left out
 };
 
 /// A folder of images and the folder of their annotations (same stems, .xml).
