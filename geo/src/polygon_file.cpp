@@ -155,13 +155,16 @@ std::vector<Ring> kml_polygon(const pugi::xml_node& polygon, const std::string& 
   return rings;
 }
 
-// properties.kind: ExtendedData's "kind" (Data or a schema's SimpleData), else a kind the name names.
+// properties.kind: ExtendedData's "kind" (Data or a schema's SimpleData), else (also when that is
+// blank, as an empty attribute column exports) a kind the name names.
 std::string kml_kind(const pugi::xml_node& placemark, const std::string& name) {
+  auto given = [](const std::string& text) { return text.find_first_not_of(" \t\r\n") != std::string::npos; };
   if (const pugi::xml_node data = child(placemark, "ExtendedData")) {
     for (const auto& d : descendants(data, "Data"))
-      if (std::string_view(d.attribute("name").value()) == "kind") return text_of(child(d, "value"));
+      if (std::string_view(d.attribute("name").value()) == "kind" && given(text_of(child(d, "value"))))
+        return text_of(child(d, "value"));
     for (const auto& d : descendants(data, "SimpleData"))
-      if (std::string_view(d.attribute("name").value()) == "kind") return text_of(d);
+      if (std::string_view(d.attribute("name").value()) == "kind" && given(text_of(d))) return text_of(d);
   }
   std::string words = lower(name);
   std::replace_if(words.begin(), words.end(), [](char c) { return c == '-' || c == '_'; }, ' ');

@@ -219,6 +219,20 @@ TEST(PolygonFile, Utf16KmlIsReadAndUtf16GeoJsonNamed) {
             std::string::npos);
 }
 
+// An empty kind column (QGIS exports it as an empty ExtendedData value) leaves the kind to the name.
+TEST(PolygonFile, ABlankKmlKindFallsBackToTheName) {
+  const std::string ring = "13.405,55.703 13.408,55.703 13.408,55.705 13.405,55.703";
+  auto placemark = [&](const std::string& name, const std::string& kind_value) {
+    return "<kml><Placemark><name>" + name + "</name><ExtendedData><Data name=\"kind\"><value>" + kind_value +
+           "</value></Data></ExtendedData><Polygon><outerBoundaryIs><LinearRing><coordinates>" + ring +
+           "</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark></kml>";
+  };
+  EXPECT_EQ(kind_of(parse_polygon_features(placemark("Pond (water)", ""), "k.kml", kFrame).at(0)), "water");
+  EXPECT_EQ(kind_of(parse_polygon_features(placemark("Pond (water)", " "), "k.kml", kFrame).at(0)), "water");
+  EXPECT_EQ(kind_of(parse_polygon_features(placemark("Pond (water)", "road"), "k.kml", kFrame).at(0)), "road");
+  EXPECT_EQ(kind_of(parse_polygon_features(placemark("Sector B", ""), "k.kml", kFrame).at(0)), "");
+}
+
 TEST(PolygonFile, ADirectoryOrAFifoIsNotReadAsAnEmptyFile) {
   const auto dir = sar::test::scratch_dir("polygon-file-special");
   EXPECT_THROW((void)read_polygon_features(dir, kFrame), InputError);
