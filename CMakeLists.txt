@@ -54,6 +54,7 @@ find_package(CLI11 REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(GDAL CONFIG REQUIRED)          # elevation models (GeoTIFF)
 find_package(exiv2 CONFIG REQUIRED)         # DJI XMP in recorded stills
+find_package(CycloneDDS CONFIG REQUIRED)    # the fleet's DDS (and idlc_generate)
 
 # Where tests and benchmarks find the shared real data; SAR_DATA_DIR in the environment wins.
 set(SAR_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")
@@ -66,6 +67,7 @@ add_subdirectory(flight)
 add_subdirectory(detection)
 add_subdirectory(planning)
 add_subdirectory(report)
+add_subdirectory(fleet)
 add_subdirectory(sim)
 add_subdirectory(plugins)
 add_subdirectory(tools)

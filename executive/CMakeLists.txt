@@ -4,6 +4,7 @@ add_library(sar_executive
   src/cot_sender.cpp
   src/db_command.cpp
   src/detect_command.cpp
+  src/fleet_run.cpp
   src/geo_command.cpp
   src/mission.cpp
   src/mission_command.cpp
@@ -15,7 +16,7 @@ add_library(sar_executive
 add_library(sar::executive ALIAS sar_executive)
 target_include_directories(sar_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sar_executive
-  PUBLIC sar::geo sar::db sar::flight sar::planning sar::report sar::plugins CLI11::CLI11
+  PUBLIC sar::geo sar::db sar::fleet sar::flight sar::planning sar::report sar::plugins CLI11::CLI11
   PRIVATE sar_build_flags nlohmann_json::nlohmann_json opencv_imgproc ${CMAKE_DL_LIBS})
 # The plugins are built with the binary that loads them.
 add_dependencies(sar_executive body_detector sim_platform replay)

@@ -669,6 +669,53 @@ void Database::insert_observation(std::int64_t location_id, std::int64_t frame_i
   stmts_->trim_observations.run();
 }
 
+std::vector<BodyObservation> Database::body_observations_after(std::int64_t after_id) const {
+  Statement s(db_, "SELECT o.id, o.location_id, o.frame_id, o.t_s, f.dt_s, o.north_m, o.east_m FROM observations o "
+                   "JOIN frames f ON f.id = o.frame_id WHERE o.body = 1 AND o.id > ? ORDER BY o.id");
+  s.bind(after_id);
+  std::vector<BodyObservation> out;
+  while (s.step()) out.push_back({s.i(0), s.i(1), s.i(2), s.d(3), s.d(4), s.d(5), s.d(6)});
+  return out;
+}
+
+std::int64_t Database::first_kept_observation_id(std::int64_t location_id) const {
+  Statement s(db_, "SELECT COALESCE(MIN(id), 0) FROM observations WHERE location_id = ?");
+  s.bind(location_id);
+  return s.step() ? s.i(0) : 0;
+}
+
+void Database::store_location_copy(const Location& l) {
+  if (l.id <= 0) throw InputError(file_.string() + ": a copied location needs its id (got " + std::to_string(l.id) + ")");
+  Statement del(db_, "DELETE FROM locations_rtree WHERE id = ?");
+  del.bind(l.id).run();
+  Statement s(db_, "INSERT OR REPLACE INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, "
+                   "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked, id) VALUES "
+                   "(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  bind_location_columns(s, l, frame_->to_geodetic({l.north_m, l.east_m, 0.0}));
+  s.bind(l.id).run();
+  const Location::IndexBox b = index_box_around(l);
+  stmts_->insert_location_rtree.reset().bind(l.id).bind(b.min_north_m).bind(b.max_north_m).bind(b.min_east_m).bind(
+      b.max_east_m);
+  stmts_->insert_location_rtree.run();
+}
+
+void Database::store_body_observation_copy(const BodyObservation& o) {
+  // The frame row carries the time credit body_time_s sums; its flight is the copy's one flight.
+  std::int64_t flight = query_int("SELECT COALESCE(MIN(id), 0) FROM flights");
+  if (flight == 0) flight = add_flight("copy", "", 0.0);
+  Statement f(db_, "INSERT OR IGNORE INTO frames (id, flight_id, frame_index, t_s, dt_s, candidates, dropped_excluded) "
+                   "VALUES (?, ?, ?, ?, ?, 0, 0)");
+  f.bind(o.frame_id).bind(flight).bind(o.frame_id).bind(o.t_s).bind(o.frame_dt_s).run();
+  Statement s(db_, "INSERT OR IGNORE INTO observations (id, location_id, frame_id, t_s, north_m, east_m, body) VALUES "
+                   "(?, ?, ?, ?, ?, ?, 1)");
+  s.bind(o.id).bind(o.location_id).bind(o.frame_id).bind(o.t_s).bind(o.north_m).bind(o.east_m).run();
+}
+
+void Database::forget_observations_before(std::int64_t location_id, std::int64_t first_kept_id) {
+  Statement s(db_, "DELETE FROM observations WHERE location_id = ? AND id < ?");
+  s.bind(location_id).bind(first_kept_id).run();
+}
+
 std::vector<Location> Database::locations(std::optional<LocationStatus> status) const {
   Statement s(db_, "SELECT id, north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
                    "last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked FROM locations" +

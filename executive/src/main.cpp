@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     return sar::tools::evaluate_mission(out);
   };
   sar::executive::add_mission_commands(app, action, evaluate);
+  sar::executive::add_fleet_commands(app, action, evaluate);
   sar::executive::add_detect_command(app, action, evaluate);
   sar::tools::add_eval_commands(app, action);
   sar::tools::add_train_commands(app, action);

@@ -1,6 +1,7 @@
 // `sar mission run MISSION --out DIR` (the whole search: executive/src/mission_run.hpp's stages)
 // and `sar mission seeds` (the same mission over several platform seeds, and the table).
 #include "mission.hpp"
+#include "fleet_run.hpp"
 #include "mission_run.hpp"
 
 #include <sar/executive/commands.hpp>
@@ -111,7 +112,16 @@ void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator) {
                       "also write every vehicle's flight into this folder (new or empty), in the project's format "
                       "(docs/flight-format.md): replay it with the replay platform or sar detect");
   run_cmd->add_flag("--beside-paper", o->beside_paper, "print the figures beside the paper's flight test");
-  run_cmd->callback([&action, file, o] { action = [file, o] { return run_mission(read_mission(*file), *o); }; });
+  auto processes = std::make_shared<bool>(false);
+  auto fo = std::make_shared<FleetOptions>();
+  run_cmd->add_flag("--processes", *processes,
+                    "fly each vehicle in a process of its own and run the ground station here, over Cyclone DDS on "
+                    "loopback (docs/fleet.md)");
+  run_cmd->callback([&action, file, o, processes, fo] {
+    action = [file, o, processes, fo] {
+      return *processes ? run_processes(read_mission(*file), *o, *fo) : run_mission(read_mission(*file), *o);
+    };
+  });
   auto so = std::make_shared<SeedsOptions>();
   so->evaluator = evaluator;
   CLI::App* seeds_cmd = mission->add_subcommand("seeds", "Run a mission over several platform seeds and tabulate the results");
@@ -121,6 +131,58 @@ void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator) {
   seeds_cmd->add_option("--count", so->count, "number of seeds")->check(CLI::Range(1L, 1000L));
   seeds_cmd->add_flag("--json", so->json, "print seeds.json at the end");
   seeds_cmd->callback([&action, so] { action = [so] { return run_seeds(*so); }; });
+}
+
+void add_fleet_commands(CLI::App& app, Action& action, Evaluator evaluator) {
+  auto file = std::make_shared<std::string>();
+  auto o = std::make_shared<RunOptions>();
+  auto f = std::make_shared<FleetOptions>();
+  CLI::App* vehicle = app.add_subcommand("vehicle", "One helicopter of a fleet (docs/fleet.md)");
+  vehicle->require_subcommand(1);
+  CLI::App* vrun = vehicle->add_subcommand("run", "Fly one vehicle of a mission and publish its map over DDS");
+  vrun->add_option("MISSION", *file, "mission file (JSON)")->required();
+  vrun->add_option("--vehicle", f->vehicle, "the mission vehicle's id")->required();
+  vrun->add_option("--out", o->out, "output directory (new or empty): the onboard map and log")->required();
+  vrun->add_flag("--realtime", o->realtime, "pace the mission clock to real time");
+  vrun->add_flag("--quiet", o->quiet, "no progress");
+  vrun->add_option("--seed", o->seed, "the platform's seed (overrides platform.config.seed)")->check(CLI::Range(0L, 4294967295L));
+  vrun->add_option("--linger", f->linger_s, "after landing, seconds to wait for the ground station to finish")
+      ->capture_default_str()
+      ->check(finite_number() & CLI::Range(0.0, 86400.0));
+  vrun->add_flag("--resume", f->resume,
+                 "restarted after a crash: go on with the onboard map in --out and publish it whole again");
+  add_fleet_options(vrun, *f);
+  vrun->callback([&action, file, o, f] {
+    action = [file, o, f] {
+      o->command = "vehicle run";
+      return run_vehicle(read_mission(*file), *o, *f);
+    };
+  });
+
+  auto go = std::make_shared<RunOptions>();
+  go->evaluate_truth = evaluator;
+  auto gf = std::make_shared<FleetOptions>();
+  auto gfile = std::make_shared<std::string>();
+  CLI::App* ground = app.add_subcommand("ground", "The ground station of a fleet (docs/fleet.md)");
+  ground->require_subcommand(1);
+  CLI::App* grun = ground->add_subcommand("run", "Keep the fleet's merged map live and write the mission's outputs");
+  grun->add_option("MISSION", *gfile, "mission file (JSON)")->required();
+  grun->add_option("--out", go->out, "output directory (new or empty)")->required();
+  grun->add_flag("--quiet", go->quiet, "no progress or summary");
+  grun->add_flag("--json", go->json, "print report.json at the end");
+  grun->add_option("--seed", go->seed, "the platform's seed, as the vehicles were given it (the truth to evaluate)")
+      ->check(CLI::Range(0L, 4294967295L));
+  grun->add_option("--silence", gf->silence_s, "seconds without a sample after which the vehicles not landed are lost")
+      ->capture_default_str()
+      ->check(finite_number() & CLI::Range(1.0, 86400.0));
+  add_fleet_options(grun, *gf);
+  grun->callback([&action, gfile, go, gf] {
+    action = [gfile, go, gf] {
+      go->command = "ground run";
+      OutputFolder folder(go->out);
+      return run_ground(read_mission(*gfile), *go, *gf, folder);
+    };
+  });
 }
 
 }  // namespace sar::executive

@@ -243,6 +243,7 @@ std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const st
   std::vector<std::unique_ptr<VehicleRun>> runs;
   for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
     const MissionVehicle& mv = m.vehicles[i];
+    const bool flies = o.only_vehicle.empty() || o.only_vehicle == mv.spec.id;
     auto run = std::make_unique<VehicleRun>();
     run->id = mv.spec.id;
     run->log = &log;
@@ -265,7 +266,7 @@ std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const st
     dc["colour_offset_m"] = {mv.colour_offset_m.x(), mv.colour_offset_m.y(), mv.colour_offset_m.z()};
     dc["excluded_regions"] = {(out / "excluded.geojson").string()};
     dc["saliency"] = m.saliency;
-    run->detector = std::make_unique<DetectorInstance>(plugins.detector_library, dc.dump(), run.get());
+    if (flies) run->detector = std::make_unique<DetectorInstance>(plugins.detector_library, dc.dump(), run.get());
     run->coverage.thermal = geo::Camera::load_yaml(mv.thermal_camera);
     run->coverage.ground_down_m = home.z();
     run->coverage.terrain = terrain;
@@ -324,7 +325,7 @@ std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const st
       r.header.truth = truth;
       run->record = r;
     }
-    runs.push_back(std::move(run));
+    if (flies) runs.push_back(std::move(run));
   }
   return runs;
 }
@@ -373,7 +374,7 @@ double fly(std::vector<std::unique_ptr<VehicleRun>>& runs, PlatformInstance& pla
   return std::chrono::duration<double>(Clock::now() - fly0).count();
 }
 
-void merge(std::vector<std::unique_ptr<VehicleRun>>& runs, const Mission& m, const fs::path& out, MissionLog& log) {
+std::vector<fs::path> close_maps(std::vector<std::unique_ptr<VehicleRun>>& runs, const fs::path& out, MissionLog& log) {
   std::vector<fs::path> maps;
   for (auto& r : runs) {
     const CallStatus s = r->detector->finish();
@@ -386,6 +387,10 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& runs, const Mission& m, con
       log.line(r->sim_t_s, r->id, "no onboard map (" + map.filename().string() + ") from the detector: nothing to merge");
     }
   }
+  return maps;
+}
+
+void merge(const std::vector<fs::path>& maps, const Mission& m, const fs::path& out) {
   if (maps.empty()) {
     (void)db::Database::open(out / "merged.sqlite", m.origin);  // an empty map, so every output exists
   } else {
@@ -474,50 +479,18 @@ nlohmann::json evaluate(Plugins& plugins, const fs::path& out, const RunOptions&
   return nlohmann::json::object();
 }
 
-int run_mission(const Mission& m, const RunOptions& o) {
-  OutputFolder folder(o.out);
-  return run_mission(m, o, folder);
+fs::path resolve_basemap(const Mission& m, const RunOptions& o) {
+  if (o.basemap.empty()) return m.basemap;
+  const fs::path basemap = fs::absolute(o.basemap);
+  try {
+    report::check_basemap(basemap);
+  } catch (const InputError& e) {
+    throw InputError(std::string("--basemap ") + e.what());
+  }
+  return basemap;
 }
 
-int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
-  const auto wall0 = Clock::now();
-  // Frame-sized buffers come and go every frame: keep them on the heap instead of fresh mmaps,
-  // whose page faults cost 10-15 % of a mission on this virtual machine (perf).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  const fs::path& out = folder.dir();
-  if (!o.record.empty()) {
-    const fs::path rec = fs::absolute(o.record);
-    std::error_code ec;
-    if (fs::exists(rec, ec) && !(fs::is_directory(rec, ec) && fs::is_empty(rec, ec)))
-      throw InputError("--record " + rec.string() + ": exists and is not an empty directory");
-    if (rec == out) throw InputError("--record: the recording needs its own folder, not the output folder");
-  }
-  const geo::LocalFrame frame(m.origin);
-  const bool tty = ::isatty(STDERR_FILENO) != 0;
-  MissionLog log(out / "mission.log", o.quiet, tty);
-  VehicleRun platform_events;  // the platform's own events
-  platform_events.id = "platform";
-  platform_events.log = &log;
-
-  // What goes out after landing or during the flight is checked first: a mistake there must not
-  // cost the planning, let alone the flight.
-  fs::path basemap = m.basemap;
-  if (!o.basemap.empty()) {
-    basemap = fs::absolute(o.basemap);
-    try {
-      report::check_basemap(basemap);
-    } catch (const InputError& e) {
-      throw InputError(std::string("--basemap ") + e.what());
-    }
-  }
-  std::unique_ptr<CotSender> cot = cot_sender(o, m);
-
-  Plugins plugins = load_plugins(m, o, &platform_events);
-  const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
-  const std::optional<geo::TerrainGrid> terrain =
-      m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
-                : std::nullopt;
+void write_mission_files(const Mission& m, const fs::path& out, const geo::LocalFrame& frame, const fs::path& basemap) {
   write_json(out / "search-area.geojson", m.area_geojson.is_null() ? nlohmann::json({{"type", "FeatureCollection"},
                                                                                       {"features", nlohmann::json::array()}})
                                                                    : m.area_geojson);
@@ -526,20 +499,16 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   nlohmann::json map_inputs = {{"title", "sar mission '" + m.name + "': confirmed bodies"}};
   if (!basemap.empty()) map_inputs["basemap"] = basemap.string();
   write_json(out / "map.json", map_inputs);
-  if (scan) {
-    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) + " vehicles, scan planned (" +
-                                 std::to_string(static_cast<int>(scan->metrics.max_flight_time_s)) + " s longest flight)");
-  } else {
-    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) +
-                                 " recorded flights replayed (the recorded track is what was flown)");
-  }
-  auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
-  if (cot) send_confirmations(*cot, m, out, runs);
-  folder.keep();  // from here on, the outputs are the run's record
+}
 
-  const auto fly0 = Clock::now();
-  const double fly_wall_s = fly(runs, *plugins.platform, o);
-  merge(runs, m, out, log);
+int finish_run(const Mission& m, const RunOptions& o, const fs::path& out, Plugins& plugins,
+               const std::optional<planning::ScanPlan>& scan, std::vector<std::unique_ptr<VehicleRun>>& runs,
+               MissionLog& log, const nlohmann::json& platform_notes, const RunClock& clock,
+               const nlohmann::json& report_extra) {
+  const geo::LocalFrame frame(m.origin);
+  const auto wall0 = clock.wall0;
+  const auto fly0 = clock.fly0;
+  const double fly_wall_s = clock.fly_wall_s;
   const nlohmann::json delivery = deliver(m, out, log);
   write_gpx(out);
   const Covered covered = covered_ground(runs);
@@ -551,7 +520,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   for (const auto& [k, v] : evaluation.items()) report[k] = v;
   long processed = 0, dropped = 0, recorded = 0, candidates = 0, thermal_only = 0;
   double sim_time = 0, detector_ms = 0, thermal_ms = 0, classification_ms = 0, map_ms = 0;
-  nlohmann::json vehicles = nlohmann::json::array(), notes = platform_events.notes;
+  nlohmann::json vehicles = nlohmann::json::array(), notes = platform_notes;
   for (const auto& r : runs) {
     processed += r->frames_processed;
     dropped += r->frames_dropped;
@@ -614,6 +583,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
   report["wall_s"] = std::chrono::duration<double>(Clock::now() - wall0).count();
   report["wall_setup_s"] = std::chrono::duration<double>(fly0 - wall0).count();  // plan, plugins, world
   report["wall_flight_s"] = fly_wall_s;
+  for (const auto& [k, v] : report_extra.items()) report[k] = v;
   write_json(out / "report.json", report);
   log.line(sim_time, "executive", "mission complete: report.json written");
   log.flush();
@@ -624,6 +594,60 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
     print_summary(report, vehicles, out, o, runs.size());
   }
   return 0;
+}
+
+int run_mission(const Mission& m, const RunOptions& o) {
+  OutputFolder folder(o.out);
+  return run_mission(m, o, folder);
+}
+
+int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
+  const auto wall0 = Clock::now();
+  // Frame-sized buffers come and go every frame: keep them on the heap instead of fresh mmaps,
+  // whose page faults cost 10-15 % of a mission on this virtual machine (perf).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  const fs::path& out = folder.dir();
+  if (!o.record.empty()) {
+    const fs::path rec = fs::absolute(o.record);
+    std::error_code ec;
+    if (fs::exists(rec, ec) && !(fs::is_directory(rec, ec) && fs::is_empty(rec, ec)))
+      throw InputError("--record " + rec.string() + ": exists and is not an empty directory");
+    if (rec == out) throw InputError("--record: the recording needs its own folder, not the output folder");
+  }
+  const geo::LocalFrame frame(m.origin);
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  MissionLog log(out / "mission.log", o.quiet, tty);
+  VehicleRun platform_events;  // the platform's own events
+  platform_events.id = "platform";
+  platform_events.log = &log;
+
+  // What goes out after landing or during the flight is checked first: a mistake there must not
+  // cost the planning, let alone the flight.
+  const fs::path basemap = resolve_basemap(m, o);
+  std::unique_ptr<CotSender> cot = cot_sender(o, m);
+
+  Plugins plugins = load_plugins(m, o, &platform_events);
+  const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
+  const std::optional<geo::TerrainGrid> terrain =
+      m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
+                : std::nullopt;
+  write_mission_files(m, out, frame, basemap);
+  if (scan) {
+    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) + " vehicles, scan planned (" +
+                                 std::to_string(static_cast<int>(scan->metrics.max_flight_time_s)) + " s longest flight)");
+  } else {
+    log.line(0, "executive", "mission '" + m.name + "': " + std::to_string(m.vehicles.size()) +
+                                 " recorded flights replayed (the recorded track is what was flown)");
+  }
+  auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
+  if (cot) send_confirmations(*cot, m, out, runs);
+  folder.keep();  // from here on, the outputs are the run's record
+
+  const auto fly0 = Clock::now();
+  const double fly_wall_s = fly(runs, *plugins.platform, o);
+  merge(close_maps(runs, out, log), m, out);
+  return finish_run(m, o, out, plugins, scan, runs, log, platform_events.notes, {wall0, fly0, fly_wall_s});
 }
 
 void add_output_options(CLI::App* cmd, RunOptions& o) {

@@ -10,6 +10,7 @@
 
 #include <sar/planning/scan.hpp>
 
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -32,6 +33,9 @@ struct RunOptions {
   std::string cot;     ///< --cot udp://HOST:PORT: each confirmed body as Cursor on Target
   std::string basemap;  ///< --basemap FILE: an orthophoto GeoTIFF under map.png (over the mission's)
   std::string command = "mission run";  ///< for the report and the summary
+  /// When set, only this vehicle flies (`sar vehicle run`); the others are still added to the
+  /// platform, so that each vehicle's random draws are those of the whole mission's run.
+  std::string only_vehicle;
   /// Against the truth, when the platform has one: the figures (tools::evaluate_mission in the
   /// `sar` binary; none in the onboard binary, which leaves truth.geojson for `sar eval mission`).
   std::function<nlohmann::json(const std::filesystem::path& outdir)> evaluate_truth;
@@ -82,9 +86,11 @@ struct Plugins {
 /// known) on a terminal. @return the wall time of the flight, seconds.
 double fly(std::vector<std::unique_ptr<VehicleRun>>& vehicles, PlatformInstance& platform, const RunOptions& options);
 
-/// Closes the onboard maps, merges them into merged.sqlite and writes the bodies' files.
-void merge(std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Mission& mission, const std::filesystem::path& out,
-           MissionLog& log);
+/// Finishes the detectors (each closes its onboard map). @return the maps there are.
+[[nodiscard]] std::vector<std::filesystem::path> close_maps(std::vector<std::unique_ptr<VehicleRun>>& vehicles,
+                                                            const std::filesystem::path& out, MissionLog& log);
+/// Merges the maps into merged.sqlite (db::merge_maps) and writes the bodies' files.
+void merge(const std::vector<std::filesystem::path>& maps, const Mission& mission, const std::filesystem::path& out);
 
 /// Plans the supply deliveries from merged.sqlite (null when the mission has no delivery base).
 [[nodiscard]] nlohmann::json deliver(const Mission& mission, const std::filesystem::path& out, MissionLog& log);
@@ -92,6 +98,23 @@ void merge(std::vector<std::unique_ptr<VehicleRun>>& vehicles, const Mission& mi
 /// Against the platform's truth when it has one (truth.geojson; the figures and errors.png through
 /// `options.evaluate_truth`); the map picture always. @return the evaluation's keys (empty without).
 [[nodiscard]] nlohmann::json evaluate(Plugins& plugins, const std::filesystem::path& out, const RunOptions& options);
+
+/// The mission's own files in `out`: search area and excluded regions (GeoJSON, KML), map.json.
+void write_mission_files(const Mission& mission, const std::filesystem::path& out, const geo::LocalFrame& frame,
+                         const std::filesystem::path& basemap);
+/// The basemap the map is drawn on: --basemap (checked) over the mission's.
+[[nodiscard]] std::filesystem::path resolve_basemap(const Mission& mission, const RunOptions& options);
+
+struct RunClock {
+  std::chrono::steady_clock::time_point wall0, fly0;  ///< the run's start, the flight's start
+  double fly_wall_s = 0;
+};
+/// After merge(): deliveries, bodies.gpx, track.geojson, the evaluation and report.json, and the
+/// summary. @return the process exit code.
+int finish_run(const Mission& mission, const RunOptions& options, const std::filesystem::path& out, Plugins& plugins,
+               const std::optional<planning::ScanPlan>& scan, std::vector<std::unique_ptr<VehicleRun>>& vehicles,
+               MissionLog& log, const nlohmann::json& platform_notes, const RunClock& clock,
+               const nlohmann::json& report_extra = nlohmann::json::object());
 
 /// Runs every stage into `options.out` (new or empty). @return the process exit code.
 int run_mission(const Mission& mission, const RunOptions& options);

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   sar::executive::add_db_commands(app, action);
   sar::executive::add_plan_commands(app, action);
   sar::executive::add_mission_commands(app, action);
+  sar::executive::add_fleet_commands(app, action);
   sar::executive::add_detect_command(app, action);
   return sar::executive::run_command_line(app, action, argc, argv);
 }

@@ -222,6 +222,7 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
       continue;
     }
     set_phase(phase_of(f.state), sim_t_s);
+    if (on_frame) on_frame(f);
     if (realtime) std::this_thread::sleep_until(wall0 + std::chrono::duration<double>(sim_t_s.load()));
     if (!f.thermal.data) continue;  // cameras off outside the scan
     ++frames_recorded;

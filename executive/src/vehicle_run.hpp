@@ -81,6 +81,9 @@ struct VehicleRun : EventHandler {
   std::vector<Eigen::Vector2d> track_ne_m;           // measured positions, about once a second
   std::vector<geo::Polygon> covered;                 // footprints, about twice a second
   std::function<void(const sar_event&)> on_confirmed;  // beside the log: --cot sends the body on
+  /// Each frame the platform gives, before the detector sees it (`sar vehicle run` publishes the
+  /// vehicle's state and map from here, on this vehicle's thread).
+  std::function<void(const sar_frame&)> on_frame;
 
   void on_event(const sar_event& e) override;
   void drop(double t_s, const std::string& reason);

@@ -27,7 +27,8 @@ sar_abi1_plugin(abi1_platform 1)
 sar_abi1_plugin(abi1_detector 2)
 
 sar_add_test(executive_tests LABEL executive
-  SOURCES abi_test.cpp cli_test.cpp hostile_test.cpp mission_test.cpp operator_files_test.cpp replay_test.cpp
+  SOURCES abi_test.cpp cli_test.cpp fleet_processes_test.cpp hostile_test.cpp mission_test.cpp operator_files_test.cpp
+    replay_test.cpp
   LIBS sar::db sar::flight sar::tools sar::executive nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc opencv_videoio sqlite3 pugixml)
 # The CoT sender's rule (one body, one marker) is tested directly.
 target_include_directories(executive_tests PRIVATE ${CMAKE_SOURCE_DIR}/executive/src)

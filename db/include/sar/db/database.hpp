@@ -126,6 +126,14 @@ struct Location {
   void add_observation(double north_m, double east_m);
 };
 
+/// An observation classified as a body, with its frame's time credit (what merge_maps reads of
+/// observations): the unit in which a map is copied to another process (sar::fleet).
+struct BodyObservation {
+  std::int64_t id = 0, location_id = 0, frame_id = 0;
+  double t_s = 0, frame_dt_s = 0;
+  double north_m = 0, east_m = 0;
+};
+
 class Database {
  public:
   static constexpr int kSchemaVersion = 3;
@@ -204,6 +212,19 @@ class Database {
   /// Every location, or only those with `status`.
   [[nodiscard]] std::vector<Location> locations(std::optional<LocationStatus> status = std::nullopt) const;
   [[nodiscard]] std::int64_t count_rows(const std::string& table) const;
+
+  // --- copies of another map (the ground station's copy of each vehicle's, sar::fleet) --------
+  /// The body observations with an id above `after_id`, oldest first.
+  [[nodiscard]] std::vector<BodyObservation> body_observations_after(std::int64_t after_id) const;
+  /// The lowest observation id the map still keeps of a location (bounded retention prunes the
+  /// oldest); 0 when it keeps none.
+  [[nodiscard]] std::int64_t first_kept_observation_id(std::int64_t location_id) const;
+  /// Stores a location under its own id (another map's), replacing the row of that id.
+  void store_location_copy(const Location& location);
+  /// Stores another map's body observation under its ids (its frame with its time credit), once.
+  void store_body_observation_copy(const BodyObservation& observation);
+  /// Forgets a location's observations below `first_kept_id` (as the source map pruned them).
+  void forget_observations_before(std::int64_t location_id, std::int64_t first_kept_id);
 
   /// Copies the whole WAL into the database and empties it (after bulk loads; blocks writers).
   void checkpoint();

@@ -30,6 +30,9 @@ void add_db_commands(CLI::App& app, Action& action);
 /// `sar mission run`: the whole search mission.
 void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator = {});
 
+/// `sar vehicle run` and `sar ground run`: the fleet's processes over Cyclone DDS (docs/fleet.md).
+void add_fleet_commands(CLI::App& app, Action& action, Evaluator evaluator = {});
+
 /// `sar detect FLIGHT... --out DIR`: the detector over recorded flights, after landing.
 void add_detect_command(CLI::App& app, Action& action, Evaluator evaluator = {});
 

@@ -1,0 +1,191 @@
+// The fleet as processes (docs/fleet.md): `sar mission run --processes` finds what the
+// single-process run finds, to the centimetre; a vehicle killed mid-flight is lost, and restarted
+// with --resume it comes back without a body lost or counted twice. Every process a test starts
+// is killed when the test ends, whatever happens.
+#include <sar/db/database.hpp>
+
+#include <gtest/gtest.h>
+
+#include "small_mission.hpp"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using sar::test::SmallMission;
+
+// Two helicopters over the small search, each with half of it.
+void add_second_vehicle(SmallMission& s) {
+  nlohmann::json v = s.doc["vehicles"][0];
+  v["id"] = "uav2";
+  nlohmann::json home = sar::test::lat_lon(-6, 36);
+  home["alt_m"] = sar::test::kOrigin.alt_m;
+  v["home"] = home;
+  s.doc["vehicles"].push_back(v);
+  sar::test::write(s.mission, s.doc);
+}
+
+struct Body {
+  double north_m, east_m;
+};
+std::vector<Body> bodies_of(const fs::path& merged) {
+  std::vector<Body> out;
+  for (const auto& l : sar::db::Database::open_existing(merged, {.read_only = true}).locations(sar::db::LocationStatus::confirmed))
+    out.push_back({l.north_m, l.east_m});
+  return out;
+}
+
+// A `sar` process in the background; killed (SIGKILL) when it goes out of scope.
+class Process {
+ public:
+  explicit Process(const std::vector<std::string>& args, const fs::path& log) {
+    std::vector<char*> argv;
+    static const std::string binary = SAR_BINARY;
+    argv.push_back(const_cast<char*>(binary.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      if (!std::freopen(log.c_str(), "w", stdout) || !std::freopen(log.c_str(), "a", stderr)) ::_exit(126);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+  }
+  ~Process() { kill(); }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+  void kill() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+  /// The exit code once ended within timeout_s, else -1.
+  int wait(double timeout_s) {
+    const auto t0 = Clock::now();
+    while (pid_ > 0 && std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::string text_of(const fs::path& file) {
+  std::ifstream in(file);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool wait_for(const std::function<bool()>& done, double timeout_s) {
+  const auto t0 = Clock::now();
+  while (!done()) {
+    if (std::chrono::duration<double>(Clock::now() - t0).count() > timeout_s) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return true;
+}
+
+TEST(Processes, FindWhatTheSingleProcessRunFinds) {
+  SmallMission s("processes-equal");
+  add_second_vehicle(s);
+  const auto single = sar::test::sar_run("mission run " + s.mission.string() + " --out " + (s.dir / "single").string() +
+                                         " --quiet --seed 5");
+  ASSERT_EQ(single.exit_code, 0) << single.output;
+  const auto fleet = sar::test::sar_run("mission run " + s.mission.string() + " --out " + (s.dir / "fleet").string() +
+                                        " --quiet --seed 5 --processes");
+  ASSERT_EQ(fleet.exit_code, 0) << fleet.output;
+  const auto a = bodies_of(s.dir / "single" / "merged.sqlite"), b = bodies_of(s.dir / "fleet" / "merged.sqlite");
+  ASSERT_EQ(a.size(), 2u);  // the small world's two persons
+  ASSERT_EQ(b.size(), a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(a[i].north_m, b[i].north_m, 0.01);
+    EXPECT_NEAR(a[i].east_m, b[i].east_m, 0.01);
+  }
+  const nlohmann::json report = s.report("fleet");
+  EXPECT_EQ(report["command"], "mission run --processes");
+  EXPECT_EQ(report["true_positives"], 2);
+  EXPECT_EQ(report["false_positives"], 0);
+  for (const char* id : {"uav1", "uav2"}) {
+    EXPECT_EQ(report["fleet"]["vehicles"][id]["landed"], true) << id;
+    EXPECT_EQ(report["fleet"]["vehicles"][id]["times_lost"], 0) << id;
+  }
+  EXPECT_EQ(report["fleet"]["samples_refused"], 0);
+  // Each vehicle flew in its own process, with its own onboard map; DDS stayed on loopback.
+  EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav1" / "saliency-uav1.sqlite"));
+  EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav2" / "saliency-uav2.sqlite"));
+  const std::string config = text_of(s.dir / "fleet" / "vehicles" / "cyclonedds.xml");
+  EXPECT_NE(config.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
+  EXPECT_NE(config.find("<Peer address=\"127.0.0.1\"/>"), std::string::npos);
+  fs::remove_all(s.dir);
+}
+
+TEST(Processes, AKilledVehicleIsLostAndRestartedResumesItsMap) {
+  SmallMission s("processes-kill");
+  add_second_vehicle(s);
+  const std::string partition = "kill-test-" + std::to_string(::getpid());
+  const std::vector<std::string> dds = {"--partition", partition, "--seed", "5"};
+  const auto args = [&](std::vector<std::string> a) {
+    a.insert(a.end(), dds.begin(), dds.end());
+    return a;
+  };
+  const fs::path ground_out = s.dir / "ground", v1 = s.dir / "uav1", v2 = s.dir / "uav2";
+  Process ground(args({"ground", "run", s.mission.string(), "--out", ground_out.string(), "--quiet"}), s.dir / "ground.log");
+  // On the mission clock in real time, so that the kill lands mid-flight.
+  Process uav1(args({"vehicle", "run", s.mission.string(), "--vehicle", "uav1", "--out", v1.string(), "--quiet", "--realtime"}),
+               s.dir / "uav1.log");
+  auto uav2 = std::make_unique<Process>(
+      args({"vehicle", "run", s.mission.string(), "--vehicle", "uav2", "--out", v2.string(), "--quiet", "--realtime"}),
+      s.dir / "uav2.log");
+  // Killed once its onboard map holds something the ground has.
+  ASSERT_TRUE(wait_for(
+      [&] {
+        try {
+          return sar::db::Database::open_existing(v2 / "saliency-uav2.sqlite", {.read_only = true}).count_rows("locations") > 0;
+        } catch (const std::exception&) {
+          return false;
+        }
+      },
+      120))
+      << text_of(s.dir / "uav2.log");
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  uav2->kill();
+  ASSERT_TRUE(wait_for([&] { return text_of(ground_out / "mission.log").find("uav2: LOST") != std::string::npos; }, 15))
+      << text_of(ground_out / "mission.log");
+  Process restarted(args({"vehicle", "run", s.mission.string(), "--vehicle", "uav2", "--out", v2.string(), "--quiet",
+                          "--realtime", "--resume"}),
+                    s.dir / "uav2-restarted.log");
+  ASSERT_EQ(ground.wait(300), 0) << text_of(ground_out / "mission.log");
+  EXPECT_EQ(restarted.wait(30), 0) << text_of(s.dir / "uav2-restarted.log");
+  EXPECT_EQ(uav1.wait(30), 0) << text_of(s.dir / "uav1.log");
+  const std::string log = text_of(ground_out / "mission.log");
+  EXPECT_NE(log.find("uav2: heard again (restarted)"), std::string::npos) << log;
+  const nlohmann::json report = s.report("ground");
+  EXPECT_EQ(report["fleet"]["vehicles"]["uav2"]["times_lost"], 1);
+  EXPECT_EQ(report["fleet"]["vehicles"]["uav2"]["landed"], true);
+  EXPECT_EQ(report["fleet"]["vehicles"]["uav1"]["times_lost"], 0);
+  // Neither lost nor counted twice: the two persons, once each.
+  EXPECT_EQ(report["bodies_confirmed"], 2);
+  EXPECT_EQ(report["true_positives"], 2);
+  EXPECT_EQ(report["false_positives"], 0);
+  fs::remove_all(s.dir);
+}
+
+}  // namespace
