@@ -40,6 +40,8 @@
 --                     (trimmed every 32nd observation, oldest first); the location's running
 --                     statistics keep everything.
 --   map_settings      key/value settings stored with the map (observations_per_location).
+--   peer_bodies       bodies other vehicles of the fleet confirmed: vehicle_id, location_id (in
+--                     that vehicle's map), north_m, east_m, t_s, p_body; one row per body.
 
 -- migration 1
 CREATE TABLE map_origin (
@@ -101,3 +103,15 @@ INSERT INTO map_settings VALUES ('observations_per_location', '200');
 -- migration 3
 -- Thermal-only flights: whether a location's T_body comes from the colour classifier.
 ALTER TABLE locations ADD COLUMN colour_checked INTEGER NOT NULL DEFAULT 1 CHECK (colour_checked IN (0, 1));
+
+-- migration 4
+-- The fleet (docs/fleet.md): bodies another vehicle confirmed, kept as that vehicle's. Neither the
+-- saliency map nor the merge reads them: each body is counted in the map of the vehicle that saw it.
+CREATE TABLE peer_bodies (
+  vehicle_id TEXT NOT NULL,
+  location_id INTEGER NOT NULL,
+  north_m REAL NOT NULL, east_m REAL NOT NULL,
+  t_s REAL NOT NULL,
+  p_body REAL NOT NULL CHECK (p_body >= 0 AND p_body <= 1),
+  PRIMARY KEY (vehicle_id, location_id)
+);

@@ -716,6 +716,19 @@ void Database::forget_observations_before(std::int64_t location_id, std::int64_t
   s.bind(location_id).bind(first_kept_id).run();
 }
 
+void Database::store_peer_body(const PeerBody& b) {
+  Statement s(db_, "INSERT OR REPLACE INTO peer_bodies (vehicle_id, location_id, north_m, east_m, t_s, p_body) VALUES "
+                   "(?, ?, ?, ?, ?, ?)");
+  s.bind(b.vehicle_id).bind(b.location_id).bind(b.north_m).bind(b.east_m).bind(b.t_s).bind(b.p_body).run();
+}
+
+std::vector<PeerBody> Database::peer_bodies() const {
+  Statement s(db_, "SELECT vehicle_id, location_id, north_m, east_m, t_s, p_body FROM peer_bodies ORDER BY vehicle_id, location_id");
+  std::vector<PeerBody> out;
+  while (s.step()) out.push_back({s.s(0), s.i(1), s.d(2), s.d(3), s.d(4), s.d(5)});
+  return out;
+}
+
 std::vector<Location> Database::locations(std::optional<LocationStatus> status) const {
   Statement s(db_, "SELECT id, north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
                    "last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked FROM locations" +

@@ -18,6 +18,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -61,8 +62,10 @@ std::vector<std::pair<double, double>> corners_of(const geo::Polygon& p) {
 
 }  // namespace
 
-fleet::Settings fleet_settings(const Mission& m, const FleetOptions& f) {
+fleet::Settings fleet_settings(const Mission& m, const FleetOptions& f, const std::string& identity) {
   fleet::Settings s;
+  s.keys_dir = f.keys_dir;
+  s.identity = identity;
   s.domain_id = f.domain_id;
   s.partition = f.partition.empty() ? "sar-" + m.name : f.partition;
   if (!f.dds_config.empty()) {
@@ -108,7 +111,7 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   platform_events.id = "platform";
   platform_events.log = &log;
   // DDS first: a configuration that does not work costs nothing else.
-  fleet::Participant participant(fleet_settings(m, f));
+  fleet::Participant participant(fleet_settings(m, f, f.vehicle));
   fleet::VehiclePublisher publisher(participant, f.vehicle);
 
   Plugins plugins = load_plugins(m, o, &platform_events);
@@ -137,6 +140,23 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     h.failure = run.platform_failure.empty() ? run.detector_failure : run.platform_failure;
     publisher.publish(h);
   };
+  // The other vehicles' confirmed bodies, kept in this map as theirs (db peer_bodies): known on
+  // board, never counted as this vehicle's.
+  std::optional<db::Database> peer_map;
+  const std::set<std::string> fleet_ids = vehicle_ids(m);
+  long peers_kept = 0;
+  const auto keep_peer_bodies = [&] {
+    std::vector<std::string> refused;
+    const auto bodies = publisher.take_peer_confirmations(fleet_ids, refused);
+    for (const auto& why : refused) log.line(run.sim_t_s, run.id, "refused a peer's confirmation: " + why);
+    if (bodies.empty()) return;
+    if (!peer_map) peer_map.emplace(db::Database::open_existing(out / onboard_map_name(run.id)));
+    for (const auto& c : bodies) {
+      peer_map->store_peer_body({c.vehicle_id, c.location_id, c.north_m, c.east_m, c.t_s, c.p_body});
+      log.line(run.sim_t_s, run.id, "kept " + c.vehicle_id + "'s body " + std::to_string(c.location_id));
+      ++peers_kept;
+    }
+  };
   // What goes out during the flight, paced on the mission clock (state 4 Hz, map 2 Hz) and the
   // wall clock (health, which keeps the vehicle's liveliness, 2 Hz).
   constexpr double kStatePeriod_s = 0.25, kMapPeriod_s = 0.5, kHealthPeriod_s = 0.5;
@@ -158,6 +178,7 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     }
     if (t - last_map_s >= kMapPeriod_s) {
       map.publish_changes();
+      keep_peer_bodies();
       last_map_s = t;
     }
     if (seconds_since(last_health) >= kHealthPeriod_s) {
@@ -170,6 +191,8 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   };
   health(false);
   (void)fly(runs, *plugins.platform, o);
+  keep_peer_bodies();
+  peer_map.reset();
   (void)close_maps(runs, out, log);  // the detector's last commit; the map is final
   map.publish_changes();
   health(true);
@@ -220,7 +243,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   platform_events.id = "platform";
   platform_events.log = &log;
   const fs::path basemap = resolve_basemap(m, o);
-  fleet::Participant participant(fleet_settings(m, f));
+  fleet::Participant participant(fleet_settings(m, f, "ground"));
   fleet::GroundSubscriber subscriber(participant, vehicle_ids(m));
   // The platform plugin gives the plan's inputs and, in the simulator, the truth to evaluate.
   Plugins plugins = load_plugins(m, o, &platform_events);
@@ -244,7 +267,8 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     throw InternalError("ground: no run for " + id);
   };
   log.line(0, "ground", "listening for " + std::to_string(m.vehicles.size()) + " vehicles (partition " +
-                            fleet_settings(m, f).partition + ")");
+                            fleet_settings(m, f, "ground").partition +
+                            (f.keys_dir.empty() ? ", no DDS Security)" : ", DDS Security with the keys in " + f.keys_dir + ")"));
   if (on_listening) on_listening();
   const auto fly0 = Clock::now();
   auto last_heard = Clock::now(), last_live = Clock::now() - std::chrono::hours(1);
@@ -468,12 +492,22 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
   // This run's own partition: two runs on one machine (tests side by side) never mix.
   if (fo.partition.empty()) {
     std::random_device rd;
-    fo.partition = "sar-" + m.name.substr(0, 60) + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000);
+    std::string name = m.name.substr(0, 60);
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+    fo.partition = "sar-" + name + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000);
   }
   fs::create_directories(out / "vehicles");
   if (fo.dds_config.empty()) {
     fo.dds_config = (out / "vehicles" / "cyclonedds.xml").string();
     db::write_text(fo.dds_config, fleet::loopback_config() + "\n");
+  }
+  // DDS Security by default: a test CA, each vehicle allowed to write only in its own partition.
+  if (!fo.insecure && fo.keys_dir.empty()) {
+    std::vector<std::string> ids;
+    for (const auto& v : m.vehicles) ids.push_back(v.spec.id);
+    fo.keys_dir = (out / "vehicles" / "keys").string();
+    fleet::make_test_keys(fo.keys_dir, fo.domain_id, fo.partition, ids);
   }
   const std::string self = self_binary();
   Children children;
@@ -483,6 +517,7 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
                                        "--out", (out / "vehicles" / v.spec.id).string(), "--quiet",
                                        "--domain", std::to_string(fo.domain_id), "--partition", fo.partition,
                                        "--dds-config", fo.dds_config};
+      if (!fo.keys_dir.empty()) args.insert(args.end(), {"--keys", fo.keys_dir});
       if (o.seed) args.insert(args.end(), {"--seed", std::to_string(*o.seed)});
       if (o.realtime) args.push_back("--realtime");
       children.spawn(v.spec.id, args, out / "vehicles" / (v.spec.id + ".log"));
@@ -505,6 +540,8 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
 void add_fleet_options(CLI::App* cmd, FleetOptions& f) {
   cmd->add_option("--domain", f.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
   cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)");
+  cmd->add_option("--keys", f.keys_dir,
+                  "DDS Security: the folder scripts/fleet-keys wrote (certificates, signed permissions and governance)");
   cmd->add_option("--dds-config", f.dds_config,
                   "Cyclone DDS XML configuration file (default: loopback only, multicast off; docs/fleet.md)");
 }

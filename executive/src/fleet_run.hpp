@@ -21,9 +21,13 @@ struct FleetOptions {
   bool resume = false;     ///< `sar vehicle run --resume`: go on with the onboard map in --out
   double linger_s = 600;   ///< after landing, how long a vehicle waits for the ground to finish
   double silence_s = 600;  ///< the ground gives up on a fleet it has not heard for this long
+  std::string keys_dir;    ///< DDS Security keys (scripts/fleet-keys); empty: none
+  bool insecure = false;   ///< `--processes` without DDS Security
 };
 
-[[nodiscard]] fleet::Settings fleet_settings(const Mission& mission, const FleetOptions& options);
+/// The DDS settings of the participant `identity` ("ground" or a vehicle id).
+[[nodiscard]] fleet::Settings fleet_settings(const Mission& mission, const FleetOptions& options,
+                                             const std::string& identity);
 
 /// One helicopter: its platform vehicle, detector and onboard map, published as they grow.
 int run_vehicle(const Mission& mission, const RunOptions& options, const FleetOptions& fleet);
@@ -37,7 +41,7 @@ int run_ground(const Mission& mission, const RunOptions& options, const FleetOpt
 /// `sar mission run --processes`: the ground station here, one `sar vehicle run` process per vehicle.
 int run_processes(const Mission& mission, const RunOptions& options, const FleetOptions& fleet);
 
-/// --domain, --partition, --dds-config.
+/// --domain, --partition, --dds-config, --keys.
 void add_fleet_options(CLI::App* cmd, FleetOptions& options);
 
 }  // namespace sar::executive

@@ -117,6 +117,7 @@ void add_mission_commands(CLI::App& app, Action& action, Evaluator evaluator) {
   run_cmd->add_flag("--processes", *processes,
                     "fly each vehicle in a process of its own and run the ground station here, over Cyclone DDS on "
                     "loopback (docs/fleet.md)");
+  run_cmd->add_flag("--insecure", fo->insecure, "with --processes: without DDS Security (no test keys made)");
   run_cmd->callback([&action, file, o, processes, fo] {
     action = [file, o, processes, fo] {
       return *processes ? run_processes(read_mission(*file), *o, *fo) : run_mission(read_mission(*file), *o);

@@ -6,10 +6,12 @@
 #include "fleet_types.h"
 
 #include <dds/dds.h>
+#include <dds/security/dds_security_api_defs.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 
 namespace sar::fleet {
@@ -58,6 +60,40 @@ dds_qos_t* state_qos() {
 
 constexpr dds_duration_t kHealthLease = DDS_SECS(3);
 
+// DDS Security on a participant (its QoS properties): the keys scripts/fleet-keys wrote, for the
+// participant named `identity` (ID.pem, ID.key, ID-permissions.p7s; ca.pem, governance.p7s).
+void set_security(dds_qos_t* q, const std::string& keys_dir, const std::string& identity) {
+  namespace fs = std::filesystem;
+  if (identity.empty()) throw InputError("--keys " + keys_dir + ": no participant name to take the keys of");
+  const fs::path dir = fs::absolute(keys_dir);
+  const auto file = [&](const std::string& name) {
+    const fs::path f = dir / name;
+    std::error_code ec;
+    if (!fs::is_regular_file(f, ec))
+      throw InputError("--keys " + keys_dir + ": " + f.string() + " is missing (made by scripts/fleet-keys for '" + identity + "'?)");
+    return "file:" + f.string();
+  };
+  const std::string plugins = SAR_DDS_SECURITY_PLUGIN_DIR;
+  const std::pair<const char*, std::string> props[] = {
+      {DDS_SEC_PROP_AUTH_LIBRARY_PATH, plugins + "/libdds_security_auth.so"},
+      {DDS_SEC_PROP_AUTH_LIBRARY_INIT, "init_authentication"},
+      {DDS_SEC_PROP_AUTH_LIBRARY_FINALIZE, "finalize_authentication"},
+      {DDS_SEC_PROP_AUTH_IDENTITY_CA, file("ca.pem")},
+      {DDS_SEC_PROP_AUTH_PRIV_KEY, file(identity + ".key")},
+      {DDS_SEC_PROP_AUTH_IDENTITY_CERT, file(identity + ".pem")},
+      {DDS_SEC_PROP_ACCESS_LIBRARY_PATH, plugins + "/libdds_security_ac.so"},
+      {DDS_SEC_PROP_ACCESS_LIBRARY_INIT, "init_access_control"},
+      {DDS_SEC_PROP_ACCESS_LIBRARY_FINALIZE, "finalize_access_control"},
+      {DDS_SEC_PROP_ACCESS_PERMISSIONS_CA, file("ca.pem")},
+      {DDS_SEC_PROP_ACCESS_GOVERNANCE, file("governance.p7s")},
+      {DDS_SEC_PROP_ACCESS_PERMISSIONS, file(identity + "-permissions.p7s")},
+      {DDS_SEC_PROP_CRYPTO_LIBRARY_PATH, plugins + "/libdds_security_crypto.so"},
+      {DDS_SEC_PROP_CRYPTO_LIBRARY_INIT, "init_crypto"},
+      {DDS_SEC_PROP_CRYPTO_LIBRARY_FINALIZE, "finalize_crypto"},
+  };
+  for (const auto& [name, value] : props) dds_qset_prop(q, name, value.c_str());
+}
+
 }  // namespace
 
 std::string loopback_config(int max_participants) {
@@ -72,8 +108,23 @@ std::string loopback_config(int max_participants) {
 
 struct Participant::Handles {
   int domain_id = 0;
-  dds_entity_t participant = 0, publisher = 0, subscriber = 0;
+  std::string partition;  // the mission's; each vehicle publishes in partition/<its id>
+  dds_entity_t participant = 0;
   dds_entity_t state = 0, location = 0, body = 0, confirmation = 0, health = 0, ground = 0;  // topics
+  // A publisher or subscriber in these partitions.
+  dds_entity_t publisher(const std::vector<std::string>& partitions) const { return endpoint_group(partitions, true); }
+  dds_entity_t subscriber(const std::vector<std::string>& partitions) const { return endpoint_group(partitions, false); }
+
+ private:
+  dds_entity_t endpoint_group(const std::vector<std::string>& partitions, bool publisher) const {
+    std::vector<const char*> names;
+    for (const auto& n : partitions) names.push_back(n.c_str());
+    dds_qos_t* q = dds_create_qos();
+    dds_qset_partition(q, static_cast<uint32_t>(names.size()), names.data());
+    const dds_entity_t e = publisher ? dds_create_publisher(participant, q, nullptr) : dds_create_subscriber(participant, q, nullptr);
+    dds_delete_qos(q);
+    return checked(e, publisher ? "publisher" : "subscriber");
+  }
 };
 
 Participant::Participant(const Settings& s) : handles_(std::make_unique<Handles>()) {
@@ -95,15 +146,16 @@ Participant::Participant(const Settings& s) : handles_(std::make_unique<Handles>
     }
     ++users;
   }
+  h.partition = s.partition;
   try {
-    h.participant = checked(dds_create_participant(static_cast<dds_domainid_t>(s.domain_id), nullptr, nullptr), "participant");
     dds_qos_t* pq = dds_create_qos();
-    dds_qset_partition1(pq, s.partition.c_str());
-    h.publisher = dds_create_publisher(h.participant, pq, nullptr);
-    h.subscriber = dds_create_subscriber(h.participant, pq, nullptr);
+    if (!s.keys_dir.empty()) set_security(pq, s.keys_dir, s.identity);
+    h.participant = dds_create_participant(static_cast<dds_domainid_t>(s.domain_id), pq, nullptr);
     dds_delete_qos(pq);
-    checked(h.publisher, "publisher");
-    checked(h.subscriber, "subscriber");
+    if (h.participant < 0 && !s.keys_dir.empty())
+      throw InputError("--keys " + s.keys_dir + ": DDS Security refused the participant '" + s.identity + "' (" +
+                       dds_strretcode(h.participant) + "): a certificate, key or signed document of another CA or domain?");
+    checked(h.participant, "participant");
     h.state = checked(dds_create_topic(h.participant, &sar_fleet_VehicleState_desc, "sar_vehicle_state", nullptr, nullptr), "topic");
     h.location = checked(dds_create_topic(h.participant, &sar_fleet_Location_desc, "sar_location", nullptr, nullptr), "topic");
     h.body = checked(dds_create_topic(h.participant, &sar_fleet_BodyObservation_desc, "sar_body_observation", nullptr, nullptr), "topic");
@@ -132,7 +184,7 @@ Participant::~Participant() {
 // Vehicle
 
 struct VehiclePublisher::Writers {
-  dds_entity_t state = 0, location = 0, body = 0, confirmation = 0, health = 0, ground_reader = 0;
+  dds_entity_t state = 0, location = 0, body = 0, confirmation = 0, health = 0, ground_reader = 0, peer_reader = 0;
 };
 
 VehiclePublisher::VehiclePublisher(Participant& p, std::string vehicle_id)
@@ -140,26 +192,31 @@ VehiclePublisher::VehiclePublisher(Participant& p, std::string vehicle_id)
   if (vehicle_id_.empty() || vehicle_id_.size() > kIdChars)
     throw InputError("vehicle id '" + vehicle_id_.substr(0, 60) + "': 1 to " + std::to_string(kIdChars) + " characters");
   auto& h = p.handles();
+  // Its own partition: the ground knows whose a sample is by where it arrived, and the fleet's
+  // permissions let each vehicle write only there.
+  const dds_entity_t publisher = h.publisher({h.partition + "/" + vehicle_id_});
+  const dds_entity_t from_ground = h.subscriber({h.partition}), from_peers = h.subscriber({h.partition + "/*"});
   dds_qos_t* q = state_qos();
-  writers_->location = checked(dds_create_writer(h.publisher, h.location, q, nullptr), "location writer");
-  writers_->body = checked(dds_create_writer(h.publisher, h.body, q, nullptr), "body observation writer");
-  writers_->confirmation = checked(dds_create_writer(h.publisher, h.confirmation, q, nullptr), "confirmation writer");
-  writers_->ground_reader = checked(dds_create_reader(h.subscriber, h.ground, q, nullptr), "ground status reader");
+  writers_->location = checked(dds_create_writer(publisher, h.location, q, nullptr), "location writer");
+  writers_->body = checked(dds_create_writer(publisher, h.body, q, nullptr), "body observation writer");
+  writers_->confirmation = checked(dds_create_writer(publisher, h.confirmation, q, nullptr), "confirmation writer");
+  writers_->ground_reader = checked(dds_create_reader(from_ground, h.ground, q, nullptr), "ground status reader");
+  writers_->peer_reader = checked(dds_create_reader(from_peers, h.confirmation, q, nullptr), "confirmation reader");
   // Health asserts the vehicle's liveliness each time it is written: a process that dies stops
   // writing, and the ground sees its instance without writers within the lease.
   dds_qset_liveliness(q, DDS_LIVELINESS_MANUAL_BY_TOPIC, kHealthLease);
-  writers_->health = checked(dds_create_writer(h.publisher, h.health, q, nullptr), "health writer");
+  writers_->health = checked(dds_create_writer(publisher, h.health, q, nullptr), "health writer");
   dds_delete_qos(q);
   dds_qos_t* s = dds_create_qos();
   dds_qset_reliability(s, DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_history(s, DDS_HISTORY_KEEP_LAST, 1);
-  writers_->state = checked(dds_create_writer(h.publisher, h.state, s, nullptr), "state writer");
+  writers_->state = checked(dds_create_writer(publisher, h.state, s, nullptr), "state writer");
   dds_delete_qos(s);
 }
 
 VehiclePublisher::~VehiclePublisher() {
   for (dds_entity_t e : {writers_->state, writers_->location, writers_->body, writers_->confirmation, writers_->health,
-                         writers_->ground_reader})
+                         writers_->ground_reader, writers_->peer_reader})
     if (e > 0) dds_delete(e);
 }
 
@@ -171,7 +228,7 @@ void write(dds_entity_t writer, const void* sample, const char* what) {
 
 void VehiclePublisher::publish(const VehicleState& s) {
   sar_fleet_VehicleState m{};
-  copy_id(m.vehicle_id, vehicle_id_);
+  copy_id(m.vehicle_id, s.vehicle_id.empty() ? vehicle_id_ : s.vehicle_id);
   m.t_s = s.t_s;
   m.north_m = s.north_m;
   m.east_m = s.east_m;
@@ -189,7 +246,7 @@ void VehiclePublisher::publish(const VehicleState& s) {
 void VehiclePublisher::publish(const LocationSample& s) {
   const db::Location& l = s.location;
   sar_fleet_Location m{};
-  copy_id(m.vehicle_id, vehicle_id_);
+  copy_id(m.vehicle_id, s.vehicle_id.empty() ? vehicle_id_ : s.vehicle_id);
   m.location_id = l.id;
   m.north_m = l.north_m;
   m.east_m = l.east_m;
@@ -212,7 +269,7 @@ void VehiclePublisher::publish(const LocationSample& s) {
 void VehiclePublisher::publish(const BodyObservationSample& s) {
   const db::BodyObservation& o = s.observation;
   sar_fleet_BodyObservation m{};
-  copy_id(m.vehicle_id, vehicle_id_);
+  copy_id(m.vehicle_id, s.vehicle_id.empty() ? vehicle_id_ : s.vehicle_id);
   m.observation_id = o.id;
   m.location_id = o.location_id;
   m.frame_id = o.frame_id;
@@ -225,7 +282,7 @@ void VehiclePublisher::publish(const BodyObservationSample& s) {
 
 void VehiclePublisher::publish(const Confirmation& c) {
   sar_fleet_Confirmation m{};
-  copy_id(m.vehicle_id, vehicle_id_);
+  copy_id(m.vehicle_id, c.vehicle_id.empty() ? vehicle_id_ : c.vehicle_id);
   m.location_id = c.location_id;
   m.t_s = c.t_s;
   m.north_m = c.north_m;
@@ -236,7 +293,7 @@ void VehiclePublisher::publish(const Confirmation& c) {
 
 void VehiclePublisher::publish(const Health& s) {
   sar_fleet_Health m{};
-  copy_id(m.vehicle_id, vehicle_id_);
+  copy_id(m.vehicle_id, s.vehicle_id.empty() ? vehicle_id_ : s.vehicle_id);
   std::strncpy(m.phase, s.phase.c_str(), sizeof m.phase - 1);
   m.t_s = s.t_s;
   m.frames_processed = s.frames_processed;
@@ -250,6 +307,32 @@ void VehiclePublisher::publish(const Health& s) {
   m.landed = s.landed;
   std::strncpy(m.failure, s.failure.c_str(), sizeof m.failure - 1);
   write(writers_->health, &m, "health");
+}
+
+std::vector<Confirmation> VehiclePublisher::take_peer_confirmations(const std::set<std::string>& vehicle_ids,
+                                                                   std::vector<std::string>& rejected) {
+  std::vector<Confirmation> out;
+  constexpr std::size_t kBatch = 64;
+  for (;;) {
+    void* samples[kBatch] = {};
+    dds_sample_info_t infos[kBatch];
+    const dds_return_t n = dds_take(writers_->peer_reader, samples, infos, kBatch, kBatch);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto& m = *static_cast<const sar_fleet_Confirmation*>(samples[i]);
+      Confirmation c{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body};
+      if (c.vehicle_id == vehicle_id_) continue;  // its own, echoed
+      if (std::string why = validate(c, vehicle_ids); !why.empty()) {
+        rejected.push_back(std::move(why));
+      } else {
+        out.push_back(std::move(c));
+      }
+    }
+    dds_return_loan(writers_->peer_reader, samples, n);
+    if (static_cast<std::size_t>(n) < kBatch) break;
+  }
+  return out;
 }
 
 bool VehiclePublisher::ground_complete() {
@@ -350,7 +433,13 @@ std::string validate(const Health& s, const std::set<std::string>& ids) {
 // Ground
 
 struct GroundSubscriber::Readers {
-  dds_entity_t state = 0, location = 0, body = 0, confirmation = 0, health = 0, ground_writer = 0, waitset = 0;
+  // One set per vehicle, in its own partition: a sample there must name that vehicle.
+  struct OfVehicle {
+    std::string id;
+    dds_entity_t state = 0, location = 0, body = 0, confirmation = 0, health = 0;
+  };
+  std::vector<OfVehicle> vehicles;
+  dds_entity_t ground_writer = 0, waitset = 0;
 };
 
 namespace {
@@ -361,30 +450,41 @@ GroundSubscriber::GroundSubscriber(Participant& p, std::set<std::string> vehicle
     : participant_(p), vehicle_ids_(std::move(vehicle_ids)), readers_(std::make_unique<Readers>()) {
   auto& h = p.handles();
   auto& r = *readers_;
-  dds_qos_t* q = state_qos();
-  r.location = checked(dds_create_reader(h.subscriber, h.location, q, nullptr), "location reader");
-  r.body = checked(dds_create_reader(h.subscriber, h.body, q, nullptr), "body observation reader");
-  r.confirmation = checked(dds_create_reader(h.subscriber, h.confirmation, q, nullptr), "confirmation reader");
-  r.ground_writer = checked(dds_create_writer(h.publisher, h.ground, q, nullptr), "ground status writer");
-  dds_qset_liveliness(q, DDS_LIVELINESS_MANUAL_BY_TOPIC, kHealthLease);
-  r.health = checked(dds_create_reader(h.subscriber, h.health, q, nullptr), "health reader");
-  dds_delete_qos(q);
-  dds_qos_t* s = dds_create_qos();
-  dds_qset_reliability(s, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_history(s, DDS_HISTORY_KEEP_LAST, 1);
-  r.state = checked(dds_create_reader(h.subscriber, h.state, s, nullptr), "state reader");
-  dds_delete_qos(s);
   r.waitset = checked(dds_create_waitset(h.participant), "waitset");
-  for (dds_entity_t rd : {r.state, r.location, r.body, r.confirmation, r.health}) {
-    const dds_entity_t cond = checked(dds_create_readcondition(rd, DDS_ANY_STATE), "read condition");
-    dds_waitset_attach(r.waitset, cond, rd);
+  dds_qos_t* q = state_qos();
+  r.ground_writer = checked(dds_create_writer(h.publisher({h.partition}), h.ground, q, nullptr), "ground status writer");
+  dds_qos_t* lively = state_qos();
+  dds_qset_liveliness(lively, DDS_LIVELINESS_MANUAL_BY_TOPIC, kHealthLease);
+  dds_qos_t* fast = dds_create_qos();
+  dds_qset_reliability(fast, DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_history(fast, DDS_HISTORY_KEEP_LAST, 1);
+  for (const auto& id : vehicle_ids_) {
+    const dds_entity_t sub = h.subscriber({h.partition + "/" + id});
+    Readers::OfVehicle v;
+    v.id = id;
+    v.location = checked(dds_create_reader(sub, h.location, q, nullptr), "location reader");
+    v.body = checked(dds_create_reader(sub, h.body, q, nullptr), "body observation reader");
+    v.confirmation = checked(dds_create_reader(sub, h.confirmation, q, nullptr), "confirmation reader");
+    v.health = checked(dds_create_reader(sub, h.health, lively, nullptr), "health reader");
+    v.state = checked(dds_create_reader(sub, h.state, fast, nullptr), "state reader");
+    for (dds_entity_t rd : {v.state, v.location, v.body, v.confirmation, v.health}) {
+      const dds_entity_t cond = checked(dds_create_readcondition(rd, DDS_ANY_STATE), "read condition");
+      dds_waitset_attach(r.waitset, cond, rd);
+    }
+    r.vehicles.push_back(v);
   }
+  dds_delete_qos(q);
+  dds_delete_qos(lively);
+  dds_delete_qos(fast);
 }
 
 GroundSubscriber::~GroundSubscriber() {
   auto& r = *readers_;
-  for (dds_entity_t e : {r.waitset, r.state, r.location, r.body, r.confirmation, r.health, r.ground_writer})
-    if (e > 0) dds_delete(e);
+  if (r.waitset > 0) dds_delete(r.waitset);
+  for (const auto& v : r.vehicles)
+    for (dds_entity_t e : {v.state, v.location, v.body, v.confirmation, v.health})
+      if (e > 0) dds_delete(e);
+  if (r.ground_writer > 0) dds_delete(r.ground_writer);
 }
 
 std::string GroundSubscriber::claim(int topic, const std::string& vehicle_id, std::uint64_t writer) {
@@ -425,9 +525,14 @@ Taken GroundSubscriber::take(double timeout_s) {
   dds_attach_t triggered[8];
   (void)dds_waitset_wait(r.waitset, triggered, 8, static_cast<dds_duration_t>(std::max(0.0, timeout_s) * 1e9));
   Taken out;
+  for (const auto& v : r.vehicles) {
   const auto admit = [&](int topic, const std::string& id, const dds_sample_info_t& info, const std::string& invalid) {
     if (!invalid.empty()) {
       out.rejected.push_back(invalid);
+      return false;
+    }
+    if (id != v.id) {
+      out.rejected.push_back("a sample naming vehicle '" + id.substr(0, 40) + "' arrived in the partition of '" + v.id + "'");
       return false;
     }
     if (std::string e = claim(topic, id, info.publication_handle); !e.empty()) {
@@ -437,7 +542,7 @@ Taken GroundSubscriber::take(double timeout_s) {
     return true;
   };
   take_all<sar_fleet_Health>(
-      r.health,
+      v.health,
       [](const sar_fleet_Health& m) {
         Health h;
         h.vehicle_id = text_of(m.vehicle_id);
@@ -474,7 +579,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         }
       });
   take_all<sar_fleet_VehicleState>(
-      r.state,
+      v.state,
       [](const sar_fleet_VehicleState& m) {
         VehicleState s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -491,7 +596,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         if (info.valid_data && admit(kState, s.vehicle_id, info, validate(s, vehicle_ids_))) out.states.push_back(std::move(s));
       });
   take_all<sar_fleet_Location>(
-      r.location,
+      v.location,
       [](const sar_fleet_Location& m) {
         LocationSample s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -522,7 +627,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         if (admit(kLocation, s.vehicle_id, info, invalid)) out.locations.push_back(std::move(s));
       });
   take_all<sar_fleet_BodyObservation>(
-      r.body,
+      v.body,
       [](const sar_fleet_BodyObservation& m) {
         BodyObservationSample s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -534,7 +639,7 @@ Taken GroundSubscriber::take(double timeout_s) {
           out.body_observations.push_back(std::move(s));
       });
   take_all<sar_fleet_Confirmation>(
-      r.confirmation,
+      v.confirmation,
       [](const sar_fleet_Confirmation& m) {
         return Confirmation{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body};
       },
@@ -542,6 +647,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         if (info.valid_data && admit(kConfirmation, c.vehicle_id, info, validate(c, vehicle_ids_)))
           out.confirmations.push_back(std::move(c));
       });
+  }
   // Liveliness as the ground sees it: a vehicle writes its health twice a second; one silent for
   // the lease has stopped (killed, hung, out of radio range), and a restarted process may take
   // its place.

@@ -131,6 +131,17 @@ TEST(Processes, FindWhatTheSingleProcessRunFinds) {
   // Each vehicle flew in its own process, with its own onboard map; DDS stayed on loopback.
   EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav1" / "saliency-uav1.sqlite"));
   EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav2" / "saliency-uav2.sqlite"));
+  // Each vehicle kept the bodies the other confirmed, as the other's: in its map, not counted.
+  long peers = 0;
+  for (const char* id : {"uav1", "uav2"}) {
+    const auto onboard = sar::db::Database::open_existing(
+        s.dir / "fleet" / "vehicles" / id / ("saliency-" + std::string(id) + ".sqlite"), {.read_only = true});
+    for (const auto& p : onboard.peer_bodies()) {
+      EXPECT_NE(p.vehicle_id, id);
+      ++peers;
+    }
+  }
+  EXPECT_GE(peers, 1);
   const std::string config = text_of(s.dir / "fleet" / "vehicles" / "cyclonedds.xml");
   EXPECT_NE(config.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
   EXPECT_NE(config.find("<Peer address=\"127.0.0.1\"/>"), std::string::npos);

@@ -9,6 +9,7 @@
 
 #include "test_data.hpp"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -133,15 +134,17 @@ TEST(Fleet, AGroundStationStartedLateReceivesTheWholeMap) {
 }
 
 TEST(Fleet, SamplesOfAVehicleNotInTheMissionNeverArrive) {
-  fleet::Participant ground_side(settings("intruder")), other(settings("intruder"));
+  fleet::Participant ground_side(settings("intruder")), other(settings("intruder")), own(settings("intruder"));
   fleet::GroundSubscriber ground(ground_side, kFleet);
-  fleet::VehiclePublisher intruder(other, "uav9");
+  // In a partition of its own, which the ground does not read; and named from a vehicle's partition.
+  fleet::VehiclePublisher intruder(other, "uav9"), uav1(own, "uav1");
   intruder.publish(fleet::LocationSample{"uav9", location(1, 1, 1), 0});
   intruder.publish(fleet::Confirmation{"uav9", 1, 2.0, 1, 1, 0.9});
-  const fleet::Taken t = take_until(ground, [](const fleet::Taken& a) { return a.rejected.size() >= 2; });
+  uav1.publish(fleet::LocationSample{"uav9", location(2, 1, 1), 0});
+  const fleet::Taken t = take_until(ground, [](const fleet::Taken&) { return false; }, 2.0);
   EXPECT_TRUE(t.locations.empty());
   EXPECT_TRUE(t.confirmations.empty());
-  ASSERT_GE(t.rejected.size(), 2u);
+  ASSERT_EQ(t.rejected.size(), 1u);
   EXPECT_NE(t.rejected[0].find("'uav9' is not one of the mission's"), std::string::npos) << t.rejected[0];
 }
 
@@ -222,6 +225,104 @@ TEST(Fleet, TheConfigurationKeepsTrafficOnLoopback) {
   bad.domain_id = 3;
   bad.config_xml = "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>maybe</AllowMulticast></General></Domain></CycloneDDS>";
   EXPECT_THROW(fleet::Participant{bad}, RuntimeFault);
+}
+
+// Cyclone DDS loads one set of security plugins per domain and process: each identity runs in a
+// process of its own, as in the field. Forked before this process makes any DDS entity.
+pid_t in_child(const std::function<int()>& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    int code = 3;
+    try {
+      code = body();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "child: %s\n", e.what());
+    }
+    std::fflush(nullptr);
+    ::_exit(code);
+  }
+  return pid;
+}
+
+int exit_code(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(Security, OnlyTheFleetsOwnCertificatesGetIn) {
+  const auto dir = test::scratch_dir("fleet-security");
+  const fleet::Settings base = settings("security");
+  fleet::make_test_keys(dir / "keys", 0, base.partition, {"uav1", "uav2"});
+  fleet::make_test_keys(dir / "other-ca", 0, base.partition, {"uav1"});
+  const auto as = [&](const std::filesystem::path& keys, const std::string& who) {
+    fleet::Settings s = base;
+    s.keys_dir = keys.string();
+    s.identity = who;
+    return s;
+  };
+  // Publishes `sample` for 4 s as `vehicle`, on a participant with these settings.
+  const auto publish_for_a_while = [](const fleet::Settings& s, const std::string& vehicle,
+                                      std::vector<fleet::LocationSample> samples) {
+    fleet::Participant p(s);
+    fleet::VehiclePublisher out(p, vehicle);
+    for (int k = 0; k < 40; ++k) {
+      for (const auto& sample : samples) out.publish(sample);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return 0;
+  };
+  const pid_t legit = in_child([&] {
+    // uav1's own writers, also naming another vehicle in a sample: refused by where it arrives.
+    return publish_for_a_while(as(dir / "keys", "uav1"), "uav1",
+                               {{"uav1", location(1, 5, 5), 0}, {"uav2", location(97, 5, 5), 0}});
+  });
+  const pid_t without_certificate =
+      in_child([&] { return publish_for_a_while(base, "uav2", {{"uav2", location(99, 5, 5), 0}}); });
+  const pid_t other_ca =
+      in_child([&] { return publish_for_a_while(as(dir / "other-ca", "uav1"), "uav1", {{"uav1", location(98, 5, 5), 0}}); });
+  const pid_t as_another = in_child([&] {
+    // With uav1's certificate, as uav2: access control refuses the writers.
+    fleet::Participant p(as(dir / "keys", "uav1"));
+    try {
+      fleet::VehiclePublisher out(p, "uav2");
+      out.publish(fleet::LocationSample{"uav2", location(96, 5, 5), 0});
+    } catch (const RuntimeFault& e) {
+      return std::string(e.what()).find("Not Allowed By Security") != std::string::npos ? 0 : 4;
+    }
+    return 5;
+  });
+  {
+    fleet::Participant ground_side(as(dir / "keys", "ground"));
+    fleet::GroundSubscriber ground(ground_side, kFleet);
+    const fleet::Taken t = take_until(ground, [](const fleet::Taken&) { return false; }, 5.0);
+    std::set<std::int64_t> arrived;
+    for (const auto& l : t.locations) arrived.insert(l.location.id);
+    EXPECT_EQ(arrived, std::set<std::int64_t>{1});
+    ASSERT_FALSE(t.rejected.empty());
+    for (const auto& r : t.rejected)
+      EXPECT_NE(r.find("naming vehicle 'uav2' arrived in the partition of 'uav1'"), std::string::npos) << r;
+  }
+  EXPECT_EQ(exit_code(legit), 0);
+  EXPECT_EQ(exit_code(without_certificate), 0);
+  EXPECT_EQ(exit_code(other_ca), 0);
+  EXPECT_EQ(exit_code(as_another), 0);
+  // Keys that are not there: refused, the folder named.
+  EXPECT_THROW(fleet::Participant{as(dir / "nowhere", "uav1")}, InputError);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Security, TheKeyScriptRefusesWhatItCannotCertify) {
+  const auto dir = test::scratch_dir("fleet-keys");
+  EXPECT_THROW(fleet::make_test_keys(dir / "a", 0, "sar", {"uav 1"}), InputError);
+  EXPECT_THROW(fleet::make_test_keys(dir / "b", 0, "sar/*", {"uav1"}), InputError);
+  EXPECT_THROW(fleet::make_test_keys(dir / "c", 0, "sar", {"ground"}), InputError);
+  fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"});
+  EXPECT_THROW(fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"}), InputError);  // never over old keys
+  for (const char* f : {"ca.pem", "governance.p7s", "ground.pem", "ground.key", "ground-permissions.p7s", "uav1.pem",
+                        "uav1-permissions.p7s"})
+    EXPECT_TRUE(std::filesystem::exists(dir / "d" / f)) << f;
+  std::filesystem::remove_all(dir);
 }
 
 // A map with a body split in two by the online merge (two locations seen in the same frames) and

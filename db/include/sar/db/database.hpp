@@ -126,6 +126,13 @@ struct Location {
   void add_observation(double north_m, double east_m);
 };
 
+/// A body another vehicle of the fleet confirmed (table peer_bodies).
+struct PeerBody {
+  std::string vehicle_id;
+  std::int64_t location_id = 0;  ///< in that vehicle's map
+  double north_m = 0, east_m = 0, t_s = 0, p_body = 0;
+};
+
 /// An observation classified as a body, with its frame's time credit (what merge_maps reads of
 /// observations): the unit in which a map is copied to another process (sar::fleet).
 struct BodyObservation {
@@ -136,7 +143,7 @@ struct BodyObservation {
 
 class Database {
  public:
-  static constexpr int kSchemaVersion = 3;
+  static constexpr int kSchemaVersion = 4;
 
   /// Opens a map file, creating it with `origin` when absent and migrating an older schema
   /// forward. sar::InputError (file untouched) for a file that is not SQLite or whose schema is
@@ -225,6 +232,11 @@ class Database {
   void store_body_observation_copy(const BodyObservation& observation);
   /// Forgets a location's observations below `first_kept_id` (as the source map pruned them).
   void forget_observations_before(std::int64_t location_id, std::int64_t first_kept_id);
+
+  // --- the fleet's other vehicles ------------------------------------------------------------
+  /// A body another vehicle confirmed, kept as that vehicle's (stored again: updated in place).
+  void store_peer_body(const PeerBody& body);
+  [[nodiscard]] std::vector<PeerBody> peer_bodies() const;
 
   /// Copies the whole WAL into the database and empties it (after bulk loads; blocks writers).
   void checkpoint();

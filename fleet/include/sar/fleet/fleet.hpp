@@ -26,11 +26,21 @@ struct Settings {
   std::string partition = "sar";
   /// Cyclone DDS XML configuration (the text, not a file name).
   std::string config_xml;
+  /// DDS Security: the folder scripts/fleet-keys wrote (empty: none), and whose keys these are
+  /// ("ground" or a vehicle id).
+  std::string keys_dir, identity;
 };
 
 /// Loopback only, multicast off, the peers listed as 127.0.0.1: discovery and data never leave
 /// this machine. `max_participants` bounds the unicast discovery ports probed.
 [[nodiscard]] std::string loopback_config(int max_participants = 40);
+
+/// Test keys for DDS Security (scripts/fleet-keys, embedded): a CA, a certificate and signed
+/// permissions for "ground" and each vehicle id (each vehicle may write only in partition/<id>),
+/// and the signed governance, into `dir` (new or empty). sar::InputError with the script's
+/// message when it refuses (an id or partition it cannot put in a certificate).
+void make_test_keys(const std::filesystem::path& dir, int domain_id, const std::string& partition,
+                    const std::vector<std::string>& vehicle_ids);
 
 /// A vehicle's pose and the corners of its thermal camera's ground footprint (local metres).
 struct VehicleState {
@@ -98,6 +108,10 @@ class VehiclePublisher {
   void publish(const BodyObservationSample& observation);
   void publish(const Confirmation& confirmation);
   void publish(const Health& health);
+  /// Confirmations the fleet's other vehicles published since the last call, those that pass
+  /// validate() against `vehicle_ids`; why the others were refused in `rejected`.
+  [[nodiscard]] std::vector<Confirmation> take_peer_confirmations(const std::set<std::string>& vehicle_ids,
+                                                                  std::vector<std::string>& rejected);
   /// Whether a ground station of this partition has said it wrote the mission's outputs.
   [[nodiscard]] bool ground_complete();
   /// Waits until every matched reader has acknowledged every sample; false on timeout.
