@@ -2,6 +2,7 @@
 add_library(sar_tools
   src/bench_command.cpp
   src/bench_db.cpp
+  src/bench_fleet.cpp
   src/bench_plan.cpp
   src/bench_scene.cpp
   src/bench_sim.cpp

@@ -17,6 +17,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cctype>
 #include <cmath>
@@ -26,6 +27,8 @@
 #include <random>
 #include <sstream>
 #include <thread>
+
+#include <time.h>
 
 namespace sar::executive {
 namespace {
@@ -123,6 +126,20 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   VehicleRun& run = *runs.front();
   fleet::MapPublisher map(out / onboard_map_name(run.id), publisher);
 
+  // What DDS costs this vehicle: its own threads, and the publishing calls on the flight's thread
+  // (reading the map's changes included).
+  const std::string program_thread_name = [] {
+    std::ifstream comm("/proc/self/comm");
+    std::string name;
+    std::getline(comm, name);
+    return name;
+  }();
+  double publishing_cpu_s = 0;
+  const auto thread_cpu_s = [] {
+    timespec t{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  };
   const auto health = [&](bool landed) {
     fleet::Health h;
     h.vehicle_id = run.id;
@@ -136,6 +153,8 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     h.locations_published = map.locations_published();
     h.body_observations_published = map.body_observations_published();
     h.detector_ms_per_frame = run.frames_processed ? run.detector_ms / static_cast<double>(run.frames_processed) : 0.0;
+    h.detector_cpu_s = run.detector_ms / 1000.0;
+    h.dds_cpu_s = fleet::dds_threads_cpu_s(program_thread_name) + publishing_cpu_s;
     h.landed = landed;
     h.failure = run.platform_failure.empty() ? run.detector_failure : run.platform_failure;
     publisher.publish(h);
@@ -163,6 +182,7 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   double last_state_s = -1e300, last_map_s = -1e300;
   auto last_health = Clock::now() - std::chrono::hours(1);
   run.on_frame = [&](const sar_frame& fr) {
+    const double cpu0_s = thread_cpu_s();
     const double t = fr.state.t_s;
     if (t - last_state_s >= kStatePeriod_s) {
       fleet::VehicleState s;
@@ -185,9 +205,12 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
       health(false);
       last_health = Clock::now();
     }
+    publishing_cpu_s += thread_cpu_s() - cpu0_s;
   };
   run.on_confirmed = [&](const sar_event& e) {
+    const double cpu0_s = thread_cpu_s();
     publisher.publish(fleet::Confirmation{run.id, e.location_id, e.t_s, e.north_m, e.east_m, e.p_body});
+    publishing_cpu_s += thread_cpu_s() - cpu0_s;
   };
   health(false);
   (void)fly(runs, *plugins.platform, o);
@@ -222,6 +245,8 @@ namespace {
 struct GroundVehicle {
   std::unique_ptr<fleet::MapCopy> copy;
   fleet::Health health;
+  fleet::Traffic traffic;
+  std::optional<Clock::time_point> first_heard, last_heard;
   bool heard = false, landed = false, lost = false;
   int times_lost = 0;
   double last_track_s = -1e300, last_cover_s = -1e300;
@@ -230,6 +255,17 @@ struct GroundVehicle {
            copy->body_observations() >= health.body_observations_published && copy->pending() == 0;
   }
 };
+
+// Median and p99 (nearest rank) of a set of durations; null without any.
+nlohmann::json percentiles(std::vector<double> v) {
+  if (v.empty()) return {{"median", nullptr}, {"p99", nullptr}, {"count", 0}};
+  std::sort(v.begin(), v.end());
+  const auto rank = [&](double q) {
+    const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+    return v[std::clamp<std::size_t>(k, 1, v.size()) - 1];
+  };
+  return {{"median", rank(0.5)}, {"p99", rank(0.99)}, {"max", v.back()}, {"count", v.size()}};
+}
 
 }  // namespace
 
@@ -273,6 +309,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   const auto fly0 = Clock::now();
   auto last_heard = Clock::now(), last_live = Clock::now() - std::chrono::hours(1);
   long rejected = 0, confirmations = 0;
+  std::vector<double> transit_s;  // each confirmation's, from its writing to its taking
   bool live_stale = false;
   double sim_t_s = 0;
   const auto all_done = [&] {
@@ -282,6 +319,15 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     fleet::Taken t = subscriber.take(0.25);
     if (!t.states.empty() || !t.locations.empty() || !t.health.empty() || !t.body_observations.empty())
       last_heard = Clock::now();
+    for (const auto& [id, tr] : t.traffic) {
+      GroundVehicle& g = fleet[id];
+      g.traffic.samples += tr.samples;
+      g.traffic.bytes += tr.bytes;
+      if (tr.samples > 0) {
+        if (!g.first_heard) g.first_heard = Clock::now();
+        g.last_heard = Clock::now();
+      }
+    }
     for (const auto& why : t.rejected) {
       if (++rejected <= 100) log.line(sim_t_s, "ground", "refused a sample: " + why);
     }
@@ -344,6 +390,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     for (const auto& [id, samples] : batch) fleet[id].copy->apply(samples.first, samples.second);
     for (const auto& c : t.confirmations) {
       ++confirmations;
+      if (c.transit_s >= 0) transit_s.push_back(c.transit_s);
       live_stale = true;
       const geo::Geodetic g = frame.to_geodetic({c.north_m, c.east_m, 0.0});
       char text[200];
@@ -388,7 +435,14 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   for (auto& [id, g] : fleet) {
     g.copy->close();
     maps.push_back(g.copy->file());
+    const double heard_s = g.first_heard && g.last_heard ? std::chrono::duration<double>(*g.last_heard - *g.first_heard).count() : 0.0;
     fleet_report[id] = {{"landed", g.landed && !g.lost},
+                        {"samples", g.traffic.samples},
+                        {"payload_bytes", g.traffic.bytes},
+                        {"samples_per_s", heard_s > 0 ? static_cast<double>(g.traffic.samples) / heard_s : 0.0},
+                        {"payload_bytes_per_s", heard_s > 0 ? static_cast<double>(g.traffic.bytes) / heard_s : 0.0},
+                        {"dds_cpu_s", g.health.dds_cpu_s},
+                        {"detector_cpu_s", g.health.detector_cpu_s},
                         {"lost", g.lost},
                         {"heard", g.heard},
                         {"times_lost", g.times_lost},
@@ -401,7 +455,8 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   nlohmann::json notes = platform_events.notes;
   const int rc = finish_run(m, report_options, out, plugins, scan, runs, log, notes, {wall0, fly0, fly_wall_s},
                             {{"fleet", {{"vehicles", fleet_report}, {"samples_refused", rejected},
-                                        {"confirmations_received", confirmations}}}});
+                                        {"confirmations_received", confirmations},
+                                        {"confirmation_transit_s", percentiles(transit_s)}}}});
   std::int64_t received = 0;
   for (auto& [id, g] : fleet) received += g.copy->locations();
   subscriber.publish_status(true, received);

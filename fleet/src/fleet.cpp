@@ -12,7 +12,11 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <sstream>
+
+#include <unistd.h>
 
 namespace sar::fleet {
 namespace {
@@ -304,6 +308,8 @@ void VehiclePublisher::publish(const Health& s) {
   m.locations_published = s.locations_published;
   m.body_observations_published = s.body_observations_published;
   m.detector_ms_per_frame = s.detector_ms_per_frame;
+  m.detector_cpu_s = s.detector_cpu_s;
+  m.dds_cpu_s = s.dds_cpu_s;
   m.landed = s.landed;
   std::strncpy(m.failure, s.failure.c_str(), sizeof m.failure - 1);
   write(writers_->health, &m, "health");
@@ -321,7 +327,7 @@ std::vector<Confirmation> VehiclePublisher::take_peer_confirmations(const std::s
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto& m = *static_cast<const sar_fleet_Confirmation*>(samples[i]);
-      Confirmation c{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body};
+      Confirmation c{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body, -1.0};
       if (c.vehicle_id == vehicle_id_) continue;  // its own, echoed
       if (std::string why = validate(c, vehicle_ids); !why.empty()) {
         rejected.push_back(std::move(why));
@@ -502,7 +508,7 @@ namespace {
 // Takes every sample of a reader, converting and checking each; `on_gone` for instances whose
 // writers are gone.
 template <typename Dds, typename Convert, typename Accept>
-void take_all(dds_entity_t reader, Convert convert, Accept accept) {
+void take_all(dds_entity_t reader, Traffic& traffic, Convert convert, Accept accept) {
   constexpr std::size_t kBatch = 256;
   for (;;) {
     void* samples[kBatch] = {};
@@ -511,6 +517,10 @@ void take_all(dds_entity_t reader, Convert convert, Accept accept) {
     if (n <= 0) return;
     for (dds_return_t i = 0; i < n; ++i) {
       const auto& m = *static_cast<const Dds*>(samples[i]);
+      if (infos[i].valid_data) {
+        ++traffic.samples;
+        traffic.bytes += static_cast<std::int64_t>(sizeof(Dds));
+      }
       accept(infos[i], infos[i].valid_data ? convert(m) : decltype(convert(m)){}, m);
     }
     dds_return_loan(reader, samples, n);
@@ -542,7 +552,7 @@ Taken GroundSubscriber::take(double timeout_s) {
     return true;
   };
   take_all<sar_fleet_Health>(
-      v.health,
+      v.health, out.traffic[v.id],
       [](const sar_fleet_Health& m) {
         Health h;
         h.vehicle_id = text_of(m.vehicle_id);
@@ -556,6 +566,8 @@ Taken GroundSubscriber::take(double timeout_s) {
         h.locations_published = m.locations_published;
         h.body_observations_published = m.body_observations_published;
         h.detector_ms_per_frame = m.detector_ms_per_frame;
+        h.detector_cpu_s = m.detector_cpu_s;
+        h.dds_cpu_s = m.dds_cpu_s;
         h.landed = m.landed;
         h.failure = text_of(m.failure);
         return h;
@@ -579,7 +591,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         }
       });
   take_all<sar_fleet_VehicleState>(
-      v.state,
+      v.state, out.traffic[v.id],
       [](const sar_fleet_VehicleState& m) {
         VehicleState s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -596,7 +608,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         if (info.valid_data && admit(kState, s.vehicle_id, info, validate(s, vehicle_ids_))) out.states.push_back(std::move(s));
       });
   take_all<sar_fleet_Location>(
-      v.location,
+      v.location, out.traffic[v.id],
       [](const sar_fleet_Location& m) {
         LocationSample s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -627,7 +639,7 @@ Taken GroundSubscriber::take(double timeout_s) {
         if (admit(kLocation, s.vehicle_id, info, invalid)) out.locations.push_back(std::move(s));
       });
   take_all<sar_fleet_BodyObservation>(
-      v.body,
+      v.body, out.traffic[v.id],
       [](const sar_fleet_BodyObservation& m) {
         BodyObservationSample s;
         s.vehicle_id = text_of(m.vehicle_id);
@@ -639,11 +651,12 @@ Taken GroundSubscriber::take(double timeout_s) {
           out.body_observations.push_back(std::move(s));
       });
   take_all<sar_fleet_Confirmation>(
-      v.confirmation,
+      v.confirmation, out.traffic[v.id],
       [](const sar_fleet_Confirmation& m) {
-        return Confirmation{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body};
+        return Confirmation{text_of(m.vehicle_id), m.location_id, m.t_s, m.north_m, m.east_m, m.p_body, -1.0};
       },
       [&](const dds_sample_info_t& info, Confirmation c, const sar_fleet_Confirmation&) {
+        c.transit_s = static_cast<double>(dds_time() - info.source_timestamp) * 1e-9;
         if (info.valid_data && admit(kConfirmation, c.vehicle_id, info, validate(c, vehicle_ids_)))
           out.confirmations.push_back(std::move(c));
       });
@@ -666,6 +679,31 @@ void GroundSubscriber::publish_status(bool complete, std::int64_t locations_rece
   m.complete = complete;
   m.locations_received = locations_received;
   write(readers_->ground_writer, &m, "ground status");
+}
+
+double dds_threads_cpu_s(const std::string& main_thread_name) {
+  namespace fs = std::filesystem;
+  const double tick_s = 1.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
+  double total = 0;
+  std::error_code ec;
+  for (const auto& task : fs::directory_iterator("/proc/self/task", ec)) {
+    std::ifstream stat(task.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    // pid (comm) state ... utime stime: fields 14 and 15; comm may hold blanks, so after ')'.
+    const auto open = line.find('('), close = line.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) continue;
+    if (line.substr(open + 1, close - open - 1) == main_thread_name) continue;
+    std::istringstream rest(line.substr(close + 2));
+    std::string field;
+    double utime = 0, stime = 0;
+    for (int k = 3; k <= 15 && rest >> field; ++k) {
+      if (k == 14) utime = std::stod(field);
+      if (k == 15) stime = std::stod(field);
+    }
+    total += (utime + stime) * tick_s;
+  }
+  return total;
 }
 
 }  // namespace sar::fleet

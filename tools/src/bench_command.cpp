@@ -22,6 +22,7 @@ namespace sar::tools {
 void add_bench_db_command(CLI::App& bench, Action& action);    // bench_db.cpp
 void add_bench_plan_command(CLI::App& bench, Action& action);  // bench_plan.cpp
 void add_bench_sim_command(CLI::App& bench, Action& action);   // bench_sim.cpp
+void add_bench_fleet_command(CLI::App& bench, Action& action);  // bench_fleet.cpp
 
 namespace {
 
@@ -222,6 +223,7 @@ void add_bench_commands(CLI::App& app, Action& action) {
   add_bench_db_command(*bench, action);
   add_bench_plan_command(*bench, action);
   add_bench_sim_command(*bench, action);
+  add_bench_fleet_command(*bench, action);
 }
 
 }  // namespace sar::tools

@@ -35,6 +35,10 @@ struct Settings {
 /// this machine. `max_participants` bounds the unicast discovery ports probed.
 [[nodiscard]] std::string loopback_config(int max_participants = 40);
 
+/// CPU seconds this process has spent in DDS's own threads (Cyclone names them: recv, tev, dq.*,
+/// gc, ...; the program's threads keep the name `main_thread_name`).
+[[nodiscard]] double dds_threads_cpu_s(const std::string& main_thread_name);
+
 /// Test keys for DDS Security (scripts/fleet-keys, embedded): a CA, a certificate and signed
 /// permissions for "ground" and each vehicle id (each vehicle may write only in partition/<id>),
 /// and the signed governance, into `dir` (new or empty). sar::InputError with the script's
@@ -66,6 +70,13 @@ struct Confirmation {
   std::string vehicle_id;
   std::int64_t location_id = 0;
   double t_s = 0, north_m = 0, east_m = 0, p_body = 0;
+  /// On receipt: seconds from its writing (source timestamp) to its taking; -1 when not known.
+  double transit_s = -1;
+};
+
+/// What arrived of one vehicle: samples and their payload bytes (the IDL structs' sizes).
+struct Traffic {
+  std::int64_t samples = 0, bytes = 0;
 };
 
 struct Health {
@@ -75,6 +86,7 @@ struct Health {
   std::int64_t frames_processed = 0, frames_dropped = 0, frames_recorded = 0, candidates = 0, bodies_confirmed = 0;
   std::int64_t locations_published = 0, body_observations_published = 0;
   double detector_ms_per_frame = 0;
+  double detector_cpu_s = 0, dds_cpu_s = 0;
   bool landed = false;
   std::string failure;
 };
@@ -133,12 +145,13 @@ struct Taken {
   std::vector<Confirmation> confirmations;
   std::vector<Health> health;
   std::vector<std::string> rejected;  ///< why each refused sample was refused
+  std::map<std::string, Traffic> traffic;  ///< by vehicle, every sample taken (refused ones too)
   /// Vehicles whose health has stopped (no sample within the liveliness lease, or its writer
   /// gone) since the last call; each once until it is heard again.
   std::vector<std::string> lost;
   [[nodiscard]] bool empty() const {
     return states.empty() && locations.empty() && body_observations.empty() && confirmations.empty() &&
-           health.empty() && rejected.empty() && lost.empty();
+           health.empty() && rejected.empty() && lost.empty() && traffic.empty();
   }
 };
 
