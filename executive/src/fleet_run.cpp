@@ -25,6 +25,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -65,12 +66,50 @@ std::vector<std::pair<double, double>> corners_of(const geo::Polygon& p) {
 
 }  // namespace
 
+namespace {
+
+// A mission's name as a partition: letters, digits, _ . - (what the keys script certifies).
+std::string partition_of(const std::string& mission_name) {
+  std::string name = mission_name.substr(0, 60);
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+  return "sar-" + name;
+}
+
+// Vehicle ids go into partitions, certificates and 32-character DDS keys: checked before anything flies.
+void check_fleet_ids(const Mission& m) {
+  for (const auto& v : m.vehicles) {
+    const std::string& id = v.spec.id;
+    const bool plain = std::all_of(id.begin(), id.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+    });
+    if (id.empty() || id.size() > 32 || !plain || id == "ground")
+      throw InputError(m.file.string() + ": vehicle id '" + id.substr(0, 40) +
+                       "': a fleet's vehicle ids are 1 to 32 letters, digits, _ or -, and not 'ground'");
+  }
+}
+
+// Cyclone falls back to its defaults (every interface, multicast) for a domain its
+// configuration does not name: refused, so that traffic never goes where the file said not.
+void check_names_domain(const std::string& xml, int domain_id, const std::string& file) {
+  static const std::regex domain_tag(R"re(<Domain\b[^>]*\b[Ii]d\s*=\s*"([^"]*)")re");
+  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), domain_tag); it != std::sregex_iterator(); ++it) {
+    const std::string id = (*it)[1].str();
+    if (id == "any" || id == std::to_string(domain_id)) return;
+  }
+  throw InputError("--dds-config " + file + ": no <Domain Id=\"any\"> nor Id=\"" + std::to_string(domain_id) +
+                   "\"; Cyclone DDS would use its defaults for domain " + std::to_string(domain_id) +
+                   " (every interface, multicast)");
+}
+
+}  // namespace
+
 fleet::Settings fleet_settings(const Mission& m, const FleetOptions& f, const std::string& identity) {
   fleet::Settings s;
   s.keys_dir = f.keys_dir;
   s.identity = identity;
-  s.domain_id = f.domain_id;
-  s.partition = f.partition.empty() ? "sar-" + m.name : f.partition;
+  s.domain_id = f.domain_id < 0 ? 0 : f.domain_id;
+  s.partition = f.partition.empty() ? partition_of(m.name) : f.partition;
   if (!f.dds_config.empty()) {
     std::error_code ec;
     if (!fs::is_regular_file(f.dds_config, ec)) throw InputError("--dds-config " + f.dds_config + ": not a file");
@@ -81,6 +120,7 @@ fleet::Settings fleet_settings(const Mission& m, const FleetOptions& f, const st
     s.config_xml = text.str();
     if (s.config_xml.find("<CycloneDDS") == std::string::npos)
       throw InputError("--dds-config " + f.dds_config + ": not a Cyclone DDS configuration (no <CycloneDDS> element)");
+    check_names_domain(s.config_xml, s.domain_id, f.dds_config);
   }
   return s;
 }
@@ -94,6 +134,7 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     for (const auto& id : vehicle_ids(m)) known += (known.empty() ? "" : ", ") + id;
     throw InputError("--vehicle '" + f.vehicle.substr(0, 40) + "': not one of the mission's vehicles (" + known + ")");
   }
+  check_fleet_ids(m);
   RunOptions o = options;
   o.only_vehicle = f.vehicle;
   // A restarted vehicle goes on with its onboard map (the detector adds a flight to it) and
@@ -102,8 +143,13 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   fs::path out;
   if (f.resume) {
     out = fs::absolute(o.out);
-    if (!fs::is_regular_file(out / onboard_map_name(f.vehicle)))
-      throw InputError("--resume: " + (out / onboard_map_name(f.vehicle)).string() + " is not there to resume from");
+    const fs::path onboard = out / onboard_map_name(f.vehicle);
+    if (!fs::is_regular_file(onboard)) throw InputError("--resume: " + onboard.string() + " is not there to resume from");
+    const db::Database before = db::Database::open_existing(onboard, {.read_only = true});
+    const std::string flown_by = before.query_text("SELECT COALESCE(group_concat(DISTINCT vehicle_id), '') FROM flights");
+    if (!flown_by.empty() && flown_by != f.vehicle)
+      throw InputError("--resume: " + onboard.string() + " is the map of '" + flown_by.substr(0, 80) + "', not of '" +
+                       f.vehicle + "'");
   } else {
     folder.emplace(o.out);
     out = folder->dir();
@@ -114,8 +160,17 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   platform_events.id = "platform";
   platform_events.log = &log;
   // DDS first: a configuration that does not work costs nothing else.
-  fleet::Participant participant(fleet_settings(m, f, f.vehicle));
-  fleet::VehiclePublisher publisher(participant, f.vehicle);
+  const fleet::Settings settings = fleet_settings(m, f, f.vehicle);
+  fleet::Participant participant(settings);
+  std::optional<fleet::VehiclePublisher> maybe_publisher;
+  try {
+    maybe_publisher.emplace(participant, f.vehicle);
+  } catch (const RuntimeFault& e) {
+    if (f.keys_dir.empty()) throw;
+    throw InputError("--keys " + f.keys_dir + ": the permissions there do not let '" + f.vehicle + "' publish in partition " +
+                     settings.partition + "/" + f.vehicle + " (keys made for another partition, domain or vehicle?): " + e.what());
+  }
+  fleet::VehiclePublisher& publisher = *maybe_publisher;
 
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
@@ -124,6 +179,13 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
   if (folder) folder->keep();
   VehicleRun& run = *runs.front();
+  if (f.resume) {
+    // The frames the map has are flown: the detector goes on after the last of them.
+    const db::Database before = db::Database::open_existing(out / onboard_map_name(run.id), {.read_only = true});
+    const std::string last = before.query_text("SELECT COALESCE(MAX(t_s), '') FROM frames");
+    run.resume_after_s = last.empty() ? -1e300 : std::stod(last);
+    log.line(0, run.id, "resuming after t = " + std::to_string(run.resume_after_s) + " s of the mission clock");
+  }
   fleet::MapPublisher map(out / onboard_map_name(run.id), publisher);
 
   // What DDS costs this vehicle: its own threads, and the publishing calls on the flight's thread
@@ -203,6 +265,7 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     }
     if (seconds_since(last_health) >= kHealthPeriod_s) {
       health(false);
+      log.flush();  // on record as it happens: a killed process leaves its log
       last_health = Clock::now();
     }
     publishing_cpu_s += thread_cpu_s() - cpu0_s;
@@ -216,8 +279,10 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   (void)fly(runs, *plugins.platform, o);
   keep_peer_bodies();
   peer_map.reset();
+  map.close();  // no other connection: the detector's close leaves the map one file
   (void)close_maps(runs, out, log);  // the detector's last commit; the map is final
   map.publish_changes();
+  map.close();
   health(true);
   log.line(run.sim_t_s, run.id,
            "landed: " + std::to_string(map.locations_published()) + " locations, " +
@@ -229,10 +294,11 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     health(true);
   }
   const bool acknowledged = publisher.wait_for_acks(5.0);
+  (void)acknowledged;
   log.line(run.sim_t_s, run.id,
-           publisher.ground_complete() ? "the ground station has the map" :
-           acknowledged ? "no ground station said it finished; every sample was acknowledged" :
-                          "no ground station said it finished within --linger; the onboard map is in " + out.string());
+           publisher.ground_complete()
+               ? "the ground station has the map"
+               : "no ground station said it finished within --linger; the onboard map is in " + out.string());
   log.flush();
   return 0;
 }
@@ -272,6 +338,7 @@ nlohmann::json percentiles(std::vector<double> v) {
 int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, OutputFolder& folder,
                const std::function<void()>& on_listening, const std::function<std::set<std::string>()>& gone) {
   const auto wall0 = Clock::now();
+  check_fleet_ids(m);
   const fs::path& out = folder.dir();
   const geo::LocalFrame frame(m.origin);
   MissionLog log(out / "mission.log", o.quiet, ::isatty(STDERR_FILENO) != 0);
@@ -423,7 +490,6 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
         if (!g.lost && !g.has_whole_map()) {
           g.lost = true;
           ++g.times_lost;
-      ++g.times_lost;
           log.line(sim_t_s, id, std::string("LOST: ") + (g.heard ? "not heard" : "never heard") + " for " +
                                     std::to_string(static_cast<int>(f.silence_s)) + " s (--silence)");
         }
@@ -450,6 +516,8 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
                         {"body_observations_received", g.copy->body_observations()}};
   }
   merge(maps, m, out);
+  for (auto& [id, g] : fleet)
+    if (g.lost) run_of(id).platform_failure = g.heard ? "lost (see mission.log)" : "never heard";
   RunOptions report_options = o;
   report_options.command = o.command;
   nlohmann::json notes = platform_events.notes;
@@ -460,6 +528,11 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   std::int64_t received = 0;
   for (auto& [id, g] : fleet) received += g.copy->locations();
   subscriber.publish_status(true, received);
+  if (std::none_of(fleet.begin(), fleet.end(), [](const auto& kv) { return kv.second.heard; })) {
+    std::fprintf(stderr, "sar: no vehicle was heard (partition %s, domain %d) within --silence %.0f s; the outputs hold no map\n",
+                 fleet_settings(m, f, "ground").partition.c_str(), fleet_settings(m, f, "ground").domain_id, f.silence_s);
+    return 1;
+  }
   return rc;
 }
 
@@ -489,7 +562,8 @@ class Children {
         ::dup2(fd, STDERR_FILENO);
         ::close(fd);
       }
-      ::execv(argv[0], argv.data());
+      // This very binary, even if a build has replaced the file since: one fleet, one version.
+      ::execv("/proc/self/exe", argv.data());
       ::_exit(127);
     }
     running_[pid] = id;
@@ -545,13 +619,12 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
   const fs::path& out = folder.dir();
   FleetOptions fo = f;
   // This run's own partition: two runs on one machine (tests side by side) never mix.
-  if (fo.partition.empty()) {
-    std::random_device rd;
-    std::string name = m.name.substr(0, 60);
-    for (char& c : name)
-      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
-    fo.partition = "sar-" + name + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000);
-  }
+  check_fleet_ids(m);
+  std::random_device rd;
+  if (fo.partition.empty()) fo.partition = partition_of(m.name) + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000);
+  // A domain of its own too: secured runs side by side on one machine would otherwise try each
+  // other's handshakes (and log every failure).
+  if (fo.domain_id < 0) fo.domain_id = 1 + static_cast<int>(rd() % 232);
   fs::create_directories(out / "vehicles");
   if (fo.dds_config.empty()) {
     fo.dds_config = (out / "vehicles" / "cyclonedds.xml").string();
@@ -593,8 +666,15 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
 }
 
 void add_fleet_options(CLI::App* cmd, FleetOptions& f) {
-  cmd->add_option("--domain", f.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
-  cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)");
+  const CLI::Validator decimal(
+      [](std::string& v) {
+        return std::regex_match(v, std::regex("[0-9]{1,3}")) ? std::string() : "a decimal number, 0 to 232";
+      },
+      "DECIMAL");
+  cmd->add_option("--domain", f.domain_id, "DDS domain id (default 0; --processes: one of the run's own)")
+      ->check(decimal & CLI::Range(0, 232));
+  cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)")
+      ->check(CLI::Validator([](std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); }, "TEXT"));
   cmd->add_option("--keys", f.keys_dir,
                   "DDS Security: the folder scripts/fleet-keys wrote (certificates, signed permissions and governance)");
   cmd->add_option("--dds-config", f.dds_config,

@@ -14,7 +14,7 @@
 namespace sar::executive {
 
 struct FleetOptions {
-  int domain_id = 0;
+  int domain_id = -1;      ///< -1: domain 0; for `--processes`, a domain of the run's own
   std::string partition;   ///< empty: "sar-" and the mission's name
   std::string dds_config;  ///< a Cyclone DDS XML file; empty: loopback only (fleet::loopback_config)
   std::string vehicle;     ///< `sar vehicle run --vehicle`

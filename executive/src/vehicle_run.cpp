@@ -192,6 +192,8 @@ void VehicleRun::note_coverage(const sar_frame& f) {
 
 void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
   const auto wall0 = Clock::now();
+  auto pace0 = wall0;  // the real-time clock's origin
+  bool resumed = false;
   set_phase(Phase::Preflight, 0.0);
   int stuck_calls = 0;
   for (;;) {
@@ -223,7 +225,15 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     }
     set_phase(phase_of(f.state), sim_t_s);
     if (on_frame) on_frame(f);
-    if (realtime) std::this_thread::sleep_until(wall0 + std::chrono::duration<double>(sim_t_s.load()));
+    if (std::isfinite(t) && t <= resume_after_s) {  // flown before the restart: in the map
+      resumed = true;
+      continue;
+    }
+    if (resumed) {  // the real-time clock goes on from here, not from the restart's take-off
+      pace0 = Clock::now() - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(sim_t_s.load()));
+      resumed = false;
+    }
+    if (realtime) std::this_thread::sleep_until(pace0 + std::chrono::duration<double>(sim_t_s.load()));
     if (!f.thermal.data) continue;  // cameras off outside the scan
     ++frames_recorded;
     try {

@@ -64,6 +64,9 @@ struct VehicleRun : EventHandler {
   std::optional<RecordPlan> record;
   CoverageInput coverage;
   long frames_expected = -1;
+  /// A restarted vehicle (`sar vehicle run --resume`): frames up to this mission time are in its
+  /// map already; the flight's frames before it go by the detector.
+  double resume_after_s = -1e300;
   // Counters (written by this vehicle's thread, read by the progress thread).
   std::atomic<long> frames_recorded{0}, frames_processed{0}, frames_dropped{0}, confirmed{0};
   std::atomic<double> sim_t_s{0.0};

@@ -63,9 +63,11 @@ void MapCopy::apply(const std::vector<const LocationSample*>& locations,
 }
 
 void MapCopy::store(const db::BodyObservation& o) {
+  // Counted as arrived whether kept or not: a late ground takes observations the vehicle has
+  // pruned since, and the vehicle's count is of what it published.
+  if (!observations_.insert(o.id).second) return;   // a repeat (a vehicle republishing)
   const auto kept = stored_.find(o.location_id);
   if (o.id < kept->second) return;                  // pruned on the vehicle already
-  if (!observations_.insert(o.id).second) return;   // a repeat (a vehicle republishing)
   map_->store_body_observation_copy(o);
 }
 

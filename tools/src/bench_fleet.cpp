@@ -103,7 +103,7 @@ int run_self(const std::vector<std::string>& args, const fs::path& log, double t
   if (pid < 0) throw RuntimeFault("bench fleet: fork failed");
   if (pid == 0) {
     if (!std::freopen(log.c_str(), "w", stdout) || !std::freopen(log.c_str(), "a", stderr)) ::_exit(126);
-    ::execv(argv[0], argv.data());
+    ::execv("/proc/self/exe", argv.data());  // this binary, even if a build has replaced the file since
     ::_exit(127);
   }
   const auto t0 = Clock::now();

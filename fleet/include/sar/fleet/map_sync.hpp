@@ -23,6 +23,8 @@ class MapPublisher {
   int publish_changes();
   [[nodiscard]] std::int64_t locations_published() const { return static_cast<std::int64_t>(sent_.size()); }
   [[nodiscard]] std::int64_t body_observations_published() const { return body_observations_; }
+  /// Lets go of the map (the detector's close then leaves it one file); the next call reopens it.
+  void close() { map_.reset(); }
 
  private:
   std::filesystem::path file_;
@@ -43,6 +45,7 @@ class MapCopy {
   void apply(const std::vector<const LocationSample*>& locations,
              const std::vector<const BodyObservationSample*>& observations);
   [[nodiscard]] std::int64_t locations() const { return static_cast<std::int64_t>(stored_.size()); }
+  /// Body observations arrived (stored, or pruned by the vehicle since).
   [[nodiscard]] std::int64_t body_observations() const { return static_cast<std::int64_t>(observations_.size()); }
   [[nodiscard]] std::size_t pending() const { return pending_.size(); }
   [[nodiscard]] const std::filesystem::path& file() const { return file_; }
