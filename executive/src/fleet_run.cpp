@@ -668,13 +668,12 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
 void add_fleet_options(CLI::App* cmd, FleetOptions& f) {
   const CLI::Validator decimal(
       [](std::string& v) {
-        return std::regex_match(v, std::regex("[0-9]{1,3}")) ? std::string() : "a decimal number, 0 to 232";
+        return std::regex_match(v, std::regex("0|[1-9][0-9]{0,2}")) ? std::string() : "a decimal number, 0 to 232";
       },
       "DECIMAL");
   cmd->add_option("--domain", f.domain_id, "DDS domain id (default 0; --processes: one of the run's own)")
       ->check(decimal & CLI::Range(0, 232));
-  cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)")
-      ->check(CLI::Validator([](std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); }, "TEXT"));
+  cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)");
   cmd->add_option("--keys", f.keys_dir,
                   "DDS Security: the folder scripts/fleet-keys wrote (certificates, signed permissions and governance)");
   cmd->add_option("--dds-config", f.dds_config,

@@ -153,7 +153,8 @@ void add_fleet_commands(CLI::App& app, Action& action, Evaluator evaluator) {
   vrun->add_flag("--resume", f->resume,
                  "restarted after a crash: go on with the onboard map in --out and publish it whole again");
   add_fleet_options(vrun, *f);
-  vrun->callback([&action, file, o, f] {
+  vrun->callback([&action, file, o, f, vrun] {
+    if (vrun->count("--partition") && f->partition.empty()) throw CLI::ValidationError("--partition", "must not be empty");
     action = [file, o, f] {
       o->command = "vehicle run";
       return run_vehicle(read_mission(*file), *o, *f);
@@ -177,7 +178,8 @@ void add_fleet_commands(CLI::App& app, Action& action, Evaluator evaluator) {
       ->capture_default_str()
       ->check(finite_number() & CLI::Range(1.0, 86400.0));
   add_fleet_options(grun, *gf);
-  grun->callback([&action, gfile, go, gf] {
+  grun->callback([&action, gfile, go, gf, grun] {
+    if (grun->count("--partition") && gf->partition.empty()) throw CLI::ValidationError("--partition", "must not be empty");
     action = [gfile, go, gf] {
       go->command = "ground run";
       OutputFolder folder(go->out);

@@ -199,4 +199,35 @@ TEST(Processes, AKilledVehicleIsLostAndRestartedResumesItsMap) {
   fs::remove_all(s.dir);
 }
 
+TEST(Processes, BadFleetOptionsAreRefusedBeforeAnythingFlies) {
+  SmallMission s("processes-refused");
+  add_second_vehicle(s);
+  const std::string vehicle = "vehicle run " + s.mission.string() + " --vehicle uav1 --quiet --linger 1 --out ";
+  // A configuration without this domain: Cyclone would fall back to every interface.
+  const fs::path config = s.dir / "other-domain.xml";
+  std::ofstream(config) << "<CycloneDDS><Domain Id=\"5\"><General><AllowMulticast>false</AllowMulticast></General></Domain></CycloneDDS>";
+  auto r = sar::test::sar_run(vehicle + (s.dir / "a").string() + " --dds-config " + config.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("no <Domain Id=\"any\"> nor Id=\"0\""), std::string::npos) << r.output;
+  // Octal-looking domains are not taken as octal.
+  r = sar::test::sar_run(vehicle + (s.dir / "b").string() + " --domain 010");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = sar::test::sar_run(vehicle + (s.dir / "c").string() + " --partition ''");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  // --resume on another vehicle's map.
+  fs::create_directories(s.dir / "d");
+  sar::db::Database::open(s.dir / "d" / "saliency-uav1.sqlite", sar::test::kOrigin).add_flight("uav2", "x", 0.0);
+  r = sar::test::sar_run(vehicle + (s.dir / "d").string() + " --resume");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("is the map of 'uav2', not of 'uav1'"), std::string::npos) << r.output;
+  // An id a fleet cannot carry, refused before the flight.
+  s.doc["vehicles"][1]["id"] = std::string(40, 'u');
+  sar::test::write(s.mission, s.doc);
+  r = sar::test::sar_run("mission run " + s.mission.string() + " --out " + (s.dir / "e").string() + " --processes --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("a fleet's vehicle ids are 1 to 32"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(s.dir / "e" / "report.json"));
+  fs::remove_all(s.dir);
+}
+
 }  // namespace
