@@ -23,10 +23,14 @@
 --   locations         salient points: north_m/east_m and lat_deg/lon_deg (running mean of the
 --                     observations), n_obs, t_frame_s (time in the camera footprint), t_body_s
 --                     (time classified as a body), first_seen_s, last_seen_s, status (candidate |
---                     confirmed | rejected, derived from t_frame_s and p_body = t_body_s/t_frame_s),
---                     m2_nn/m2_ne/m2_ee (Welford sums of squared deviations, m^2: the position
---                     covariance is m2 / (n_obs - 1)). Invariants: n_obs >= 1, 0 <= t_body_s <=
---                     t_frame_s, first_seen_s <= last_seen_s.
+--                     confirmed | rejected, derived from t_frame_s and p_body = t_body_s/t_frame_s,
+--                     or from one look alone), m2_nn/m2_ne/m2_ee (Welford sums of squared
+--                     deviations, m^2: the position covariance is m2 / (n_obs - 1)),
+--                     colour_checked, look_t_frame_s/look_t_body_s/look_last_s (the latest look:
+--                     a stretch in view without a gap longer than the map's look gap) and
+--                     look_confirmed (an earlier look passed the rule alone). Invariants:
+--                     n_obs >= 1, 0 <= t_body_s <= t_frame_s, first_seen_s <= last_seen_s,
+--                     0 <= look_t_body_s <= look_t_frame_s <= t_frame_s.
 --   locations_rtree   R*Tree of location boxes in local metres (id = location id). Invariant:
 --                     the location's mean (north_m, east_m) lies inside its box; the box is
 --                     written 0.5 m around the mean and rewritten only when the mean leaves it
@@ -115,3 +119,12 @@ CREATE TABLE peer_bodies (
   p_body REAL NOT NULL CHECK (p_body >= 0 AND p_body <= 1),
   PRIMARY KEY (vehicle_id, location_id)
 );
+
+-- migration 5
+-- Per-look evidence (docs/detection-config.md): the latest look's times and when it was last in
+-- view, and whether an earlier look passed the rule alone. A map of an older version has no looks
+-- kept: its locations stand by their whole times, as they did.
+ALTER TABLE locations ADD COLUMN look_t_frame_s REAL NOT NULL DEFAULT 0 CHECK (look_t_frame_s >= 0);
+ALTER TABLE locations ADD COLUMN look_t_body_s REAL NOT NULL DEFAULT 0 CHECK (look_t_body_s >= 0);
+ALTER TABLE locations ADD COLUMN look_last_s REAL NOT NULL DEFAULT 0;
+ALTER TABLE locations ADD COLUMN look_confirmed INTEGER NOT NULL DEFAULT 0 CHECK (look_confirmed IN (0, 1));

@@ -12,6 +12,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <cmath>
 #include <fstream>
@@ -79,6 +80,14 @@ LocationStatus SaliencyRule::status(double t_frame_s, double t_body_s) const {
   return t_body_s / t_frame_s > p_body_threshold ? LocationStatus::confirmed : LocationStatus::rejected;
 }
 
+LocationStatus SaliencyRule::status(const Location& l) const {
+  const LocationStatus overall = status(l.t_frame_s, l.t_body_s);
+  if (overall != LocationStatus::rejected) return overall;
+  return l.look_confirmed || status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed
+             ? LocationStatus::confirmed
+             : LocationStatus::rejected;
+}
+
 Eigen::Matrix2d Location::covariance() const {
   if (n_obs < 2) return Eigen::Matrix2d::Zero();
   Eigen::Matrix2d c;
@@ -99,6 +108,24 @@ ErrorEllipse Location::error_ellipse_95() const {
   az = std::fmod(az + 360.0, 180.0);
   e.major_azimuth_deg = az;
   return e;
+}
+
+void Location::credit_frame(double t_s, double dt_s, double look_gap_s) {
+  if (look_t_frame_s > 0 && !(t_s >= look_last_s && t_s - look_last_s <= look_gap_s))
+    look_t_frame_s = look_t_body_s = 0.0;
+  t_frame_s += dt_s;
+  look_t_frame_s += dt_s;
+  look_last_s = t_s;
+}
+
+void Location::credit_body(double dt_s) {
+  t_body_s = std::min(t_frame_s, t_body_s + dt_s);
+  look_t_body_s = std::min(look_t_frame_s, look_t_body_s + dt_s);
+}
+
+void Location::judge(const SaliencyRule& rule) {
+  look_confirmed = look_confirmed || rule.status(look_t_frame_s, look_t_body_s) == LocationStatus::confirmed;
+  status = rule.status(*this);
 }
 
 void Location::add_observation(double north, double east) {
@@ -142,30 +169,44 @@ struct Database::Checkpointer {
   bool stop = false;
 };
 
+namespace {
+
+// A location's columns after its id: the order read_location reads and bind_location_columns binds.
+constexpr std::array kLocationColumns = {"north_m",      "east_m",         "lat_deg",       "lon_deg",
+                                         "n_obs",        "t_frame_s",      "t_body_s",      "first_seen_s",
+                                         "last_seen_s",  "status",         "m2_nn",         "m2_ne",
+                                         "m2_ee",        "colour_checked", "look_t_frame_s", "look_t_body_s",
+                                         "look_last_s",  "look_confirmed"};
+
+std::string joined(const char* after_each) {
+  std::string out;
+  for (const char* c : kLocationColumns) out += std::string(out.empty() ? "" : ", ") + c + after_each;
+  return out;
+}
+std::string location_columns() { return joined(""); }
+std::string location_assignments() { return joined(" = ?"); }
+std::string location_placeholders() {
+  std::string out;
+  for (std::size_t k = 0; k < kLocationColumns.size(); ++k) out += k == 0 ? "?" : ", ?";
+  return out;
+}
+
+}  // namespace
+
 // Every statement the per-frame path runs, prepared once.
 struct Database::Statements {
   explicit Statements(sqlite3* db)
-      : in_box(db,
-               "SELECT l.id, l.north_m, l.east_m, l.lat_deg, l.lon_deg, l.n_obs, l.t_frame_s, l.t_body_s, "
-               "l.first_seen_s, l.last_seen_s, l.status, l.m2_nn, l.m2_ne, l.m2_ee, l.colour_checked, r.min_north_m, "
-               "r.max_north_m, r.min_east_m, r.max_east_m FROM locations_rtree r JOIN locations l ON l.id = r.id WHERE "
-               "r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND r.min_east_m <= ?3 AND r.max_east_m >= ?4 AND "
-               "l.north_m <= ?1 AND l.north_m >= ?2 AND l.east_m <= ?3 AND l.east_m >= ?4"),
-        add_time(db,
-                 // SaliencyRule::status, in SQL.
-                 std::string("UPDATE locations SET t_frame_s = t_frame_s + ?1, status = CASE WHEN t_frame_s + ?1 <= ?2 "
-                             "THEN '") + to_text(LocationStatus::candidate) + "' WHEN t_body_s / (t_frame_s + ?1) > ?3 THEN '" +
-                     to_text(LocationStatus::confirmed) + "' ELSE '" + to_text(LocationStatus::rejected) +
-                     "' END WHERE id = ?4"),
-        insert_location(db,
-                        "INSERT INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, "
-                        "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked) VALUES "
-                        "(?,?,?,?,?,?,?,?,?,?,?,?,?,?)"),
+      : in_box(db, "SELECT l.id, " + location_columns() +
+                       ", r.min_north_m, r.max_north_m, r.min_east_m, r.max_east_m FROM locations_rtree r JOIN "
+                       "locations l ON l.id = r.id WHERE r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND "
+                       "r.min_east_m <= ?3 AND r.max_east_m >= ?4 AND l.north_m <= ?1 AND l.north_m >= ?2 AND "
+                       "l.east_m <= ?3 AND l.east_m >= ?4"),
+        insert_location(db, "INSERT INTO locations (" + location_columns() + ") VALUES (" +
+                                location_placeholders() + ")"),
         insert_location_rtree(db, "INSERT INTO locations_rtree VALUES (?, ?, ?, ?, ?)"),
-        update_location(db,
-                        "UPDATE locations SET north_m = ?, east_m = ?, lat_deg = ?, lon_deg = ?, n_obs = ?, "
-                        "t_frame_s = ?, t_body_s = ?, first_seen_s = ?, last_seen_s = ?, status = ?, m2_nn = ?, "
-                        "m2_ne = ?, m2_ee = ?, colour_checked = ? WHERE id = ?"),
+        update_location(db, "UPDATE locations SET " + location_assignments() + " WHERE id = ?"),
+        update_location_times(db, "UPDATE locations SET t_frame_s = ?, t_body_s = ?, status = ?, look_t_frame_s = ?, "
+                                  "look_t_body_s = ?, look_last_s = ?, look_confirmed = ? WHERE id = ?"),
         update_location_rtree(db,
                               "UPDATE locations_rtree SET min_north_m = ?2, max_north_m = ?3, min_east_m = ?4, "
                               "max_east_m = ?5 WHERE id = ?1"),
@@ -181,7 +222,7 @@ struct Database::Statements {
         regions_near(db,
                      "SELECT id FROM excluded_regions_rtree WHERE min_north_m <= ?1 AND max_north_m >= ?1 AND "
                      "min_east_m <= ?2 AND max_east_m >= ?2") {}
-  Statement in_box, add_time, insert_location, insert_location_rtree, update_location, update_location_rtree,
+  Statement in_box, insert_location, insert_location_rtree, update_location, update_location_times, update_location_rtree,
       insert_observation, trim_observations, insert_frame, regions_near;
 };
 
@@ -214,7 +255,15 @@ Location read_location(const Statement& s) {
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);
   l.colour_checked = s.i(14) != 0;
-  if (s.columns() > 15) l.index_box = Location::IndexBox{s.d(15), s.d(16), s.d(17), s.d(18)};
+  l.look_t_frame_s = s.d(15);
+  l.look_t_body_s = s.d(16);
+  l.look_last_s = s.d(17);
+  l.look_confirmed = s.i(18) != 0;
+  if (!(l.look_t_frame_s >= 0 && l.look_t_frame_s <= l.t_frame_s + 1e-6) || !(l.look_t_body_s >= 0) ||
+      l.look_t_body_s > l.look_t_frame_s + 1e-6 || !std::isfinite(l.look_last_s))
+    throw InputError(where + ": its latest look breaks the map's invariants (0 <= look_t_body_s <= look_t_frame_s <= "
+                             "t_frame_s, look_last_s finite)");
+  if (s.columns() > 19) l.index_box = Location::IndexBox{s.d(19), s.d(20), s.d(21), s.d(22)};
   return l;
 }
 
@@ -596,14 +645,12 @@ std::optional<Location> Database::nearest_location(double north_m, double east_m
   return best;
 }
 
-void Database::add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const SaliencyRule& rule) {
-  for (const std::int64_t id : ids) {
-    stmts_->add_time.reset().bind(dt_s).bind(rule.min_observation_s).bind(rule.p_body_threshold).bind(id);
-    stmts_->add_time.run();
-  }
-}
-
 namespace {
+
+// The latest look's columns, in kLocationColumns' order.
+Statement& bind_look_columns(Statement& s, const Location& l) {
+  return s.bind(l.look_t_frame_s).bind(l.look_t_body_s).bind(l.look_last_s).bind(l.look_confirmed ? 1 : 0);
+}
 
 // The location columns in the order both insert_location and update_location list them.
 void bind_location_columns(Statement& s, const Location& l, const geo::Geodetic& g) {
@@ -621,6 +668,7 @@ void bind_location_columns(Statement& s, const Location& l, const geo::Geodetic&
       .bind(l.m2_ne)
       .bind(l.m2_ee)
       .bind(l.colour_checked ? 1 : 0);
+  bind_look_columns(s, l);
 }
 
 }  // namespace
@@ -643,6 +691,12 @@ std::int64_t Database::insert_location(Location l) {
       b.max_east_m);
   stmts_->insert_location_rtree.run();
   return id;
+}
+
+void Database::update_location_times(const Location& l) {
+  Statement& s = stmts_->update_location_times.reset();
+  s.bind(l.t_frame_s).bind(l.t_body_s).bind(std::string(to_text(l.status)));
+  bind_look_columns(s, l).bind(l.id).run();
 }
 
 void Database::update_location(const Location& l) {
@@ -688,9 +742,8 @@ void Database::store_location_copy(const Location& l) {
   if (l.id <= 0) throw InputError(file_.string() + ": a copied location needs its id (got " + std::to_string(l.id) + ")");
   Statement del(db_, "DELETE FROM locations_rtree WHERE id = ?");
   del.bind(l.id).run();
-  Statement s(db_, "INSERT OR REPLACE INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, "
-                   "first_seen_s, last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked, id) VALUES "
-                   "(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  Statement s(db_, "INSERT OR REPLACE INTO locations (" + location_columns() + ", id) VALUES (" +
+                       location_placeholders() + ", ?)");
   bind_location_columns(s, l, frame_->to_geodetic({l.north_m, l.east_m, 0.0}));
   s.bind(l.id).run();
   const Location::IndexBox b = index_box_around(l);
@@ -730,8 +783,7 @@ std::vector<PeerBody> Database::peer_bodies() const {
 }
 
 std::vector<Location> Database::locations(std::optional<LocationStatus> status) const {
-  Statement s(db_, "SELECT id, north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
-                   "last_seen_s, status, m2_nn, m2_ne, m2_ee, colour_checked FROM locations" +
+  Statement s(db_, "SELECT id, " + location_columns() + " FROM locations" +
                        std::string(status ? " WHERE status = ?" : "") + " ORDER BY id");
   if (status) s.bind(std::string(to_text(*status)));
   std::vector<Location> out;
@@ -793,6 +845,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     std::size_t source;
     double first_s, last_s, t_frame_s, t_body_s;
     std::vector<std::int64_t> ids;  // the source's locations in it
+    bool look_confirmed;            // one of the map's own looks in it passed the rule alone
   };
   struct Source {
     Location l;
@@ -834,7 +887,8 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       if (d <= rule.merge_radius_m || std::none_of(stretches[k].begin(), stretches[k].end(), together))
         best = d, into = k;
     }
-    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s, {l.id}};
+    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s, {l.id},
+                       l.look_confirmed || rule.status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed};
     if (into == merged.size()) {
       merged.push_back(l);
       stretches.push_back({mine});
@@ -865,6 +919,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       same->t_frame_s = std::max(same->t_frame_s, mine.t_frame_s);
       same->t_body_s = std::max(same->t_body_s, mine.t_body_s);
       same->ids.push_back(l.id);
+      same->look_confirmed = same->look_confirmed || mine.look_confirmed;
     }
   }
   // A look of several parts: its body time is that of the frames any part was classified in, each
@@ -872,10 +927,16 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
   for (std::size_t k = 0; k < merged.size(); ++k) {
     Location& m = merged[k];
     m.t_frame_s = m.t_body_s = 0.0;
+    m.look_t_frame_s = m.look_t_body_s = m.look_last_s = 0.0;
+    m.look_confirmed = false;
     for (Stretch& s : stretches[k]) {
       if (s.ids.size() > 1)
         s.t_body_s = std::min(s.t_frame_s, std::max(s.t_body_s, sources[s.source].body_time_s(s.ids)));
       m.t_frame_s += s.t_frame_s, m.t_body_s += s.t_body_s;
+      // A stretch that passes alone is a look that did: kept, so that merging the merged map
+      // again says the same.
+      m.look_confirmed = m.look_confirmed || s.look_confirmed ||
+                         rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed;
     }
   }
   Database::Transaction tx(out);
@@ -884,7 +945,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // edge of the frame, blurred or from afar adds frames in view but no evidence against it (the
     // classifier almost never fires on ground), and the vehicle has already announced it.
     Location& m = merged[k];
-    m.status = rule.status(m.t_frame_s, m.t_body_s);
+    m.status = rule.status(m);
     for (const Stretch& s : stretches[k])
       if (rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed) m.status = LocationStatus::confirmed;
     out.insert_location(m);

@@ -12,6 +12,10 @@ const std::vector<Parameter<SaliencyConfig>>& saliency_parameters() {
     std::vector<Parameter<C>> t = inherited<C>(db::saliency_rule_parameters());
     t.push_back({"max_gap_s", "s", 0.001, 10.0, "largest dt credited between two frames", &C::max_gap_s});
     t.push_back({"first_frame_dt_s", "s", 0.0, 1.0, "dt credited by a flight's first frame", &C::first_frame_dt_s});
+    t.push_back({"look_gap_s", "s", 0.001, 600.0,
+                 "out of view longer than this (and than 1.5 frame intervals), a location's next frame in view "
+                 "starts a new look (a look that passes the rule alone confirms it)",
+                 &C::look_gap_s});
     return t;
   }();
   return table;
@@ -28,21 +32,27 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
   // dt from the frame timestamps, capped: a dropout or a clock jump credits at most max_gap_s,
   // a timestamp going backwards credits nothing.
   u.dt_s = last_t_s_ ? std::clamp(t_s - *last_t_s_, 0.0, config_.max_gap_s) : config_.first_frame_dt_s;
+  // A look ends out of view for look_gap_s, or for more than the frame interval: stills seconds
+  // apart see a location in consecutive frames in one look.
+  const double look_gap_s = std::max(config_.look_gap_s, last_t_s_ ? 1.5 * (t_s - *last_t_s_) : 0.0);
   const db::SaliencyRule& rule = config_.rule();
 
   db::Database::Transaction tx(db_);
   // 1. T_frame for every stored location in the footprint (R*Tree box, then the exact polygon).
   const geo::Box box = geo::bounding_box(footprint);
   std::vector<std::int64_t> in_view;
-  for (const auto& l : db_.locations_in_box(box.min_corner().y(), box.max_corner().y(), box.min_corner().x(),
-                                            box.max_corner().x())) {
+  for (auto& l : db_.locations_in_box(box.min_corner().y(), box.max_corner().y(), box.min_corner().x(),
+                                      box.max_corner().x())) {
     if (!geo::contains(footprint, l.north_m, l.east_m)) continue;
     in_view.push_back(l.id);
+    const db::LocationStatus before = l.status;
+    l.credit_frame(t_s, u.dt_s, look_gap_s);
+    l.judge(rule);
+    db_.update_location_times(l);
     // More time in view can confirm a location by itself (p_body already above the threshold).
-    if (l.status != db::LocationStatus::confirmed && rule.status(l.t_frame_s + u.dt_s, l.t_body_s) == db::LocationStatus::confirmed)
+    if (l.status == db::LocationStatus::confirmed && before != db::LocationStatus::confirmed)
       u.newly_confirmed.push_back(l.id);
   }
-  db_.add_frame_time(in_view, u.dt_s, rule);
   u.locations_in_view = static_cast<int>(in_view.size());
 
   // 2. Each candidate: excluded -> dropped; else the nearest location takes it, or a new one.
@@ -68,10 +78,10 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
       near->colour_checked = near->colour_checked || c->colour_checked;
       // Seen, so in view, though outside the inset footprint: a body between two scan lines is
       // seen near both strips' edges and would otherwise never gain the time to be confirmed.
-      if (framed.insert(near->id).second) near->t_frame_s += u.dt_s;
-      if (c->body && bodied.insert(near->id).second) near->t_body_s = std::min(near->t_frame_s, near->t_body_s + u.dt_s);
+      if (framed.insert(near->id).second) near->credit_frame(t_s, u.dt_s, look_gap_s);
+      if (c->body && bodied.insert(near->id).second) near->credit_body(u.dt_s);
       near->last_seen_s = t_s;
-      near->status = rule.status(near->t_frame_s, near->t_body_s);
+      near->judge(rule);
       db_.update_location(*near);
       if (near->status == db::LocationStatus::confirmed && before != db::LocationStatus::confirmed &&
           std::find(u.newly_confirmed.begin(), u.newly_confirmed.end(), near->id) == u.newly_confirmed.end())
@@ -85,11 +95,11 @@ SaliencyUpdate SaliencyMap::update(double t_s, const geo::Polygon& footprint,
       l.north_m = c->north_m;
       l.east_m = c->east_m;
       l.n_obs = 1;
-      l.t_frame_s = u.dt_s;
-      l.t_body_s = c->body ? u.dt_s : 0.0;
+      l.credit_frame(t_s, u.dt_s, look_gap_s);
+      if (c->body) l.credit_body(u.dt_s);
       l.colour_checked = c->colour_checked;
       l.first_seen_s = l.last_seen_s = t_s;
-      l.status = rule.status(l.t_frame_s, l.t_body_s);
+      l.judge(rule);
       id = db_.insert_location(l);
       framed.insert(id);
       if (c->body) bodied.insert(id);

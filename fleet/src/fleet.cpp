@@ -266,6 +266,10 @@ void VehiclePublisher::publish(const LocationSample& s) {
              : l.status == db::LocationStatus::rejected ? sar_fleet_REJECTED
                                                         : sar_fleet_CANDIDATE;
   m.colour_checked = l.colour_checked;
+  m.look_t_frame_s = l.look_t_frame_s;
+  m.look_t_body_s = l.look_t_body_s;
+  m.look_last_s = l.look_last_s;
+  m.look_confirmed = l.look_confirmed;
   m.first_kept_observation_id = s.first_kept_observation_id;
   write(writers_->location, &m, "location");
 }
@@ -395,13 +399,17 @@ std::string validate(const LocationSample& s, const std::set<std::string>& ids) 
   const db::Location& l = s.location;
   const std::string who = "location " + std::to_string(l.id) + " of " + s.vehicle_id + ": ";
   if (l.id <= 0) return who + "id not positive";
-  if (!finite({l.north_m, l.east_m, l.m2_nn, l.m2_ne, l.m2_ee, l.t_frame_s, l.t_body_s, l.first_seen_s, l.last_seen_s}))
+  if (!finite({l.north_m, l.east_m, l.m2_nn, l.m2_ne, l.m2_ee, l.t_frame_s, l.t_body_s, l.first_seen_s, l.last_seen_s,
+               l.look_t_frame_s, l.look_t_body_s, l.look_last_s}))
     return who + "a number is not finite";
   if (std::abs(l.north_m) > kFarthest_m || std::abs(l.east_m) > kFarthest_m) return who + "beyond 1000 km of the origin";
   if (l.n_obs < 1) return who + "n_obs " + std::to_string(l.n_obs) + " below 1";
   if (l.m2_nn < 0 || l.m2_ee < 0) return who + "negative scatter";
   if (l.t_frame_s < 0 || l.t_frame_s > kLongestTime_s) return who + "t_frame_s outside [0, 1e7]";
   if (l.t_body_s < 0 || l.t_body_s > l.t_frame_s + 1e-6) return who + "t_body_s outside [0, t_frame_s]";
+  if (l.look_t_frame_s < 0 || l.look_t_frame_s > l.t_frame_s + 1e-6) return who + "look_t_frame_s outside [0, t_frame_s]";
+  if (l.look_t_body_s < 0 || l.look_t_body_s > l.look_t_frame_s + 1e-6)
+    return who + "look_t_body_s outside [0, look_t_frame_s]";
   if (l.last_seen_s < l.first_seen_s) return who + "last seen before first seen";
   if (s.first_kept_observation_id < 0) return who + "first_kept_observation_id negative";
   return {};
@@ -628,6 +636,10 @@ Taken GroundSubscriber::take(double timeout_s) {
                    : m.status == sar_fleet_REJECTED ? db::LocationStatus::rejected
                                                     : db::LocationStatus::candidate;
         l.colour_checked = m.colour_checked;
+        l.look_t_frame_s = m.look_t_frame_s;
+        l.look_t_body_s = m.look_t_body_s;
+        l.look_last_s = m.look_last_s;
+        l.look_confirmed = m.look_confirmed;
         s.first_kept_observation_id = m.first_kept_observation_id;
         return s;
       },

@@ -16,7 +16,8 @@ int MapPublisher::publish_changes() {
   int written = 0;
   for (const db::Location& l : map_->locations()) {
     const Key key{l.north_m, l.east_m, l.n_obs, l.t_frame_s, l.t_body_s, l.first_seen_s, l.last_seen_s,
-                  static_cast<int>(l.status), l.colour_checked};
+                  static_cast<int>(l.status), l.colour_checked, l.look_t_frame_s, l.look_t_body_s, l.look_last_s,
+                  l.look_confirmed};
     auto [it, fresh] = sent_.try_emplace(l.id, key);
     if (!fresh && it->second == key) continue;
     it->second = key;

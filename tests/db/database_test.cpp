@@ -143,6 +143,10 @@ TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
   EXPECT_DOUBLE_EQ(all[0].t_body_s, 4.0);
   EXPECT_EQ(all[0].status, sar::db::LocationStatus::confirmed);
   EXPECT_DOUBLE_EQ(all[0].m2_nn, 0.0);  // added by migration 2
+  // Migration 5: no look kept, so the location stands by its whole times, as it did.
+  EXPECT_DOUBLE_EQ(all[0].look_t_frame_s, 0.0);
+  EXPECT_FALSE(all[0].look_confirmed);
+  EXPECT_EQ(SaliencyRule{}.status(all[0]), sar::db::LocationStatus::confirmed);
   EXPECT_EQ(db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'"), "200");
   EXPECT_EQ(db.nearest_location(1.0, -2.0, 1.0)->id, 1);
   EXPECT_EQ(db.query_text("PRAGMA integrity_check"), "ok");
@@ -378,6 +382,105 @@ TEST(Merge, OneConfirmingLookIsEnoughAndPartsOfOneLookShareTheirFrames) {
   ASSERT_TRUE(patches);
   EXPECT_NEAR(patches->t_body_s, 4.0, 1e-9);
   EXPECT_EQ(patches->status, sar::db::LocationStatus::rejected);
+}
+
+// A location whose first look confirmed it (the vehicle announced it) and whose later look diluted
+// it below the rule stays confirmed onboard, in the file, and in the merged map; one whose look
+// never passed the rule is rejected by its whole times.
+TEST(Location, ALookThatPassedAloneConfirmsItThroughLaterLooks) {
+  const SaliencyRule rule;
+  constexpr double kDt = 0.04, kGap_s = 5.0;
+  const auto frames = [&](Location& l, double& t, int n, bool body) {
+    for (int k = 0; k < n; ++k, t += kDt) {
+      l.credit_frame(t, kDt, kGap_s);
+      if (body) l.credit_body(kDt);
+      l.judge(rule);
+    }
+  };
+  Location l;
+  double t = 200.0;
+  frames(l, t, 150, true);  // 6 s, all body: passes at 5.04 s
+  EXPECT_EQ(l.status, sar::db::LocationStatus::confirmed);
+  EXPECT_TRUE(l.look_confirmed);
+  t += 220.0;
+  frames(l, t, 400, false);  // 16 s, none
+  EXPECT_NEAR(l.p_body(), 6.0 / 22.0, 1e-6);
+  EXPECT_NEAR(l.look_t_frame_s, 16.0, 1e-6);  // a new look began
+  EXPECT_DOUBLE_EQ(l.look_t_body_s, 0.0);
+  EXPECT_EQ(l.status, sar::db::LocationStatus::confirmed);
+
+  // Within one look: classified for its first 6 s of 12, it passed the rule from 5.04 s (and was
+  // announced); the rest of the look does not take it back.
+  Location half;
+  t = 0.0;
+  frames(half, t, 150, true);
+  frames(half, t, 150, false);
+  EXPECT_NEAR(half.look_t_frame_s, 12.0, 1e-6);
+  EXPECT_EQ(half.status, sar::db::LocationStatus::confirmed);
+
+  // A look that never passed: classified 2 s of its first 4 s in view, then 10 s more in view
+  // unclassified after a 4 s gap (the same look): at 5 s it stood at 0.4, rejected.
+  Location never;
+  t = 0.0;
+  frames(never, t, 50, true);
+  frames(never, t, 50, false);
+  t += 4.0;
+  frames(never, t, 250, false);
+  EXPECT_FALSE(never.look_confirmed);
+  EXPECT_NEAR(never.look_t_frame_s, 14.0, 1e-6);
+  EXPECT_EQ(never.status, sar::db::LocationStatus::rejected);
+
+  // A clock that went back (another flight on the same map) starts a new look.
+  Location back = never;
+  back.credit_frame(1.0, kDt, kGap_s);
+  EXPECT_NEAR(back.look_t_frame_s, kDt, 1e-9);
+
+  // Stored, read back and merged: still confirmed; the merged map keeps the verdict, not the look.
+  const auto dir = sar::test::scratch_dir("db-looks");
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    l.n_obs = never.n_obs = 10;
+    never.east_m = 50.0;
+    a.insert_location(l);
+    a.insert_location(never);
+    const auto stored = a.nearest_location(0, 0, 1.0);
+    ASSERT_TRUE(stored);
+    EXPECT_TRUE(stored->look_confirmed);
+    EXPECT_NEAR(stored->look_t_frame_s, 16.0, 1e-6);
+    EXPECT_NEAR(stored->look_last_s, l.look_last_s, 1e-9);
+    EXPECT_EQ(stored->status, sar::db::LocationStatus::confirmed);
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", rule), 2);
+  ASSERT_EQ(merge_maps({dir / "merged.sqlite"}, dir / "again.sqlite", rule), 2);
+  for (const char* name : {"merged.sqlite", "again.sqlite"}) {
+    Database m = Database::open_existing(dir / name);
+    const auto body = m.nearest_location(0, 0, 1.0);
+    ASSERT_TRUE(body) << name;
+    EXPECT_EQ(body->status, sar::db::LocationStatus::confirmed) << name;
+    EXPECT_TRUE(body->look_confirmed) << name;
+    EXPECT_NEAR(body->p_body(), 6.0 / 22.0, 1e-6) << name;
+    const auto diluted = m.nearest_location(0, 50, 1.0);
+    ASSERT_TRUE(diluted) << name;
+    EXPECT_EQ(diluted->status, sar::db::LocationStatus::rejected) << name;
+  }
+}
+
+// A tampered look (more body time than frame time in it) is refused naming the file and location.
+TEST(Database, ATamperedLookIsRefusedNamingTheFile) {
+  const auto dir = sar::test::scratch_dir("db-look-tampered");
+  const auto file = dir / "map.sqlite";
+  {
+    Database a = Database::open(file, kOrigin);
+    a.insert_location(at(0, 0, 3, 6.0, 4.0));
+  }
+  raw_exec(file, "UPDATE locations SET look_t_frame_s = 2.0, look_t_body_s = 3.0");
+  try {
+    (void)Database::open_existing(file).locations();
+    ADD_FAILURE() << "read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(file.string() + ": location 1: its latest look"), std::string::npos)
+        << e.what();
+  }
 }
 
 // One body seen by two vehicles, or on two passes, lies where each GPS bias put it: farther apart

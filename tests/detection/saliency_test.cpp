@@ -30,6 +30,11 @@ struct Fixture {
     const int body_frames = static_cast<int>(std::lround(body_s / kDt));
     for (int k = 0; k < frames; ++k, t += kDt) map.update(t, square(0, 0, 25), {{n, e, k < body_frames}});
   }
+  // `seconds` of frames looking elsewhere (the next strip), nothing seen.
+  void away(double seconds) {
+    const int frames = static_cast<int>(std::lround(seconds / kDt));
+    for (int k = 0; k < frames; ++k, t += kDt) map.update(t, square(500, 0, 25), {});
+  }
 };
 
 TEST(Saliency, Seen6sClassified4sIsConfirmed) {
@@ -59,6 +64,53 @@ TEST(Saliency, Classified2Of6sIsNotConfirmed) {
   ASSERT_EQ(all.size(), 1u);
   EXPECT_NEAR(all[0].p_body(), 1.0 / 3.0, 0.01);
   EXPECT_EQ(all[0].status, sar::db::LocationStatus::rejected);
+}
+
+// A body confirmed on one pass (and announced) stays confirmed when the next pass sees it without
+// classifying it; the same frames in one look are judged whole.
+TEST(Saliency, ALookThatPassedAloneKeepsTheBodyConfirmed) {
+  Fixture f;
+  f.observe(6.0, 6.0);
+  f.away(30.0);
+  f.observe(10.0, 0.0);
+  auto all = f.db.locations();
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_NEAR(all[0].p_body(), 6.0 / 16.0, 0.01);
+  EXPECT_TRUE(all[0].look_confirmed);
+  EXPECT_EQ(all[0].status, sar::db::LocationStatus::confirmed);
+
+  // Classified 2 s of 4 s, then 10 s unclassified after 3 s away (shorter than look_gap_s: the
+  // same look, 0.4 at 5 s) or 30 s away (two looks): no look passed, rejected.
+  for (const double away_s : {3.0, 30.0}) {
+    Fixture g;
+    g.observe(4.0, 2.0);
+    g.away(away_s);
+    g.observe(10.0, 0.0);
+    all = g.db.locations();
+    ASSERT_EQ(all.size(), 1u);
+    EXPECT_NEAR(all[0].look_t_frame_s, away_s < 5.0 ? all[0].t_frame_s : 10.0, 0.05) << away_s;
+    EXPECT_FALSE(all[0].look_confirmed) << away_s;
+    EXPECT_EQ(all[0].status, sar::db::LocationStatus::rejected) << away_s;
+  }
+}
+
+// A later look that passes alone confirms a location its first look left unclassified, and the
+// frame that does it reports it.
+TEST(Saliency, ALaterLookThatPassesAloneConfirms) {
+  Fixture f;
+  f.observe(10.0, 0.0);
+  EXPECT_EQ(f.db.locations()[0].status, sar::db::LocationStatus::rejected);
+  f.away(30.0);
+  bool reported = false;
+  for (int k = 0; k < 150 && !reported; ++k, f.t += kDt) {
+    const SaliencyUpdate u = f.map.update(f.t, square(0, 0, 25), {{0, 0, true}});
+    reported = !u.newly_confirmed.empty();
+  }
+  EXPECT_TRUE(reported);
+  const auto l = f.db.locations()[0];
+  EXPECT_LT(l.p_body(), 0.5);
+  EXPECT_GT(l.look_t_frame_s, 5.0);
+  EXPECT_EQ(l.status, sar::db::LocationStatus::confirmed);
 }
 
 TEST(Saliency, ConfirmationIsReportedOnce) {

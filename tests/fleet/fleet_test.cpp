@@ -67,6 +67,10 @@ db::Location location(std::int64_t id, double north_m, double east_m) {
   l.t_body_s = 4.0;
   l.first_seen_s = 10.0;
   l.last_seen_s = 16.0;
+  l.look_t_frame_s = 2.5;
+  l.look_t_body_s = 0.5;
+  l.look_last_s = 16.0;
+  l.look_confirmed = true;
   l.status = db::LocationStatus::confirmed;
   return l;
 }
@@ -100,6 +104,10 @@ TEST(Fleet, SamplesArriveAsPublished) {
   EXPECT_DOUBLE_EQ(l.east_m, -3.5);
   EXPECT_EQ(l.n_obs, 3);
   EXPECT_DOUBLE_EQ(l.t_body_s, 4.0);
+  EXPECT_DOUBLE_EQ(l.look_t_frame_s, 2.5);
+  EXPECT_DOUBLE_EQ(l.look_t_body_s, 0.5);
+  EXPECT_DOUBLE_EQ(l.look_last_s, 16.0);
+  EXPECT_TRUE(l.look_confirmed);
   EXPECT_EQ(l.status, db::LocationStatus::confirmed);
   EXPECT_EQ(t.locations[0].first_kept_observation_id, 4);
   ASSERT_EQ(t.body_observations.size(), 1u);
@@ -158,13 +166,19 @@ TEST(Fleet, MalformedSamplesAreRefusedWithTheirReason) {
   db::Location no_observation = location(3, 0, 0);
   no_observation.n_obs = 0;
   db::Location far = location(4, 5e6, 0);
-  for (const auto& l : {nan, more_body_than_frame, no_observation, far}) uav1.publish(fleet::LocationSample{"uav1", l, 0});
+  db::Location look_beyond_frames = location(6, 0, 0);
+  look_beyond_frames.look_t_frame_s = 2.0;
+  look_beyond_frames.look_t_body_s = 3.0;
+  db::Location look_longer_than_location = location(7, 0, 0);
+  look_longer_than_location.look_t_frame_s = 9.0;
+  for (const auto& l : {nan, more_body_than_frame, no_observation, far, look_beyond_frames, look_longer_than_location})
+    uav1.publish(fleet::LocationSample{"uav1", l, 0});
   uav1.publish(fleet::BodyObservationSample{"uav1", {1, 1, 1, INFINITY, 0.04, 0, 0}});
   uav1.publish(fleet::LocationSample{"uav1", location(5, 1, 1), 0});  // the one good sample
-  const fleet::Taken t = take_until(ground, [](const fleet::Taken& a) { return a.rejected.size() >= 5 && !a.locations.empty(); });
+  const fleet::Taken t = take_until(ground, [](const fleet::Taken& a) { return a.rejected.size() >= 7 && !a.locations.empty(); });
   ASSERT_EQ(t.locations.size(), 1u);
   EXPECT_EQ(t.locations[0].location.id, 5);
-  ASSERT_EQ(t.rejected.size(), 5u);
+  ASSERT_EQ(t.rejected.size(), 7u);
   const auto refused = [&](const std::string& what) {
     return std::any_of(t.rejected.begin(), t.rejected.end(), [&](const std::string& r) { return r.find(what) != std::string::npos; });
   };
@@ -172,6 +186,8 @@ TEST(Fleet, MalformedSamplesAreRefusedWithTheirReason) {
   EXPECT_TRUE(refused("location 2 of uav1: t_body_s outside [0, t_frame_s]"));
   EXPECT_TRUE(refused("location 3 of uav1: n_obs 0 below 1"));
   EXPECT_TRUE(refused("location 4 of uav1: beyond 1000 km"));
+  EXPECT_TRUE(refused("location 6 of uav1: look_t_body_s outside [0, look_t_frame_s]"));
+  EXPECT_TRUE(refused("location 7 of uav1: look_t_frame_s outside [0, t_frame_s]"));
   EXPECT_TRUE(refused("body observation 1 of uav1: a number is not finite"));
 }
 

@@ -57,6 +57,8 @@ enum class LocationStatus { candidate, confirmed, rejected };
 /// The status a text names; empty for any other text (a tampered file).
 [[nodiscard]] std::optional<LocationStatus> status_from_text(std::string_view text);
 
+struct Location;
+
 /// The saliency map's rule (the paper: observations within 3 m are one location; a body when
 /// p_body > 0.5 after at least 5 s in view). Declared once: saliency_rule_parameters() gives each
 /// key's unit, range and meaning to every parser, `--help` and the docs.
@@ -71,6 +73,9 @@ struct SaliencyRule {
   double revisit_merge_radius_m = 6.0;
   /// candidate until seen long enough; then confirmed or rejected by p_body.
   [[nodiscard]] LocationStatus status(double t_frame_s, double t_body_s) const;
+  /// A location's: candidate until seen long enough; confirmed when its times pass the rule, or
+  /// when one of its looks passed it alone (Location::look_t_frame_s); else rejected.
+  [[nodiscard]] LocationStatus status(const Location& location) const;
 };
 
 [[nodiscard]] const std::vector<geo::Parameter<SaliencyRule>>& saliency_rule_parameters();
@@ -106,6 +111,13 @@ struct Location {
   double m2_nn = 0, m2_ne = 0, m2_ee = 0;  ///< Welford sums (m^2)
   /// False when no observation came with a colour frame: T_body is thermal evidence alone.
   bool colour_checked = true;
+  /// The latest look (a stretch in view with no gap longer than the map's look gap): its times
+  /// and when it was last in view. A body one look confirmed (and the vehicle announced) stays
+  /// confirmed when the rest of that look or another pass sees it at the frame's edge, blurred or
+  /// beside a warm patch that takes its observations: that adds frames in view, no evidence
+  /// against it.
+  double look_t_frame_s = 0, look_t_body_s = 0, look_last_s = 0;
+  bool look_confirmed = false;  ///< one of its looks passed the rule alone, at some frame
 
   /// The location's box in the R*Tree (local metres). The mean always lies inside it; it is
   /// written kIndexSlack_m around the mean and rewritten only when the mean leaves it.
@@ -124,6 +136,14 @@ struct Location {
   [[nodiscard]] ErrorEllipse error_ellipse_95() const;
   /// Adds one observation to the running mean and covariance (Welford).
   void add_observation(double north_m, double east_m);
+  /// Credits a frame at t_s in which the location was in view: dt_s of T_frame, to the latest
+  /// look, or to a new one when it was out of view for more than look_gap_s (or the clock went
+  /// back: another flight).
+  void credit_frame(double t_s, double dt_s, double look_gap_s);
+  /// Credits dt_s of T_body (a frame classified it), to the latest look too; never above T_frame.
+  void credit_body(double dt_s);
+  /// Re-derives the status by `rule`, remembering a look that passed it alone.
+  void judge(const SaliencyRule& rule);
 };
 
 /// A body another vehicle of the fleet confirmed (table peer_bodies).
@@ -143,7 +163,7 @@ struct BodyObservation {
 
 class Database {
  public:
-  static constexpr int kSchemaVersion = 4;
+  static constexpr int kSchemaVersion = 5;
 
   /// Opens a map file, creating it with `origin` when absent and migrating an older schema
   /// forward. sar::InputError (file untouched) for a file that is not SQLite or whose schema is
@@ -208,10 +228,10 @@ class Database {
                                                        double max_east_m) const;
   /// The nearest location within radius_m (inclusive), if any.
   [[nodiscard]] std::optional<Location> nearest_location(double north_m, double east_m, double radius_m) const;
-  /// t_frame_s += dt_s for these locations, and their status re-derived.
-  void add_frame_time(const std::vector<std::int64_t>& ids, double dt_s, const SaliencyRule& rule);
   std::int64_t insert_location(Location location);
   void update_location(const Location& location);
+  /// Writes only a location's times, status and look (a frame that saw it and moved nothing).
+  void update_location_times(const Location& location);
   /// @param location_n_obs the location's observation count including this one: retention only
   /// needs trimming once it exceeds the bound.
   void insert_observation(std::int64_t location_id, std::int64_t frame_id, double t_s, double north_m,

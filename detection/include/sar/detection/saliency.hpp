@@ -20,6 +20,10 @@ namespace sar::detection {
 struct SaliencyConfig : db::SaliencyRule {
   double max_gap_s = 0.5;            ///< dt between frames is capped at this (a dropout credits no more)
   double first_frame_dt_s = 0.04;    ///< dt credited by the first frame (one PAL frame period)
+  /// Out of view longer than this, a location's next frame in view starts a new look: a pass over
+  /// a body lasts 4-12 s at the paper's 40 m and 10 m/s, the neighbouring strip returns 20 s or more
+  /// later, and the footprint's edge flickers across a location for tenths of a second.
+  double look_gap_s = 5.0;
   [[nodiscard]] const db::SaliencyRule& rule() const { return *this; }
 };
 

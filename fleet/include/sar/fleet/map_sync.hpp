@@ -30,7 +30,7 @@ class MapPublisher {
   std::filesystem::path file_;
   VehiclePublisher& out_;
   std::optional<db::Database> map_;
-  using Key = std::tuple<double, double, int, double, double, double, double, int, bool>;
+  using Key = std::tuple<double, double, int, double, double, double, double, int, bool, double, double, double, bool>;
   std::map<std::int64_t, Key> sent_;
   std::int64_t last_observation_id_ = 0, body_observations_ = 0;
 };

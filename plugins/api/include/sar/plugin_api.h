@@ -83,7 +83,7 @@ typedef struct sar_frame {
 } sar_frame;
 
 typedef enum sar_event_kind {
-  SAR_EVENT_BODY_CONFIRMED = 1,  /* a location's p_body passed the threshold */
+  SAR_EVENT_BODY_CONFIRMED = 1,  /* a location passed the saliency rule (its p_body, or one look's) */
   SAR_EVENT_FAULT = 2,           /* something went wrong and was handled; text says what */
   SAR_EVENT_INFO = 3
 } sar_event_kind;
