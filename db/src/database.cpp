@@ -548,21 +548,15 @@ std::vector<ParsedRegion> parse_regions(const std::string& text, const std::stri
 Database::RegionImport Database::import_excluded_regions(const std::string& text, const std::string& source) {
   const std::vector<ParsedRegion> regions = parse_regions(text, source, *frame_);  // all checked first
   Transaction tx(*this);
-  Statement stored(db_, "SELECT count(*) FROM excluded_regions WHERE kind = ? AND name = ? AND geojson = ?");
+  // The stored regions of the kind and name whose boxes meet this one's (the R*Tree answers).
+  Statement stored(db_, "SELECT e.id, e.area_m2 FROM excluded_regions_rtree r JOIN excluded_regions e ON e.id = r.id "
+                        "WHERE r.min_north_m <= ?1 AND r.max_north_m >= ?2 AND r.min_east_m <= ?3 AND "
+                        "r.max_east_m >= ?4 AND e.kind = ?5 AND e.name = ?6");
   Statement insert(db_, "INSERT INTO excluded_regions (kind, name, geojson, area_m2) VALUES (?, ?, ?, ?)");
   Statement rtree(db_, "INSERT INTO excluded_regions_rtree VALUES (?, ?, ?, ?, ?)");
   RegionImport counts;
+  std::map<std::int64_t, const geo::MultiPolygon*> taken;  // this import's, not yet in regions_
   for (const auto& r : regions) {
-    stored.reset().bind(r.kind).bind(r.name).bind(r.geojson);
-    const bool known = stored.step() && stored.i(0) > 0;
-    stored.reset();
-    if (known) {
-      ++counts.already_stored;
-      continue;
-    }
-    ++counts.imported;
-    insert.reset().bind(r.kind).bind(r.name).bind(r.geojson).bind(geo::area_m2(r.shape)).run();
-    const std::int64_t id = sqlite3_last_insert_rowid(db_);
     double min_n = 1e300, max_n = -1e300, min_e = 1e300, max_e = -1e300;
     for (const auto& polygon : r.shape) {
       const geo::Box box = geo::bounding_box(polygon);  // x = east, y = north
@@ -571,7 +565,29 @@ Database::RegionImport Database::import_excluded_regions(const std::string& text
       min_e = std::min(min_e, box.min_corner().x());
       max_e = std::max(max_e, box.max_corner().x());
     }
+    const double area_m2 = geo::area_m2(r.shape);
+    // The same kind, name and ground: a region drawn again from another vertex, or the other way
+    // round, is the region stored (its area first: a cheap refusal of most others).
+    bool known = false;
+    stored.reset().bind(max_n).bind(min_n).bind(max_e).bind(min_e).bind(r.kind).bind(r.name);
+    while (!known && stored.step()) {
+      if (std::abs(stored.d(1) - area_m2) > 1e-9 * std::max(1.0, area_m2)) continue;
+      const std::int64_t id = stored.i(0);
+      const auto old = regions_.find(id);
+      const auto now = taken.find(id);
+      const geo::MultiPolygon* shape = old != regions_.end() ? &old->second : now != taken.end() ? now->second : nullptr;
+      known = shape && geo::same_ground(*shape, r.shape);
+    }
+    stored.reset();
+    if (known) {
+      ++counts.already_stored;
+      continue;
+    }
+    ++counts.imported;
+    insert.reset().bind(r.kind).bind(r.name).bind(r.geojson).bind(area_m2).run();
+    const std::int64_t id = sqlite3_last_insert_rowid(db_);
     rtree.reset().bind(id).bind(min_n).bind(max_n).bind(min_e).bind(max_e).run();
+    taken.emplace(id, &r.shape);
   }
   tx.commit();
   load_regions();

@@ -57,6 +57,7 @@ bool contains(const MultiPolygon& polygons, double north_m, double east_m) {
 
 double area_m2(const Polygon& polygon) { return bg::area(polygon); }
 double area_m2(const MultiPolygon& polygons) { return bg::area(polygons); }
+bool same_ground(const MultiPolygon& a, const MultiPolygon& b) { return bg::equals(a, b); }
 
 MultiPolygon intersection(const Polygon& a, const Polygon& b) {
   MultiPolygon out;

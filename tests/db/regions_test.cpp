@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+
 namespace sar::db {
 namespace {
 
@@ -50,6 +52,21 @@ TEST(ExcludedRegions, PolygonWithHoleAndMultiPolygon) {
   EXPECT_EQ(twice.imported, 1);
   EXPECT_EQ(twice.already_stored, 3);
   EXPECT_EQ(db.import_excluded_regions(collection({pond_as_road}).dump(), "r3.geojson").imported, 1);
+  EXPECT_EQ(db.excluded_region_count(), 4);
+  // The pond drawn again from its third vertex, and the other way round: the region stored.
+  nlohmann::json redrawn = ring(f, -100, 0, 5);
+  nlohmann::json from_third = redrawn;
+  from_third.erase(from_third.end() - 1);  // the closing vertex
+  std::rotate(from_third.begin(), from_third.begin() + 2, from_third.end());
+  from_third.push_back(from_third.front());
+  const nlohmann::json reversed = ring(f, -100, 0, 5, true);
+  const Database::RegionImport redrawn_import = db.import_excluded_regions(
+      collection({feature({{"type", "Polygon"}, {"coordinates", {from_third}}}, "water"),
+                  feature({{"type", "Polygon"}, {"coordinates", {reversed}}}, "water")})
+          .dump(),
+      "r4.geojson");
+  EXPECT_EQ(redrawn_import.imported, 0);
+  EXPECT_EQ(redrawn_import.already_stored, 2);
   EXPECT_EQ(db.excluded_region_count(), 4);
   EXPECT_EQ(db.count_rows("excluded_regions_rtree"), 4);
   EXPECT_TRUE(db.is_excluded(10, 10));     // in the lake
