@@ -7,6 +7,7 @@
 #include <sar/geo/projection.hpp>
 #include <sar/sim/render.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -44,6 +45,34 @@ detection::FramePair render_pair(sim::Renderer& renderer, const geo::Camera& pal
   return {renderer.thermal(pal, pose), renderer.colour(pal, pose), vehicle_at(k, altitude_m), kDown, 0.04 * k, {}};
 }
 
+// A PAL frame's bodies away from its edge (40 px: the colour window fits whole).
+bool inside_pal(const geo::Camera& pal, const geo::CameraPose& pose, const Eigen::Vector3d& at) {
+  const auto px = geo::project_to_pixel(pal, pose, at);
+  return px && px->x() >= 40 && px->y() >= 40 && px->x() <= 728 && px->y() <= 536;
+}
+
+// The world's bodies a frame holds, and in how many of them a candidate within 1 m fired the
+// cascade and was classified as a body.
+struct BodyFrames {
+  int bodies = 0, fired = 0, classified = 0;
+  [[nodiscard]] double share() const { return static_cast<double>(classified) / std::max(1, bodies); }
+};
+template <class InView>
+void count_body_frames(const detection::FrameResult& res, const sim::World& world, InView in_view, BodyFrames& n) {
+  for (const auto& b : world.bodies) {
+    if (!in_view(Eigen::Vector3d(b.position_ne_m.x(), b.position_ne_m.y(), 0.0))) continue;
+    ++n.bodies;
+    bool fired = false, classified = false;
+    for (const auto& c : res.candidates) {
+      if ((c.position_ned_m.head<2>() - b.position_ne_m).norm() >= 1.0) continue;
+      fired = fired || c.classification.cascade_fired();
+      classified = classified || c.classification.body();
+    }
+    n.fired += fired;
+    n.classified += classified;
+  }
+}
+
 }  // namespace
 
 TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
@@ -65,22 +94,14 @@ TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
   const double f_px = pal.intrinsics().fx_px;
   for (const double body_px : {30.0, 45.0, 60.0}) {
     const double altitude_m = 1.75 * f_px / body_px;
-    int bodies = 0, classified = 0, ground_windows = 0, ground_fired = 0;
+    BodyFrames n;
+    int ground_windows = 0, ground_fired = 0;
     for (int k = 0; k < 8; ++k) {
       const geo::CameraPose pose = nadir_pose(k, altitude_m);
       const detection::FramePair pair = render_pair(renderer, pal, k, altitude_m);
       const detection::FrameResult res = detector.process(pair);
       ASSERT_TRUE(res) << res.reason;
-      for (const auto& b : world.bodies) {
-        const auto px = geo::project_to_pixel(pal, pose, {b.position_ne_m.x(), b.position_ne_m.y(), 0.0});
-        if (!px || px->x() < 40 || px->y() < 40 || px->x() > 728 || px->y() > 536) continue;
-        ++bodies;
-        for (const auto& c : res.candidates)
-          if ((c.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && c.classification.body()) {
-            ++classified;
-            break;
-          }
-      }
+      count_body_frames(res, world, [&](const Eigen::Vector3d& at) { return inside_pal(pal, pose, at); }, n);
       // Ground with no body near: windows of a body's size at random places and axes.
       for (int w = 0; w < 40; ++w) {
         const Eigen::Vector2d px(std::uniform_real_distribution<double>(80, 688)(rng),
@@ -96,11 +117,10 @@ TEST(CascadeOnRendered, BodiesThirtyToSixtyPixelsAreClassifiedGroundRarely) {
                             .body();
       }
     }
-    const double rate = static_cast<double>(classified) / std::max(1, bodies);
     std::printf("bodies %.0f px long (%.1f m up): %d of %d body frames classified (%.2f); ground: %d of %d windows\n",
-                body_px, altitude_m, classified, bodies, rate, ground_fired, ground_windows);
-    EXPECT_GT(bodies, 40);
-    EXPECT_GE(rate, 0.75) << body_px << " px";
+                body_px, altitude_m, n.classified, n.bodies, n.share(), ground_fired, ground_windows);
+    EXPECT_GT(n.bodies, 40);
+    EXPECT_GE(n.share(), 0.75) << body_px << " px";
     EXPECT_GT(ground_windows, 150);
     EXPECT_LE(ground_fired, ground_windows / 100) << body_px << " px";
   }
@@ -167,7 +187,7 @@ TEST(CascadeOnRendered, BodiesStayClassifiedThroughMotionBlur) {
   const double f_px = pal.intrinsics().fx_px, altitude_m = 1.75 * f_px / 35.0;
   std::map<double, double> share_by_blur_px;
   for (const double blur_px : {0.0, 1.0, 2.0, 3.0, 4.0, 6.0}) {
-    int bodies = 0, classified = 0, fired = 0;
+    BodyFrames n;
     for (int k = 0; k < 8; ++k) {
       const geo::CameraPose pose = nadir_pose(k, altitude_m);
       const double dir_rad = 0.7 * k;
@@ -178,22 +198,12 @@ TEST(CascadeOnRendered, BodiesStayClassifiedThroughMotionBlur) {
                                       vehicle_at(k, altitude_m), kDown, 0.04 * k, {}};
       const detection::FrameResult res = detector.process(pair);
       ASSERT_TRUE(res) << res.reason;
-      for (const auto& b : world.bodies) {
-        const auto px = geo::project_to_pixel(pal, pose, {b.position_ne_m.x(), b.position_ne_m.y(), 0.0});
-        if (!px || px->x() < 40 || px->y() < 40 || px->x() > 728 || px->y() > 536) continue;
-        ++bodies;
-        for (const auto& c : res.candidates)
-          if ((c.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && c.classification.cascade_fired()) {
-            ++fired;
-            classified += c.classification.body();
-            break;
-          }
-      }
+      count_body_frames(res, world, [&](const Eigen::Vector3d& at) { return inside_pal(pal, pose, at); }, n);
     }
-    share_by_blur_px[blur_px] = static_cast<double>(classified) / std::max(1, bodies);
-    std::printf("colour blur %.0f px: %d fired, %d of %d body frames classified (%.2f)\n", blur_px, fired, classified, bodies,
-                share_by_blur_px[blur_px]);
-    EXPECT_GT(bodies, 60);
+    share_by_blur_px[blur_px] = n.share();
+    std::printf("colour blur %.0f px: %d fired, %d of %d body frames classified (%.2f)\n", blur_px, n.fired,
+                n.classified, n.bodies, n.share());
+    EXPECT_GT(n.bodies, 60);
   }
   // Measured 0.99, 0.92, 0.87, 0.78, 0.64, 0.12 (without the unsharp mask 0.95, 0.89, 0.78, 0.67,
   // 0.51, 0.08): the saliency map needs more than half of a body's frames.
@@ -226,29 +236,24 @@ TEST(CascadeOnRendered, BodiesInFourKFramesAreClassifiedAsInPal) {
                          Rig{"M30T 4K at 60 m", from_diagonal(640, 512, 61.0), from_diagonal(3840, 2160, 84.0), 60.0}}) {
     sim::Renderer renderer(ortho, world, {}, 7);
     detection::Detector detector({rig.thermal, {}, rig.colour, {}}, frame, geo::Plane::level(0.0), {});
-    int bodies = 0, classified = 0;
+    BodyFrames n;
     for (int k = 0; k < 8; ++k) {
       const geo::CameraPose pose = nadir_pose(k, rig.altitude_m);
       const detection::FramePair pair{renderer.thermal(rig.thermal, pose), renderer.colour(rig.colour, pose),
                                       vehicle_at(k, rig.altitude_m), kDown, 0.04 * k, {}};
       const detection::FrameResult res = detector.process(pair);
       ASSERT_TRUE(res) << res.reason;
-      for (const auto& b : world.bodies) {
-        const Eigen::Vector3d at{b.position_ne_m.x(), b.position_ne_m.y(), 0.0};
-        const auto t = geo::project_to_pixel(rig.thermal, pose, at);
-        const auto c = geo::project_to_pixel(rig.colour, pose, at);
-        if (!t || !c || !rig.thermal.in_image(*t) || !rig.colour.in_image(*c)) continue;
-        ++bodies;
-        for (const auto& cand : res.candidates)
-          if ((cand.position_ned_m.head<2>() - b.position_ne_m).norm() < 1.0 && cand.classification.body()) {
-            ++classified;
-            break;
-          }
-      }
+      count_body_frames(
+          res, world,
+          [&](const Eigen::Vector3d& at) {
+            const auto t = geo::project_to_pixel(rig.thermal, pose, at);
+            const auto c = geo::project_to_pixel(rig.colour, pose, at);
+            return t && c && rig.thermal.in_image(*t) && rig.colour.in_image(*c);
+          },
+          n);
     }
-    const double share = static_cast<double>(classified) / std::max(1, bodies);
-    std::printf("%s: %d of %d body frames classified (%.2f)\n", rig.name, classified, bodies, share);
-    EXPECT_GT(bodies, 60) << rig.name;
-    EXPECT_GE(share, 0.85) << rig.name;
+    std::printf("%s: %d of %d body frames classified (%.2f)\n", rig.name, n.classified, n.bodies, n.share());
+    EXPECT_GT(n.bodies, 60) << rig.name;
+    EXPECT_GE(n.share(), 0.85) << rig.name;
   }
 }
