@@ -326,6 +326,24 @@ void migrate(sqlite3* h, int from, int to, const geo::Geodetic* origin) {
   }
 }
 
+// A copy of the database in memory (SQLite's backup API), to migrate and read.
+sqlite3* copy_to_memory(sqlite3* from, const std::filesystem::path& file) {
+  sqlite3* mem = nullptr;
+  if (sqlite3_open_v2(":memory:", &mem, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) != SQLITE_OK) {
+    sqlite3_close(mem);
+    throw InputError(file.string() + ": no memory to migrate a copy of the map");
+  }
+  sqlite3_backup* b = sqlite3_backup_init(mem, "main", from, "main");
+  const int rc = b ? sqlite3_backup_step(b, -1) : sqlite3_errcode(mem);
+  if (b) sqlite3_backup_finish(b);
+  if (rc != SQLITE_DONE) {
+    const std::string msg = sqlite3_errmsg(mem);
+    sqlite3_close(mem);
+    throw InputError(file.string() + ": could not copy the map to migrate it (" + msg + ")");
+  }
+  return mem;
+}
+
 void configure(sqlite3* h, const OpenOptions& o) {
   sqlite3_busy_timeout(h, o.busy_timeout_ms);
   exec_on(h, "PRAGMA cache_size = -" + std::to_string(o.cache_mib * 1024), "cache_size");
@@ -401,10 +419,22 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
                        " is newer than this program's " + std::to_string(kSchemaVersion) + "; not opened");
     if (version == 0 && exists && db.query_int("SELECT count(*) FROM sqlite_master") > 0)
       throw InputError(file.string() + ": an SQLite database, but not a sar map (no user_version)");
-    configure(h, options);
-    if (version < kSchemaVersion) {
-      if (options.read_only) throw InputError(file.string() + ": schema too old to read without migrating");
-      migrate(h, version, kSchemaVersion, version == 0 ? &origin : nullptr);
+    if (version < kSchemaVersion && options.read_only) {
+      // An older map read without touching it (a flight of an earlier build analysed after
+      // landing): migrated in a private copy in memory, whose errors name the file.
+      if (version == 0) throw InputError(file.string() + ": an empty map, and opened read-only");
+      db = Database(copy_to_memory(h, file), file);
+      h = db.db_;
+      try {
+        configure(h, options);
+        migrate(h, version, kSchemaVersion, nullptr);
+      } catch (const std::exception& e) {
+        const std::string what = e.what(), unnamed = "map: ";
+        throw InputError(file.string() + ": " + (what.rfind(unnamed, 0) == 0 ? what.substr(unnamed.size()) : what));
+      }
+    } else {
+      configure(h, options);
+      if (version < kSchemaVersion) migrate(h, version, kSchemaVersion, version == 0 ? &origin : nullptr);
     }
     if (!options.read_only && options.background_checkpoint) {
       exec_on(h, "PRAGMA wal_autocheckpoint = 0", "wal_autocheckpoint");

@@ -135,6 +135,16 @@ TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
            "INSERT INTO locations (north_m, east_m, lat_deg, lon_deg, n_obs, t_frame_s, t_body_s, first_seen_s, "
            "last_seen_s, status) VALUES (1.5, -2.5, 55.7, 13.4, 3, 6.0, 4.0, 1.0, 7.0, 'confirmed');"
            "INSERT INTO locations_rtree VALUES (1, 1.5, 1.5, -2.5, -2.5);");
+  {
+    // Read-only (a flight of an earlier build analysed after landing): read through a migrated
+    // copy in memory, the file left byte for byte.
+    const std::string before = sar::test::read_text(file);
+    const Database reader = Database::open_existing(file, {.read_only = true});
+    ASSERT_EQ(reader.locations().size(), 1u);
+    EXPECT_DOUBLE_EQ(reader.locations()[0].t_body_s, 4.0);
+    EXPECT_EQ(reader.nearest_location(1.0, -2.0, 1.0)->id, 1);
+    EXPECT_TRUE(sar::test::read_text(file) == before);
+  }
   Database db = Database::open(file, kOrigin);
   EXPECT_EQ(db.schema_version(), Database::kSchemaVersion);
   const auto all = db.locations();
