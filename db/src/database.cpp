@@ -254,11 +254,11 @@ Location read_location(const Statement& s) {
   l.m2_nn = s.d(11);
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);
-  l.colour_checked = s.i(14) != 0;
+  l.colour_checked = s.flag(14);
   l.look_t_frame_s = s.d(15);
   l.look_t_body_s = s.d(16);
   l.look_last_s = s.d(17);
-  l.look_confirmed = s.i(18) != 0;
+  l.look_confirmed = s.flag(18);
   if (!(l.look_t_frame_s >= 0 && l.look_t_frame_s <= l.t_frame_s + 1e-6) || !(l.look_t_body_s >= 0) ||
       l.look_t_body_s > l.look_t_frame_s + 1e-6 || !std::isfinite(l.look_last_s))
     throw InputError(where + ": its latest look breaks the map's invariants (0 <= look_t_body_s <= look_t_frame_s <= "
@@ -414,6 +414,8 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
     // WAL; 1 KiB pages write a quarter of what the 4 KiB default would. Only a new file can choose.
     if (!exists) exec_on(h, "PRAGMA page_size = " + std::to_string(options.page_size_bytes), "page_size");
     const int version = read_user_version(h, file);
+    if (version < 0)
+      throw InputError(file.string() + ": schema version " + std::to_string(version) + " is not a map's; not opened");
     if (version > kSchemaVersion)
       throw InputError(file.string() + ": schema version " + std::to_string(version) +
                        " is newer than this program's " + std::to_string(kSchemaVersion) + "; not opened");
@@ -651,6 +653,13 @@ bool Database::is_excluded(double north_m, double east_m) const {
 }
 
 int Database::excluded_region_count() const { return static_cast<int>(regions_.size()); }
+
+std::vector<std::tuple<std::string, std::string, std::string>> Database::excluded_region_rows() const {
+  Statement q(db_, "SELECT kind, name, geojson FROM excluded_regions ORDER BY id");
+  std::vector<std::tuple<std::string, std::string, std::string>> out;
+  while (q.step()) out.emplace_back(q.s(0), q.s(1), q.s(2));
+  return out;
+}
 
 // ---------------------------------------------------------------------------------------------
 // Flights, frames, locations
@@ -997,19 +1006,17 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     out.insert_location(m);
   }
   tx.commit();
-  // The excluded regions of every input, once each.
-  std::set<std::string> seen;
+  // The excluded regions of every input with their kinds and names, once each (the import stores
+  // a region once).
   nlohmann::json fc = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
-  for (const auto& src : sources) {
-    const std::int64_t n = src.count_rows("excluded_regions");
-    for (std::int64_t id = 1; id <= n; ++id) {
-      const std::string g = src.query_text("SELECT geojson FROM excluded_regions WHERE id = " + std::to_string(id));
-      const std::string kind = src.query_text("SELECT kind FROM excluded_regions WHERE id = " + std::to_string(id));
-      if (g.empty() || !seen.insert(g).second) continue;
-      fc["features"].push_back(
-          {{"type", "Feature"}, {"properties", {{"kind", kind}}}, {"geometry", nlohmann::json::parse(g)}});
+  for (const auto& src : sources)
+    for (const auto& [kind, name, geojson] : src.excluded_region_rows()) {
+      nlohmann::json geometry = nlohmann::json::parse(geojson, nullptr, false);
+      if (geometry.is_discarded()) throw InputError(src.file().string() + ": an excluded region's geojson is not JSON");
+      fc["features"].push_back({{"type", "Feature"},
+                                {"properties", {{"kind", kind}, {"name", name}}},
+                                {"geometry", std::move(geometry)}});
     }
-  }
   if (!fc["features"].empty()) out.import_excluded_regions(fc.dump(), "merged regions");
   written.reset();  // closed (single file) before it takes the output's name
   std::filesystem::rename(partial, output);

@@ -66,14 +66,20 @@ class Statement {
   /// A number column; a tampered map's text or blob there is refused, naming the file and column.
   double d(int col) const {
     const int type = sqlite3_column_type(stmt_, col);
-    if (type != SQLITE_FLOAT && type != SQLITE_INTEGER) not_a_number(col);
+    if (type != SQLITE_FLOAT && type != SQLITE_INTEGER) refuse(col, "a finite number");
     const double v = sqlite3_column_double(stmt_, col);
-    if (!std::isfinite(v)) not_a_number(col);
+    if (!std::isfinite(v)) refuse(col, "a finite number");
     return v;
   }
   std::int64_t i(int col) const {
-    if (sqlite3_column_type(stmt_, col) != SQLITE_INTEGER) not_a_number(col);
+    if (sqlite3_column_type(stmt_, col) != SQLITE_INTEGER) refuse(col, "a whole number");
     return sqlite3_column_int64(stmt_, col);
+  }
+  /// A 0/1 column.
+  bool flag(int col) const {
+    const std::int64_t v = i(col);
+    if (v != 0 && v != 1) refuse(col, "0 or 1");
+    return v == 1;
   }
   std::string s(int col) const {
     const auto* t = sqlite3_column_text(stmt_, col);
@@ -81,9 +87,10 @@ class Statement {
   }
 
  private:
-  [[noreturn]] void not_a_number(int col) const {
-    throw InputError(file_of(db_) + ": column " + sqlite3_column_name(stmt_, col) + " holds '" + s(col).substr(0, 40) +
-                     "', not a finite number (a damaged or tampered map)");
+  [[noreturn]] void refuse(int col, const char* wanted) const {
+    const std::string held = null(col) ? "NULL" : "'" + s(col).substr(0, 40) + "'";
+    throw InputError(file_of(db_) + ": column " + sqlite3_column_name(stmt_, col) + " holds " + held + ", not " + wanted +
+                     " (a damaged or tampered map)");
   }
   Statement& check(int rc) {
     if (rc != SQLITE_OK) sql_fail(db_, "bind");

@@ -3,7 +3,10 @@
 #include <sar/geo/error.hpp>
 #include <sar/geo/polygon.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 namespace bg = boost::geometry;
 
@@ -57,7 +60,38 @@ bool contains(const MultiPolygon& polygons, double north_m, double east_m) {
 
 double area_m2(const Polygon& polygon) { return bg::area(polygon); }
 double area_m2(const MultiPolygon& polygons) { return bg::area(polygons); }
-bool same_ground(const MultiPolygon& a, const MultiPolygon& b) { return bg::equals(a, b); }
+namespace {
+
+// A shape as sorted vertex lists: each ring from its least (east, north) vertex, without the
+// closing repeat; a polygon's holes sorted, the polygons sorted. Corrected shapes wind one way.
+using Ring = std::vector<std::pair<double, double>>;
+using Shape = std::vector<std::vector<Ring>>;
+
+Ring canonical(const Polygon::ring_type& ring) {
+  Ring v;
+  for (const PointEN& p : ring) v.emplace_back(p.x(), p.y());
+  if (v.size() > 1 && v.front() == v.back()) v.pop_back();
+  std::rotate(v.begin(), std::min_element(v.begin(), v.end()), v.end());
+  return v;
+}
+
+Shape canonical(const MultiPolygon& shape) {
+  Shape out;
+  for (const Polygon& p : shape) {
+    std::vector<Ring> rings{canonical(p.outer())};
+    for (const auto& hole : p.inners()) rings.push_back(canonical(hole));
+    std::sort(rings.begin() + 1, rings.end());
+    out.push_back(std::move(rings));
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+// Not bg::equals: Boost 1.74 calls two rings of the same vertices started elsewhere unequal once
+// their coordinates are some hundred metres from the origin (its edge directions round apart).
+bool same_ground(const MultiPolygon& a, const MultiPolygon& b) { return canonical(a) == canonical(b); }
 
 MultiPolygon intersection(const Polygon& a, const Polygon& b) {
   MultiPolygon out;

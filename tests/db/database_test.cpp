@@ -164,21 +164,27 @@ TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
 
 INSTANTIATE_TEST_SUITE_P(OlderVersions, Migration, ::testing::Range(1, Database::kSchemaVersion));
 
+// A newer schema, or a negative one (a tampered file), is refused, read-only or not, the file
+// untouched.
 TEST(Database, NewerSchemaIsRefusedAndTheFileUntouched) {
-  const auto dir = sar::test::scratch_dir("db-newer");
-  const auto file = dir / "future.sqlite";
-  { Database db = Database::open(file, kOrigin); }
-  raw_exec(file, "PRAGMA journal_mode = DELETE; PRAGMA user_version = 99;");
-  const std::string before = sar::test::read_text(file);
-  try {
-    (void)Database::open(file, kOrigin);
-    FAIL() << "newer schema opened";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("future.sqlite"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
+  for (const auto& [version, says] : {std::pair{99, "newer"}, std::pair{-2147483647 - 1, "-2147483648 is not a map's"}}) {
+    const auto dir = sar::test::scratch_dir("db-newer");
+    const auto file = dir / "future.sqlite";
+    { Database db = Database::open(file, kOrigin); }
+    raw_exec(file, "PRAGMA journal_mode = DELETE; PRAGMA user_version = " + std::to_string(version) + ";");
+    const std::string before = sar::test::read_text(file);
+    for (const bool read_only : {true, false}) {
+      try {
+        (void)Database::open_existing(file, {.read_only = read_only});
+        ADD_FAILURE() << "schema " << version << " opened";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(file.string() + ": schema version"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      }
+      EXPECT_EQ(sar::test::read_text(file), before);
+      EXPECT_FALSE(std::filesystem::exists(dir / "future.sqlite-wal"));
+    }
   }
-  EXPECT_EQ(sar::test::read_text(file), before);
-  EXPECT_FALSE(std::filesystem::exists(dir / "future.sqlite-wal"));
 }
 
 TEST(Database, ForeignFilesAreRefusedUntouched) {
@@ -489,6 +495,17 @@ TEST(Database, ATamperedLookIsRefusedNamingTheFile) {
     ADD_FAILURE() << "read";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(file.string() + ": location 1: its latest look"), std::string::npos)
+        << e.what();
+  }
+  // A flag neither 0 nor 1 (its CHECK dropped) is not read as true.
+  raw_exec(file, "PRAGMA ignore_check_constraints = 1; UPDATE locations SET look_t_frame_s = 0, look_t_body_s = 0, "
+                 "look_confirmed = 7");
+  try {
+    (void)Database::open_existing(file).locations();
+    ADD_FAILURE() << "read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(file.string() + ": column look_confirmed holds '7', not 0 or 1"),
+              std::string::npos)
         << e.what();
   }
 }

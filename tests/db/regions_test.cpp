@@ -4,6 +4,7 @@
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -53,22 +54,32 @@ TEST(ExcludedRegions, PolygonWithHoleAndMultiPolygon) {
   EXPECT_EQ(twice.already_stored, 3);
   EXPECT_EQ(db.import_excluded_regions(collection({pond_as_road}).dump(), "r3.geojson").imported, 1);
   EXPECT_EQ(db.excluded_region_count(), 4);
-  // The pond drawn again from its third vertex, and the other way round: the region stored.
-  nlohmann::json redrawn = ring(f, -100, 0, 5);
-  nlohmann::json from_third = redrawn;
-  from_third.erase(from_third.end() - 1);  // the closing vertex
-  std::rotate(from_third.begin(), from_third.begin() + 2, from_third.end());
-  from_third.push_back(from_third.front());
-  const nlohmann::json reversed = ring(f, -100, 0, 5, true);
-  const Database::RegionImport redrawn_import = db.import_excluded_regions(
-      collection({feature({{"type", "Polygon"}, {"coordinates", {from_third}}}, "water"),
-                  feature({{"type", "Polygon"}, {"coordinates", {reversed}}}, "water")})
-          .dump(),
-      "r4.geojson");
-  EXPECT_EQ(redrawn_import.imported, 0);
-  EXPECT_EQ(redrawn_import.already_stored, 2);
-  EXPECT_EQ(db.excluded_region_count(), 4);
-  EXPECT_EQ(db.count_rows("excluded_regions_rtree"), 4);
+  // The pond drawn again from each vertex, and the other way round: the region stored; so too a
+  // pool 450 m from the origin (where Boost.Geometry's equals called such rings unequal).
+  const auto pool = feature({{"type", "Polygon"}, {"coordinates", {ring(f, -330, -310, 5)}}}, "water");
+  EXPECT_EQ(db.import_excluded_regions(collection({pool}).dump(), "pool.geojson").imported, 1);
+  for (const auto& [north, east] : {std::pair{-100.0, 0.0}, std::pair{-330.0, -310.0}}) {
+    std::vector<nlohmann::json> drawn{feature({{"type", "Polygon"}, {"coordinates", {ring(f, north, east, 5, true)}}}, "water")};
+    for (int start = 1; start < 4; ++start) {
+      nlohmann::json r = ring(f, north, east, 5);
+      r.erase(r.end() - 1);  // the closing vertex
+      std::rotate(r.begin(), r.begin() + start, r.end());
+      r.push_back(r.front());
+      drawn.push_back(feature({{"type", "Polygon"}, {"coordinates", {r}}}, "water"));
+    }
+    const Database::RegionImport redrawn = db.import_excluded_regions(collection(drawn).dump(), "r4.geojson");
+    EXPECT_EQ(redrawn.imported, 0) << north;
+    EXPECT_EQ(redrawn.already_stored, 4) << north;
+  }
+  // One vertex moved a millimetre is another region.
+  nlohmann::json moved = ring(f, -330, -310, 5);
+  moved[1][0] = moved[1][0].get<double>() + 1.6e-8;
+  EXPECT_EQ(db.import_excluded_regions(
+                collection({feature({{"type", "Polygon"}, {"coordinates", {moved}}}, "water")}).dump(), "r5.geojson")
+                .imported,
+            1);
+  EXPECT_EQ(db.excluded_region_count(), 6);
+  EXPECT_EQ(db.count_rows("excluded_regions_rtree"), 6);
   EXPECT_TRUE(db.is_excluded(10, 10));     // in the lake
   EXPECT_FALSE(db.is_excluded(0, 0));      // on the island (the hole)
   EXPECT_FALSE(db.is_excluded(30, 0));     // outside
@@ -165,6 +176,38 @@ TEST(ExcludedRegions, NotJsonOrNotACollection) {
   EXPECT_THROW(db.import_excluded_regions("{not json", "x.geojson"), InputError);
   EXPECT_THROW(db.import_excluded_regions(R"({"type": "Feature"})", "x.geojson"), InputError);
   EXPECT_THROW(db.import_excluded_regions_file(dir / "absent.geojson"), InputError);
+}
+
+// The merged map holds every region of every input once, with its kind and name, whatever ids the
+// inputs gave them (one deleted leaves a gap).
+TEST(ExcludedRegions, MergeKeepsEveryRegionWithItsName) {
+  const auto dir = sar::test::scratch_dir("regions-merge");
+  const auto named = [](nlohmann::json f, const std::string& name) {
+    f["properties"]["name"] = name;
+    return f;
+  };
+  for (const char* map : {"a.sqlite", "b.sqlite"}) {
+    Database db = Database::open(dir / map, kOrigin);
+    const geo::LocalFrame& f = db.frame();
+    db.import_excluded_regions(
+        collection({named(feature({{"type", "Polygon"}, {"coordinates", {ring(f, 0, 0, 5)}}}, "water"), "pond"),
+                    named(feature({{"type", "Polygon"}, {"coordinates", {ring(f, 50, 0, 5)}}}, "building"), "barn"),
+                    named(feature({{"type", "Polygon"}, {"coordinates", {ring(f, 90, 0, 5)}}}, "road"), "road 13")})
+            .dump(),
+        map);
+  }
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open((dir / "a.sqlite").c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "DELETE FROM excluded_regions WHERE id = 2; DELETE FROM excluded_regions_rtree WHERE id = 2",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(h);
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 0);
+  Database m = Database::open_existing(dir / "merged.sqlite");
+  EXPECT_EQ(m.excluded_region_count(), 3);
+  EXPECT_EQ(m.query_text("SELECT group_concat(name, ',') FROM (SELECT name FROM excluded_regions ORDER BY name)"),
+            "barn,pond,road 13");
+  EXPECT_TRUE(m.is_excluded(90, 0));  // a's road 13, after the gap
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 struct sqlite3;
@@ -216,6 +217,8 @@ class Database {
   /// Whether a local position lies in an excluded region (R*Tree, then the exact polygon).
   [[nodiscard]] bool is_excluded(double north_m, double east_m) const;
   [[nodiscard]] int excluded_region_count() const;
+  /// Every stored region's kind, name and GeoJSON geometry (lat/lon), in the order stored.
+  [[nodiscard]] std::vector<std::tuple<std::string, std::string, std::string>> excluded_region_rows() const;
 
   // --- flights and frames -------------------------------------------------------------------
   std::int64_t add_flight(const std::string& vehicle_id, const std::string& mission, double started_s);

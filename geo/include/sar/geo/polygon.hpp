@@ -36,8 +36,8 @@ using RingNE = std::vector<Eigen::Vector2d>;
 
 [[nodiscard]] double area_m2(const Polygon& polygon);
 [[nodiscard]] double area_m2(const MultiPolygon& polygons);
-/// Whether two valid, corrected shapes are the same (Boost.Geometry's equals): rings started at
-/// another vertex, drawn the other way before correction, or parts listed in another order.
+/// Whether two valid, corrected shapes have the same vertices: rings started at another vertex,
+/// drawn the other way before correction, holes or parts listed in another order.
 [[nodiscard]] bool same_ground(const MultiPolygon& a, const MultiPolygon& b);
 
 [[nodiscard]] MultiPolygon intersection(const Polygon& a, const Polygon& b);
