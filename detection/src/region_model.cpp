@@ -15,7 +15,7 @@ namespace {
 // (a bicycle's frame, a car's outline, a road edge), the narrow one the body itself.
 constexpr double kWideSideM = 4.0, kNarrowSideM = 1.6;
 constexpr int kWidePx = 8, kNarrowPx = 6;
-constexpr int kScalarCount = 16;
+constexpr int kScalarCount = 18;
 // The radial profile: rings around the region's centre, by outer radius on the ground, sampled
 // from a patch 2 x the last radius on a side at kProfilePx (0.2 m cells).
 constexpr double kRingOuterM[] = {0.2, 0.4, 0.6, 0.9, 1.3, 2.0, 3.0, 4.0};
@@ -37,27 +37,45 @@ cv::Mat ground_patch(const cv::Mat& image, const ThermalRegion& r, double side_m
 
 // The patch in units of the region's own contrast over the patch's background (its border's
 // median), so automatic gain and day or night do not change it.
-void append_patch(const cv::Mat& image, const ThermalRegion& r, double side_m, int out_px, double background,
-                  double contrast, float*& out) {
-  const cv::Mat small = ground_patch(image, r, side_m, out_px);
-  for (int y = 0; y < out_px; ++y)
-    for (int x = 0; x < out_px; ++x)
+void append_patch(const cv::Mat& small, double background, double contrast, float*& out) {
+  for (int y = 0; y < small.rows; ++y)
+    for (int x = 0; x < small.cols; ++x)
       *out++ = static_cast<float>(std::clamp((small.at<float>(y, x) - background) / contrast, -2.0, 3.0));
 }
 
-double border_median(const cv::Mat& image, const ThermalRegion& r, double side_m) {
-  const cv::Mat small = ground_patch(image, r, side_m, kWidePx);
+double border_median(const cv::Mat& small) {
+  const int n = small.rows;
   std::vector<float> ring;
-  for (int i = 0; i < kWidePx; ++i) {
+  for (int i = 0; i < n; ++i) {
     ring.push_back(small.at<float>(0, i));
-    ring.push_back(small.at<float>(kWidePx - 1, i));
-    if (i > 0 && i < kWidePx - 1) {
+    ring.push_back(small.at<float>(n - 1, i));
+    if (i > 0 && i < n - 1) {
       ring.push_back(small.at<float>(i, 0));
-      ring.push_back(small.at<float>(i, kWidePx - 1));
+      ring.push_back(small.at<float>(i, n - 1));
     }
   }
   std::nth_element(ring.begin(), ring.begin() + ring.size() / 2, ring.end());
   return ring[ring.size() / 2];
+}
+
+// The ring of each cell of the profile's patch (-1: a corner, in no ring). The patch always spans
+// the same ground in the same cells, so this is one table (computing it per region was an eighth
+// of the thermal stage's time).
+const std::vector<signed char>& profile_rings() {
+  static const std::vector<signed char> table = [] {
+    std::vector<signed char> ring(kProfilePx * kProfilePx, -1);
+    const double cell_m = 2.0 * kRingOuterM[kRingCount - 1] / kProfilePx, centre = 0.5 * (kProfilePx - 1);
+    for (int y = 0; y < kProfilePx; ++y)
+      for (int x = 0; x < kProfilePx; ++x) {
+        const double radius_m = std::hypot(x - centre, y - centre) * cell_m;
+        if (radius_m > kRingOuterM[kRingCount - 1]) continue;
+        int k = 0;
+        while (k < kRingCount - 1 && radius_m >= kRingOuterM[k]) ++k;
+        ring[y * kProfilePx + x] = static_cast<signed char>(k);
+      }
+    return ring;
+  }();
+  return table;
 }
 
 // Shallow boosted trees add up what single features say; whether the region is the hottest thing
@@ -69,13 +87,11 @@ void append_profile(const cv::Mat& image, const ThermalRegion& r, double backgro
   const cv::Mat patch = ground_patch(image, r, side_m, kProfilePx);
   double sum[kRingCount] = {}, sum_sq[kRingCount] = {}, n[kRingCount] = {}, top[kRingCount];
   std::fill(std::begin(top), std::end(top), -2.0);  // the clamp's floor: below any sample
-  const double cell_m = side_m / kProfilePx, centre = 0.5 * (kProfilePx - 1);
+  const std::vector<signed char>& rings = profile_rings();
   for (int y = 0; y < kProfilePx; ++y)
     for (int x = 0; x < kProfilePx; ++x) {
-      const double radius_m = std::hypot(x - centre, y - centre) * cell_m;
-      if (radius_m > kRingOuterM[kRingCount - 1]) continue;  // the corners: not a ring
-      int k = 0;
-      while (k < kRingCount - 1 && radius_m >= kRingOuterM[k]) ++k;
+      const int k = rings[y * kProfilePx + x];
+      if (k < 0) continue;  // the corners: not a ring
       const double v = std::clamp((patch.at<float>(y, x) - background) / contrast, -2.0, 3.0);
       sum[k] += v, sum_sq[k] += v * v, n[k] += 1, top[k] = std::max(top[k], v);
     }
@@ -102,11 +118,16 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
   float* out = row.ptr<float>();
   const double depression_deg =
       std::asin(std::clamp(view.ray_down_component(r.centre_px), -1.0, 1.0)) * 180.0 / M_PI;
-  const double background = border_median(image, r, kWideSideM);
+  const cv::Mat wide = ground_patch(image, r, kWideSideM, kWidePx);
+  const double background = border_median(wide);
   const double contrast = std::max(r.peak_contrast, 1.0);
   const double seed_contrast = frame.threshold;
   const double ellipse_px = M_PI / 4.0 * r.major_px * r.minor_px;
   const double fill = ellipse_px > 0 ? r.area_px / ellipse_px : 0.0;
+  // A region at the frame's edge may be a person cut in half (a single image has no later frame
+  // that sees them whole) or the visible end of something bigger: the model weighs it.
+  const cv::Rect& box = r.bbox_px;
+  const int edge_px = std::min({box.x, box.y, image.cols - box.x - box.width, image.rows - box.y - box.height});
   const double scalars[kScalarCount] = {std::log(std::max(r.area_m2, 1e-3)),
                                         r.major_m,
                                         r.minor_m,
@@ -124,10 +145,12 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
                                         seed_contrast,
                                         (background - frame.frame_mean) / std::max(frame.frame_sd, 1.0),
                                         // How much of its ellipse the region fills (a blob, or a ring or a line).
-                                        fill};
+                                        fill,
+                                        edge_px <= 0 ? 1.0 : 0.0,
+                                        std::clamp(edge_px, 0, 32) * r.gsd_m_per_px};
   for (const double s : scalars) *out++ = static_cast<float>(s);
-  append_patch(image, r, kWideSideM, kWidePx, background, contrast, out);
-  append_patch(image, r, kNarrowSideM, kNarrowPx, background, contrast, out);
+  append_patch(wide, background, contrast, out);
+  append_patch(ground_patch(image, r, kNarrowSideM, kNarrowPx), background, contrast, out);
   append_profile(image, r, background, contrast, out);
   return row;
 }

@@ -169,17 +169,16 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.yml.gz"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.950 (day 0.935, night 0.960) at 7.58 false candidates per image: every
-  // person the filters found (depth-5 trees fit the persons they saw), and the dev-set
-  // targets (0.85, day 0.75, night 0.92, <= 10), on the images it was trained on. Each image at its
-  // light's threshold (the file name says which): 6.06 false/img by day, 8.77 by night, where the
-  // lower night threshold lets more through (one threshold, in the model before, gave 9.29 and 6.24).
-  EXPECT_GE(r.all.recall(), 0.945);
-  EXPECT_GE(r.day.recall(), 0.93);
-  EXPECT_GE(r.night.recall(), 0.955);
-  EXPECT_LE(r.all.false_per_image(), 8.0);
-  EXPECT_LE(r.day.false_per_image(), 6.5);
-  EXPECT_GE(r.night.false_per_image(), 8.0);  // the night images were judged at the night threshold
+  // Measured: recall 0.970 (day 0.956, night 0.979) at 2.51 false candidates per image (3.09 by
+  // day, 2.06 by night): every person the filters found, on the images it was trained on.
+  // The thresholds were set for 3 false/img on held-out flights, where one serves both lights (the
+  // rate cannot pay for 0.92 of the night persons): the night images are judged at it too.
+  EXPECT_GE(r.all.recall(), 0.965);
+  EXPECT_GE(r.day.recall(), 0.95);
+  EXPECT_GE(r.night.recall(), 0.975);
+  EXPECT_LE(r.all.false_per_image(), 2.8);
+  EXPECT_LE(r.day.false_per_image(), 3.4);
+  EXPECT_LE(r.night.false_per_image(), 2.3);
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut
@@ -233,9 +232,8 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
     });
   };
   const tools::ThermalEvalReport filters = on_test(false), checked = on_test(true);
-  // Measured: filters 0.929 at 155 false per image -> with the model 0.897 at 29.0. (Since the radial
-  // profile features, training persons score further above unseen ones, so the keep share is
-  // higher; before them keep 0.99 gave 0.901 at 38.3.)
+  // Measured: filters 0.971 at 248 false per image -> with the model 0.942 at 41.9 (behind the
+  // filters before border regions and fainter seeds reached the model: 0.929 at 155 -> 0.897 at 29.0).
   const std::string figures = "filters " + std::to_string(filters.all.recall()) + " at " +
                               std::to_string(filters.all.false_per_image()) + " false/img, with the model " +
                               std::to_string(checked.all.recall()) + " at " + std::to_string(checked.all.false_per_image());

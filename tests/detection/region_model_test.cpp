@@ -145,6 +145,45 @@ TEST(RegionFeatures, TheProfileTellsAWarmCoreFromAWarmRimAndTheHottestFromANeigh
   EXPECT_LT(centre_over_second_ring(rim), 0.0);    // cold at the centre, warm 0.5 m out
 }
 
+// A region cut by the frame's edge reaches the model (the model's filters keep border regions),
+// which is told so: the scalars end with "touches the border" and the distance to it in metres.
+TEST(RegionFeatures, ARegionAtTheFramesEdgeSaysSo) {
+  ThermalConfig config = loose();
+  config.reject_border = false;
+  ThermalDetector detector(config, ThermalEncoding::gray8);
+  detector.set_frame_statistics(true);
+  geo::VehiclePose v;
+  v.position_ned_m = {0, 0, -30};
+  const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
+  constexpr int kTouches = 16, kEdgeM = 17;  // the last two of the 18 scalars (region_model.cpp)
+  const double half_width_m = 30.0 * std::tan(geo::deg_to_rad(25));  // the frame's east edge
+  // One person at the centre, one lying across the east edge, one 2 m inside it.
+  const std::vector<sar::test::GroundEllipse> scene = {{0, 0, 1.8, 0.55, 0.0, 34.0},
+                                                       {0, half_width_m, 1.8, 0.55, M_PI / 2, 34.0},
+                                                       {-6, half_width_m - 2.0, 1.8, 0.55, 0.0, 34.0}};
+  const cv::Mat grey = sar::test::to_gray8(sar::test::render_thermal_ck(view, scene), 1.0, 11);
+  const ThermalResult r = detector.detect(grey, view);
+  auto features_near = [&](double n, double e) {
+    for (const ThermalRegion& region : r.regions) {
+      const auto hit = view.locate(region.centre_px);
+      if (hit && (hit.point_ned_m.head<2>() - Eigen::Vector2d(n, e)).norm() < 1.0 &&
+          region.rejected == RejectReason::none)
+        return region_features(grey, region, view, r);
+    }
+    return cv::Mat();
+  };
+  const cv::Mat centre = features_near(0, 0), cut = features_near(0, half_width_m - 0.45),
+                inside = features_near(-6, half_width_m - 2.0);
+  ASSERT_FALSE(centre.empty() || cut.empty() || inside.empty());
+  EXPECT_EQ(cut.at<float>(0, kTouches), 1.0f);
+  EXPECT_FLOAT_EQ(cut.at<float>(0, kEdgeM), 0.0f);
+  EXPECT_EQ(inside.at<float>(0, kTouches), 0.0f);
+  EXPECT_NEAR(inside.at<float>(0, kEdgeM), 1.7, 0.5);  // about 2 m less half a body's width
+  EXPECT_EQ(centre.at<float>(0, kTouches), 0.0f);
+  // Farther than 32 px (here about 3 m): the distance stops growing.
+  EXPECT_NEAR(centre.at<float>(0, kEdgeM), 32 * 2.0 * half_width_m / 320, 0.3);
+}
+
 TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   ThermalDetector filters(loose(), ThermalEncoding::gray8);
   filters.set_frame_statistics(true);  // training features, as a detector with a model computes them

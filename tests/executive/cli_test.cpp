@@ -403,14 +403,15 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   EXPECT_EQ(a, b);
   EXPECT_EQ(sar::test::read_text(dir / "one.yml.gz"), sar::test::read_text(dir / "two.yml.gz"));
 
-  // The written threshold is the one set on the held-out scores for 9.5 false/img (the default),
+  // The written threshold is the one set on the held-out scores for 3 false/img (the default),
   // and the held-out figures are at it; the curve at fixed rates keeps within each rate and
   // finds more the more it may raise.
   // (By night, lower when that keeps --night-recall of the night persons within the rate: the
   // next test checks that rule.)
   EXPECT_EQ(a["threshold_from"], a["threshold"] == a["threshold_night"] ? "held_out_false_rate"
                                                                        : "held_out_false_rate_and_night_recall");
-  EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 9.5) << a.dump(1);
+  EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 3.0) << a.dump(1);
+  EXPECT_GT(a["held_out"]["false_per_image"].get<double>(), 2.5) << a.dump(1);
   const auto written = sar::detection::RegionModel::load(dir / "one.yml.gz");
   EXPECT_DOUBLE_EQ(written.threshold(false), a["threshold"].get<double>());
   EXPECT_DOUBLE_EQ(written.threshold(true), a["threshold_night"].get<double>());
@@ -439,7 +440,9 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const std::filesystem::path dir = sar::test::scratch_dir("train-thermal-scores");
   ASSERT_GT(link_hit_uav_70m(dir), 30);
-  const std::string common = train_thermal_on(dir) + " --trees 10 --depth 2 --json --out " + (dir / "m.yml.gz").string();
+  // At 9.5 false/img, where these few flights and small trees can pay for a night share.
+  const std::string common = train_thermal_on(dir) + " --trees 10 --depth 2 --held-out-false-rate 9.5 --json --out " +
+                             (dir / "m.yml.gz").string();
   for (const std::string folds_of : {"flight", "image"}) {
     SCOPED_TRACE(folds_of);
     const std::filesystem::path csv = dir / (folds_of + ".csv");

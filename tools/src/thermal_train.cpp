@@ -34,8 +34,9 @@ struct TrainThermalOptions {
   int threads = 0;  // 0: one per core
   double negative_share = 1.0;  // of the non-person regions, the share trained on (every k-th)
   // With folds: the written model's threshold is the one that gives this many false candidates per
-  // image on the held-out scores (0: the threshold keeping --keep of the training persons).
-  double held_out_false_rate = 9.5;
+  // image on the held-out scores (0: the threshold keeping --keep of the training persons). 3: what
+  // a search can afford per frame (issue 26).
+  double held_out_false_rate = 3.0;
   // With it: when one threshold keeps less than this share of the held-out night persons, the night
   // threshold is lowered to keep it and the day one raised to stay within the rate (0: one threshold).
   double night_recall = 0.92;
