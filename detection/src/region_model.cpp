@@ -16,6 +16,8 @@ namespace {
 constexpr double kWideSideM = 4.0, kNarrowSideM = 1.6;
 constexpr int kWidePx = 8, kNarrowPx = 6;
 constexpr int kScalarCount = 18;
+// A region's distance from the frame's edge tells up to here (a region this far in is whole).
+constexpr int kEdgeReachPx = 32;
 // The radial profile: rings around the region's centre, by outer radius on the ground, sampled
 // from a patch 2 x the last radius on a side at kProfilePx (0.2 m cells).
 constexpr double kRingOuterM[] = {0.2, 0.4, 0.6, 0.9, 1.3, 2.0, 3.0, 4.0};
@@ -59,8 +61,8 @@ double border_median(const cv::Mat& small) {
 }
 
 // The ring of each cell of the profile's patch (-1: a corner, in no ring). The patch always spans
-// the same ground in the same cells, so this is one table (computing it per region was an eighth
-// of the thermal stage's time).
+// the same ground in the same cells, so this is one table (a hypot per cell per region was the
+// largest single cost of the thermal stage with a model, under perf).
 const std::vector<signed char>& profile_rings() {
   static const std::vector<signed char> table = [] {
     std::vector<signed char> ring(kProfilePx * kProfilePx, -1);
@@ -147,7 +149,7 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
                                         // How much of its ellipse the region fills (a blob, or a ring or a line).
                                         fill,
                                         edge_px <= 0 ? 1.0 : 0.0,
-                                        std::clamp(edge_px, 0, 32) * r.gsd_m_per_px};
+                                        std::clamp(edge_px, 0, kEdgeReachPx) * r.gsd_m_per_px};
   for (const double s : scalars) *out++ = static_cast<float>(s);
   append_patch(wide, background, contrast, out);
   append_patch(ground_patch(image, r, kNarrowSideM, kNarrowPx), background, contrast, out);

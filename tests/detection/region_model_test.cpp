@@ -146,42 +146,59 @@ TEST(RegionFeatures, TheProfileTellsAWarmCoreFromAWarmRimAndTheHottestFromANeigh
 }
 
 // A region cut by the frame's edge reaches the model (the model's filters keep border regions),
-// which is told so: the scalars end with "touches the border" and the distance to it in metres.
+// which is told so: the scalars end with "touches the border" and the distance to it in metres,
+// up to 32 px (region_model.cpp).
 TEST(RegionFeatures, ARegionAtTheFramesEdgeSaysSo) {
-  ThermalConfig config = loose();
-  config.reject_border = false;
-  ThermalDetector detector(config, ThermalEncoding::gray8);
-  detector.set_frame_statistics(true);
   geo::VehiclePose v;
   v.position_ned_m = {0, 0, -30};
   const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
-  constexpr int kTouches = 16, kEdgeM = 17;  // the last two of the 18 scalars (region_model.cpp)
-  const double half_width_m = 30.0 * std::tan(geo::deg_to_rad(25));  // the frame's east edge
-  // One person at the centre, one lying across the east edge, one 2 m inside it.
+  const int touches_index = 16, edge_m_index = 17;  // the last two of the 18 scalars
+  const double gsd_m_per_px = *view.gsd_m_per_px({160, 128});
+  const double east_edge_m = 160 * gsd_m_per_px, north_edge_m = 128 * gsd_m_per_px;
+  // Persons at the centre, across the east edge, across the north edge, and 2 m inside the east one.
   const std::vector<sar::test::GroundEllipse> scene = {{0, 0, 1.8, 0.55, 0.0, 34.0},
-                                                       {0, half_width_m, 1.8, 0.55, M_PI / 2, 34.0},
-                                                       {-6, half_width_m - 2.0, 1.8, 0.55, 0.0, 34.0}};
+                                                       {0, east_edge_m, 1.8, 0.55, M_PI / 2, 34.0},
+                                                       {north_edge_m, 6, 1.8, 0.55, 0.0, 34.0},
+                                                       {-6, east_edge_m - 2.0, 1.8, 0.55, 0.0, 34.0}};
   const cv::Mat grey = sar::test::to_gray8(sar::test::render_thermal_ck(view, scene), 1.0, 11);
-  const ThermalResult r = detector.detect(grey, view);
-  auto features_near = [&](double n, double e) {
-    for (const ThermalRegion& region : r.regions) {
-      const auto hit = view.locate(region.centre_px);
-      if (hit && (hit.point_ned_m.head<2>() - Eigen::Vector2d(n, e)).norm() < 1.0 &&
-          region.rejected == RejectReason::none)
-        return region_features(grey, region, view, r);
+  for (const bool reject_border : {false, true}) {
+    ThermalConfig config = loose();
+    config.reject_border = reject_border;
+    ThermalDetector detector(config, ThermalEncoding::gray8);
+    detector.set_frame_statistics(true);
+    const ThermalResult r = detector.detect(grey, view);
+    auto region_near = [&](double n, double e) -> const ThermalRegion* {
+      for (const ThermalRegion& region : r.regions) {
+        const auto hit = view.locate(region.centre_px);
+        if (hit && (hit.point_ned_m.head<2>() - Eigen::Vector2d(n, e)).norm() < 1.0) return &region;
+      }
+      return nullptr;
+    };
+    const ThermalRegion *centre = region_near(0, 0), *east = region_near(0, east_edge_m - 0.45),
+                        *north = region_near(north_edge_m - 0.45, 6), *inside = region_near(-6, east_edge_m - 2.0);
+    ASSERT_TRUE(centre && east && north && inside);
+    if (reject_border) {  // the default filters: the same regions are dropped at the border
+      EXPECT_EQ(east->rejected, RejectReason::border);
+      EXPECT_EQ(north->rejected, RejectReason::border);
+      EXPECT_EQ(inside->rejected, RejectReason::none);
+      continue;
     }
-    return cv::Mat();
-  };
-  const cv::Mat centre = features_near(0, 0), cut = features_near(0, half_width_m - 0.45),
-                inside = features_near(-6, half_width_m - 2.0);
-  ASSERT_FALSE(centre.empty() || cut.empty() || inside.empty());
-  EXPECT_EQ(cut.at<float>(0, kTouches), 1.0f);
-  EXPECT_FLOAT_EQ(cut.at<float>(0, kEdgeM), 0.0f);
-  EXPECT_EQ(inside.at<float>(0, kTouches), 0.0f);
-  EXPECT_NEAR(inside.at<float>(0, kEdgeM), 1.7, 0.5);  // about 2 m less half a body's width
-  EXPECT_EQ(centre.at<float>(0, kTouches), 0.0f);
-  // Farther than 32 px (here about 3 m): the distance stops growing.
-  EXPECT_NEAR(centre.at<float>(0, kEdgeM), 32 * 2.0 * half_width_m / 320, 0.3);
+    for (const ThermalRegion* cut : {east, north}) {
+      ASSERT_EQ(cut->rejected, RejectReason::none);
+      const cv::Mat f = region_features(grey, *cut, view, r);
+      EXPECT_EQ(f.at<float>(0, touches_index), 1.0f);
+      EXPECT_EQ(f.at<float>(0, edge_m_index), 0.0f);
+    }
+    const cv::Mat in = region_features(grey, *inside, view, r), mid = region_features(grey, *centre, view, r);
+    EXPECT_EQ(in.at<float>(0, touches_index), 0.0f);
+    // Its box's gap to the east edge, in pixels at its GSD.
+    const int gap_px = 320 - (inside->bbox_px.x + inside->bbox_px.width);
+    ASSERT_GT(gap_px, 5);
+    ASSERT_LT(gap_px, 32);
+    EXPECT_FLOAT_EQ(in.at<float>(0, edge_m_index), static_cast<float>(gap_px * inside->gsd_m_per_px));
+    EXPECT_EQ(mid.at<float>(0, touches_index), 0.0f);
+    EXPECT_FLOAT_EQ(mid.at<float>(0, edge_m_index), static_cast<float>(32 * centre->gsd_m_per_px));  // no farther
+  }
 }
 
 TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {

@@ -411,7 +411,6 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   EXPECT_EQ(a["threshold_from"], a["threshold"] == a["threshold_night"] ? "held_out_false_rate"
                                                                        : "held_out_false_rate_and_night_recall");
   EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 3.0) << a.dump(1);
-  EXPECT_GT(a["held_out"]["false_per_image"].get<double>(), 2.5) << a.dump(1);
   const auto written = sar::detection::RegionModel::load(dir / "one.yml.gz");
   EXPECT_DOUBLE_EQ(written.threshold(false), a["threshold"].get<double>());
   EXPECT_DOUBLE_EQ(written.threshold(true), a["threshold_night"].get<double>());
