@@ -43,7 +43,10 @@
 --                     at most map_settings.observations_per_location + 31 rows per location
 --                     (trimmed every 32nd observation, oldest first); the location's running
 --                     statistics keep everything.
---   map_settings      key/value settings stored with the map (observations_per_location).
+--   map_settings      key/value settings stored with the map: observations_per_location, and
+--                     map_uid (32 hex digits drawn when the map was made: which map this is).
+--   merged_from       the map_uids of the maps a merged map holds (one row each, with the file
+--                     it was read from): merging maps that hold one map twice is refused.
 --   peer_bodies       bodies other vehicles of the fleet confirmed: vehicle_id, location_id (in
 --                     that vehicle's map), north_m, east_m, t_s, p_body; one row per body.
 
@@ -128,3 +131,10 @@ ALTER TABLE locations ADD COLUMN look_t_frame_s REAL NOT NULL DEFAULT 0 CHECK (l
 ALTER TABLE locations ADD COLUMN look_t_body_s REAL NOT NULL DEFAULT 0 CHECK (look_t_body_s >= 0);
 ALTER TABLE locations ADD COLUMN look_last_s REAL NOT NULL DEFAULT 0;
 ALTER TABLE locations ADD COLUMN look_confirmed INTEGER NOT NULL DEFAULT 0 CHECK (look_confirmed IN (0, 1));
+
+-- migration 6
+-- Which map this is, and which maps a merged map holds: a merged map merged again with one of
+-- its inputs would count that input's time twice (db merge refuses it). A map of an older version
+-- draws its identity when it is migrated.
+INSERT INTO map_settings VALUES ('map_uid', lower(hex(randomblob(16))));
+CREATE TABLE merged_from (map_uid TEXT PRIMARY KEY, file TEXT NOT NULL DEFAULT '');

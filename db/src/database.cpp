@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <map>
 #include <cmath>
 #include <fstream>
 #include <chrono>
@@ -279,6 +280,13 @@ sqlite3* open_handle(const std::filesystem::path& file, bool create, bool read_o
   return h;
 }
 
+// A map's identity as migration 6 draws it: 32 lower-case hex digits.
+bool is_map_uid(const std::string& uid) {
+  return uid.size() == 32 && std::all_of(uid.begin(), uid.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
 int read_user_version(sqlite3* h, const std::filesystem::path& file) {
   sqlite3_stmt* s = nullptr;
   if (sqlite3_prepare_v2(h, "PRAGMA user_version", -1, &s, nullptr) != SQLITE_OK || sqlite3_step(s) != SQLITE_ROW) {
@@ -446,6 +454,7 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
       db.stmts_ = std::make_unique<Statements>(h);
       db.load_origin();
       db.load_regions();
+      (void)db.holds_maps();  // the table merge reads
     } catch (const RuntimeFault& e) {
       // The schema said it is a map of this version, but its tables are not (a tampered file).
       throw InputError(file.string() + ": its tables are not a map's (" + e.what() + ")");
@@ -456,6 +465,10 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
       throw InputError(file.string() + ": map_settings observations_per_location '" + retention.substr(0, 20) +
                        "' is not a whole number in [1, 1000000]");
     db.observations_per_location_ = static_cast<int>(*n);
+    const std::string uid = db.map_uid();
+    if (!is_map_uid(uid))
+      throw InputError(file.string() + ": map_settings map_uid '" + uid.substr(0, 40) +
+                       "' is not a map's identity (32 hex digits)");
     return db;
   };
   if (!exists) return open_it();
@@ -659,6 +672,23 @@ std::vector<std::tuple<std::string, std::string, std::string>> Database::exclude
   std::vector<std::tuple<std::string, std::string, std::string>> out;
   while (q.step()) out.emplace_back(q.s(0), q.s(1), q.s(2));
   return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Identity
+
+std::string Database::map_uid() const { return query_text("SELECT value FROM map_settings WHERE key = 'map_uid'"); }
+
+std::vector<std::string> Database::holds_maps() const {
+  std::vector<std::string> out{map_uid()};
+  Statement q(db_, "SELECT map_uid FROM merged_from ORDER BY map_uid");
+  while (q.step()) out.push_back(q.s(0));
+  return out;
+}
+
+void Database::add_merged_from(const std::string& uid, const std::string& file) {
+  Statement s(db_, "INSERT OR IGNORE INTO merged_from (map_uid, file) VALUES (?, ?)");
+  s.bind(uid).bind(file).run();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -890,6 +920,17 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
                        inputs.front().string() + "'s; maps of one search are merged (at most " +
                        std::to_string(kFarthestOrigin_m / 1000.0) + " km apart)");
   }
+  // A merged map holds its inputs: merged again with one of them (or with another merged map of
+  // one of them), that map's time would count twice.
+  std::map<std::string, std::size_t> holder;
+  for (std::size_t i = 0; i < sources.size(); ++i)
+    for (const std::string& uid : sources[i].holds_maps()) {
+      const auto [it, fresh] = holder.emplace(uid, i);
+      if (!fresh && it->second != i)
+        throw InputError(inputs[i].string() + " and " + inputs[it->second].string() + " both hold map " + uid +
+                         " (one is merged from the other, or both from it); its time would count twice: merge each "
+                         "vehicle's map once");
+    }
   std::optional<Database> written(Database::open(partial, sources.front().frame().origin()));
   Database& out = *written;
   // What one map saw of a cluster over one stretch of time. Two locations of the same map that
@@ -1005,6 +1046,8 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       if (rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed) m.status = LocationStatus::confirmed;
     out.insert_location(m);
   }
+  for (std::size_t i = 0; i < sources.size(); ++i)
+    for (const std::string& uid : sources[i].holds_maps()) out.add_merged_from(uid, inputs[i].string());
   tx.commit();
   // The excluded regions of every input with their kinds and names, once each (the import stores
   // a region once).

@@ -8,8 +8,10 @@
 #include <pugixml.hpp>
 #include <chrono>
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sqlite3.h>
 
 namespace sar::db {
@@ -158,6 +160,8 @@ TEST_P(Migration, FromEveryOlderVersionKeepsTheData) {
   EXPECT_FALSE(all[0].look_confirmed);
   EXPECT_EQ(SaliencyRule{}.status(all[0]), sar::db::LocationStatus::confirmed);
   EXPECT_EQ(db.query_text("SELECT value FROM map_settings WHERE key = 'observations_per_location'"), "200");
+  EXPECT_EQ(db.map_uid().size(), 32u);  // migration 6: the map draws its identity
+  EXPECT_EQ(db.holds_maps().size(), 1u);
   EXPECT_EQ(db.nearest_location(1.0, -2.0, 1.0)->id, 1);
   EXPECT_EQ(db.query_text("PRAGMA integrity_check"), "ok");
 }
@@ -287,6 +291,66 @@ TEST(Merge, TwoMapsWithOverlappingLocations) {
   EXPECT_EQ(both->status, sar::db::LocationStatus::confirmed);  // 7 s seen, p = 0.71: neither map alone was sure
   EXPECT_GT(both->covariance()(0, 0), 0.0);  // the two groups' offset is scatter
   EXPECT_THROW(merge_maps({dir / "a.sqlite"}, dir / "merged.sqlite", {}), InputError);  // no overwrite
+}
+
+// A merged map holds its inputs (merged_from): merged again with one of them, or with another
+// merged map of one of them, that map's time would count twice, so the merge is refused, naming
+// both files and writing nothing. Merged with a new vehicle's map, it holds all three.
+TEST(Merge, AMapIsNeverMergedTwiceThroughAMergedMap) {
+  const auto dir = sar::test::scratch_dir("db-merge-twice");
+  for (const char* name : {"a.sqlite", "b.sqlite", "c.sqlite"}) {
+    Database db = Database::open(dir / name, kOrigin);
+    Database::Transaction tx(db);
+    db.insert_location(at(0, 0, 10, 3.0, 2.0));
+    tx.commit();
+  }
+  const std::string a_uid = Database::open_existing(dir / "a.sqlite").map_uid(),
+                    b_uid = Database::open_existing(dir / "b.sqlite").map_uid(),
+                    c_uid = Database::open_existing(dir / "c.sqlite").map_uid();
+  EXPECT_EQ(a_uid.size(), 32u);
+  EXPECT_NE(a_uid, b_uid);  // every map draws its own
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "ab.sqlite", SaliencyRule{}), 1);
+  const Database ab = Database::open_existing(dir / "ab.sqlite", {.read_only = true});
+  const std::vector<std::string> holds = ab.holds_maps();
+  ASSERT_EQ(holds.size(), 3u);
+  EXPECT_EQ(holds[0], ab.map_uid());
+  EXPECT_EQ(std::set<std::string>(holds.begin() + 1, holds.end()), (std::set<std::string>{a_uid, b_uid}));
+  auto refusal = [&](const std::vector<std::filesystem::path>& inputs) {
+    try {
+      (void)merge_maps(inputs, dir / "twice.sqlite", SaliencyRule{});
+      return std::string("merged");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+  };
+  for (const auto& inputs : std::vector<std::vector<std::filesystem::path>>{{dir / "ab.sqlite", dir / "a.sqlite"},
+                                                                            {dir / "b.sqlite", dir / "ab.sqlite"}}) {
+    const std::string why = refusal(inputs);
+    EXPECT_NE(why.find(inputs[0].string()), std::string::npos) << why;
+    EXPECT_NE(why.find(inputs[1].string()), std::string::npos) << why;
+    EXPECT_NE(why.find("would count twice"), std::string::npos) << why;
+    EXPECT_FALSE(std::filesystem::exists(dir / "twice.sqlite"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "twice.sqlite.partial"));
+  }
+  // Two merged maps sharing a vehicle's map.
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "c.sqlite"}, dir / "ac.sqlite", SaliencyRule{}), 1);
+  EXPECT_NE(refusal({dir / "ab.sqlite", dir / "ac.sqlite"}).find(a_uid), std::string::npos);
+  // A new vehicle's map: merged, and the result holds all three vehicles' maps.
+  ASSERT_EQ(merge_maps({dir / "ab.sqlite", dir / "c.sqlite"}, dir / "abc.sqlite", SaliencyRule{}), 1);
+  const std::vector<std::string> all = Database::open_existing(dir / "abc.sqlite").holds_maps();
+  EXPECT_EQ(all.size(), 5u);  // its own, ab's, a's, b's and c's
+  for (const std::string& uid : {a_uid, b_uid, c_uid}) EXPECT_NE(std::find(all.begin(), all.end(), uid), all.end());
+  // A tampered identity is refused on open, naming the file and the key.
+  {
+    Database db = Database::open(dir / "tampered.sqlite", kOrigin);
+  }
+  raw_exec(dir / "tampered.sqlite", "UPDATE map_settings SET value = 'x''; DROP' WHERE key = 'map_uid';");
+  try {
+    (void)Database::open_existing(dir / "tampered.sqlite");
+    ADD_FAILURE() << "a tampered map_uid opened";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tampered.sqlite: map_settings map_uid"), std::string::npos) << e.what();
+  }
 }
 
 // A location seen from first_s to last_s.

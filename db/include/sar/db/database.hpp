@@ -164,7 +164,7 @@ struct BodyObservation {
 
 class Database {
  public:
-  static constexpr int kSchemaVersion = 5;
+  static constexpr int kSchemaVersion = 6;
 
   /// Opens a map file, creating it with `origin` when absent and migrating an older schema
   /// forward. sar::InputError (file untouched) for a file that is not SQLite or whose schema is
@@ -219,6 +219,14 @@ class Database {
   [[nodiscard]] int excluded_region_count() const;
   /// Every stored region's kind, name and GeoJSON geometry (lat/lon), in the order stored.
   [[nodiscard]] std::vector<std::tuple<std::string, std::string, std::string>> excluded_region_rows() const;
+
+  // --- identity ------------------------------------------------------------------------------
+  /// Which map this is (map_settings map_uid, 32 hex digits drawn when it was made).
+  [[nodiscard]] std::string map_uid() const;
+  /// The maps it holds: its own uid, and those of the maps merged into it (merged_from).
+  [[nodiscard]] std::vector<std::string> holds_maps() const;
+  /// Records that a merged map holds the map `map_uid`, read from `file`.
+  void add_merged_from(const std::string& map_uid, const std::string& file);
 
   // --- flights and frames -------------------------------------------------------------------
   std::int64_t add_flight(const std::string& vehicle_id, const std::string& mission, double started_s);
