@@ -454,7 +454,7 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
       db.stmts_ = std::make_unique<Statements>(h);
       db.load_origin();
       db.load_regions();
-      (void)db.holds_maps();  // the table merge reads
+      (void)db.query_int("SELECT COUNT(*) FROM merged_from");  // the table merge reads
     } catch (const RuntimeFault& e) {
       // The schema said it is a map of this version, but its tables are not (a tampered file).
       throw InputError(file.string() + ": its tables are not a map's (" + e.what() + ")");
@@ -465,10 +465,16 @@ Database Database::open(const std::filesystem::path& file, const geo::Geodetic& 
       throw InputError(file.string() + ": map_settings observations_per_location '" + retention.substr(0, 20) +
                        "' is not a whole number in [1, 1000000]");
     db.observations_per_location_ = static_cast<int>(*n);
-    const std::string uid = db.map_uid();
-    if (!is_map_uid(uid))
-      throw InputError(file.string() + ": map_settings map_uid '" + uid.substr(0, 40) +
-                       "' is not a map's identity (32 hex digits)");
+    // Its identity and the maps it holds decide what a merge may count: each must be one.
+    const auto uid_rows = db.query_int("SELECT COUNT(*) FROM map_settings WHERE key = 'map_uid'");
+    if (uid_rows != 1)
+      throw InputError(file.string() + ": map_settings holds " + std::to_string(uid_rows) +
+                       " map_uid rows; a map has one identity");
+    const std::vector<std::string> holds = db.holds_maps();
+    for (std::size_t i = 0; i < holds.size(); ++i)
+      if (!is_map_uid(holds[i]))
+        throw InputError(file.string() + (i == 0 ? ": map_settings map_uid '" : ": merged_from map_uid '") +
+                         holds[i].substr(0, 40) + "' is not a map's identity (32 lower-case hex digits)");
     return db;
   };
   if (!exists) return open_it();

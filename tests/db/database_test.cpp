@@ -344,12 +344,43 @@ TEST(Merge, AMapIsNeverMergedTwiceThroughAMergedMap) {
   {
     Database db = Database::open(dir / "tampered.sqlite", kOrigin);
   }
-  raw_exec(dir / "tampered.sqlite", "UPDATE map_settings SET value = 'x''; DROP' WHERE key = 'map_uid';");
-  try {
-    (void)Database::open_existing(dir / "tampered.sqlite");
-    ADD_FAILURE() << "a tampered map_uid opened";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("tampered.sqlite: map_settings map_uid"), std::string::npos) << e.what();
+  raw_exec(dir / "tampered.sqlite", "PRAGMA journal_mode = DELETE;");
+  const std::string fresh = sar::test::read_text(dir / "tampered.sqlite");
+  // Each tampering, on a fresh copy of the same map: what the refusal must say.
+  const std::vector<std::pair<std::string, std::string>> tamperings = {
+      {"UPDATE map_settings SET value = 'x''; DROP' WHERE key = 'map_uid';", "map_settings map_uid 'x'; DROP'"},
+      {"DELETE FROM map_settings WHERE key = 'map_uid';", "holds 0 map_uid rows"},
+      // A second identity (the key's uniqueness gone with a rebuilt table).
+      {"CREATE TABLE s AS SELECT * FROM map_settings; DROP TABLE map_settings; ALTER TABLE s RENAME TO map_settings;"
+       "INSERT INTO map_settings VALUES ('map_uid', '" + b_uid + "');",
+       "holds 2 map_uid rows"},
+      // A held map's uid in upper case would hold that map a second time, under another name.
+      {"INSERT INTO merged_from VALUES ('" + [&] {
+         std::string upper = a_uid;
+         for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+         return upper;
+       }() + "', 'a');",
+       "merged_from map_uid"},
+      {"INSERT INTO merged_from VALUES (NULL, 'y');", "merged_from map_uid ''"},
+  };
+  for (const auto& [sql, says] : tamperings) {
+    { std::ofstream(dir / "tampered.sqlite", std::ios::binary | std::ios::trunc) << fresh; }
+    raw_exec(dir / "tampered.sqlite", sql);
+    const std::string before = sar::test::read_text(dir / "tampered.sqlite");
+    // Read-only first: that attempt leaves the file byte for byte (a writer's attempt may switch
+    // the journal to WAL before it reads the identity; it changes no row).
+    for (const bool read_only : {true, false}) {
+      try {
+        (void)Database::open_existing(dir / "tampered.sqlite", {.read_only = read_only});
+        ADD_FAILURE() << "opened after: " << sql;
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("tampered.sqlite: "), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << sql << " -> " << e.what();
+      }
+      if (read_only) {
+        EXPECT_TRUE(sar::test::read_text(dir / "tampered.sqlite") == before) << sql;
+      }
+    }
   }
 }
 
