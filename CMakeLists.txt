@@ -36,6 +36,9 @@ if(SAR_FUZZ)
     message(FATAL_ERROR "SAR_FUZZ needs clang (libFuzzer): configure with CXX=clang++ CC=clang")
   endif()
   target_compile_options(sar_build_flags INTERFACE -fsanitize=fuzzer-no-link)
+  # libFuzzer's convention: checks no mutation could pass (a file's checksum) are skipped, so
+  # the fuzzer reaches what lies behind them.
+  target_compile_definitions(sar_build_flags INTERFACE FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
 endif()
 
 # Third-party libraries, all from Debian 12 packages (scripts/setup).
@@ -47,7 +50,7 @@ target_include_directories(GeographicLib::GeographicLib INTERFACE ${GeographicLi
 target_link_libraries(GeographicLib::GeographicLib INTERFACE ${GeographicLib_LIBRARIES})
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs ml objdetect videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs objdetect videoio)
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -55,6 +58,7 @@ find_package(benchmark REQUIRED)
 find_package(GDAL CONFIG REQUIRED)          # elevation models (GeoTIFF)
 find_package(exiv2 CONFIG REQUIRED)         # DJI XMP in recorded stills
 find_package(CycloneDDS CONFIG REQUIRED)    # the fleet's DDS (and idlc_generate)
+find_package(xgboost CONFIG REQUIRED)       # the thermal region model (gradient-boosted trees)
 
 # Where tests and benchmarks find the shared real data; SAR_DATA_DIR in the environment wins.
 set(SAR_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data")

@@ -12,4 +12,4 @@ add_library(sar::detection ALIAS sar_detection)
 target_include_directories(sar_detection PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sar_detection
   PUBLIC sar::geo sar::db opencv_core opencv_imgproc nlohmann_json::nlohmann_json
-  PRIVATE sar_build_flags opencv_objdetect opencv_ml)
+  PRIVATE sar_build_flags opencv_objdetect xgboost::xgboost)

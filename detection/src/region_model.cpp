@@ -1,12 +1,19 @@
-// Features of a thermal region and the boosted person check over them.
+// Features of a thermal region and the boosted person check over them (XGBoost's C API).
 #include <sar/detection/region_model.hpp>
 #include <sar/geo/error.hpp>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/ml.hpp>
+#include <xgboost/c_api.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <string>
 
 namespace sar::detection {
 namespace {
@@ -15,6 +22,10 @@ namespace {
 // (a bicycle's frame, a car's outline, a road edge), the narrow one the body itself.
 constexpr double kWideSideM = 4.0, kNarrowSideM = 1.6;
 constexpr int kWidePx = 8, kNarrowPx = 6;
+// Two closer looks at the body: the ground 2.4 m on a side in 0.2 m cells (a person from above
+// is a few cells of the narrow patch), and the 9 x 9 pixels round the centre as recorded.
+constexpr double kFineSideM = 2.4;
+constexpr int kFinePx = 12, kPixelPatchPx = 9;
 constexpr int kScalarCount = 18;
 // A region's distance from the frame's edge tells up to here (a region this far in is whole).
 constexpr int kEdgeReachPx = 32;
@@ -25,16 +36,26 @@ constexpr int kRingCount = 8, kProfilePx = 40;
 // Per ring its mean and spread, the outer rings' maxima over the centre's, three contrasts.
 constexpr int kProfileCount = 2 * kRingCount + (kRingCount - 1) + 3;
 
+cv::Point2f centre_of(const ThermalRegion& r) {
+  return {static_cast<float>(r.centre_px.x()), static_cast<float>(r.centre_px.y())};
+}
+
 // The ground around the region, side_m on a side, as out_px x out_px floats, as the camera saw it.
 // (Turning it so the major axis is vertical made the held-out figures slightly worse.)
 cv::Mat ground_patch(const cv::Mat& image, const ThermalRegion& r, double side_m, int out_px) {
   const double side_px = std::max(2.0, side_m / std::max(r.gsd_m_per_px, 1e-3));
   const int n = static_cast<int>(std::ceil(std::min(side_px, 400.0)));
   cv::Mat patch, small;
-  cv::getRectSubPix(image, cv::Size(n, n), cv::Point2f(static_cast<float>(r.centre_px.x()), static_cast<float>(r.centre_px.y())),
-                    patch, CV_32F);
+  cv::getRectSubPix(image, cv::Size(n, n), centre_of(r), patch, CV_32F);
   cv::resize(patch, small, cv::Size(out_px, out_px), 0, 0, n > out_px ? cv::INTER_AREA : cv::INTER_LINEAR);
   return small;
+}
+
+// The n x n pixels round the region's centre, as floats, not resampled.
+cv::Mat pixel_patch(const cv::Mat& image, const ThermalRegion& r, int n) {
+  cv::Mat patch;
+  cv::getRectSubPix(image, cv::Size(n, n), centre_of(r), patch, CV_32F);
+  return patch;
 }
 
 // The patch in units of the region's own contrast over the patch's background (its border's
@@ -113,7 +134,10 @@ void append_profile(const cv::Mat& image, const ThermalRegion& r, double backgro
 
 }  // namespace
 
-int region_feature_count() { return kScalarCount + kWidePx * kWidePx + kNarrowPx * kNarrowPx + kProfileCount; }
+int region_feature_count() {
+  return kScalarCount + kWidePx * kWidePx + kNarrowPx * kNarrowPx + kFinePx * kFinePx +
+         kPixelPatchPx * kPixelPatchPx + kProfileCount;
+}
 
 cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View& view, const ThermalResult& frame) {
   cv::Mat row(1, region_feature_count(), CV_32F);
@@ -153,81 +177,360 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
   for (const double s : scalars) *out++ = static_cast<float>(s);
   append_patch(wide, background, contrast, out);
   append_patch(ground_patch(image, r, kNarrowSideM, kNarrowPx), background, contrast, out);
-  append_profile(image, r, background, contrast, out);
+  append_patch(ground_patch(image, r, kFineSideM, kFinePx), background, contrast, out);
+  append_patch(pixel_patch(image, r, kPixelPatchPx), background, contrast, out);
+  append_profile(image, r, background, contrast, out);  // last: the tests find it at the row's end
   return row;
 }
 
-RegionModel RegionModel::train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options) {
+namespace {
+
+// XGBoost reports a failure as a non-zero return and a thread-local message.
+void check(int rc, const std::string& what) {
+  if (rc != 0) throw InputError(what + ": " + XGBGetLastError());
+}
+
+// One booster handle, freed with the last model sharing it.
+std::shared_ptr<void> new_booster(DMatrixHandle* train, bst_ulong count) {
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { check(XGBSetGlobalConfig(R"({"verbosity": 0})"), "region model: XGBoost"); });
+  BoosterHandle handle = nullptr;
+  check(XGBoosterCreate(train, count, &handle), "region model");
+  return {handle, [](void* h) { XGBoosterFree(h); }};
+}
+
+// A number as text that reads back to the same double (17 digits; the project never leaves the
+// C locale, so the point is a point).
+std::string exact(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", value);
+  return text;
+}
+
+// A booster's parameter (XGBoosterSetParam) or string attribute (XGBoosterSetAttr).
+void set(void* booster, int (*setter)(BoosterHandle, const char*, const char*), const char* key,
+         const std::string& value) {
+  check(setter(booster, key, value.c_str()), std::string("region model: ") + key);
+}
+
+// One thread per booster: training is then the same whatever the machine's cores (a histogram
+// summed by several threads rounds differently), and the detector's own threads are not
+// oversubscribed.
+void single_threaded(void* booster) { set(booster, XGBoosterSetParam, "nthread", "1"); }
+
+std::vector<std::uint8_t> model_bytes(void* booster, const char* format, const std::string& where) {
+  bst_ulong length = 0;
+  const char* bytes = nullptr;
+  const std::string config = std::string(R"({"format": ")") + format + "\"}";
+  check(XGBoosterSaveModelToBuffer(booster, config.c_str(), &length, &bytes), where);
+  return {bytes, bytes + length};
+}
+
+// A model file holds its own checksum (FNV-1a, 64 bits, 16 hex digits) over everything else in
+// it, read as JSON: a changed split value would pass every structural check and score every
+// region plausibly and wrongly.
+constexpr const char* kChecksumKey = "sar_checksum";
+std::string checksum_of(nlohmann::json model) {
+  model["learner"]["attributes"].erase(kChecksumKey);
+  const std::string text = model.dump();
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  for (const char c : text) hash = (hash ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));
+  return hex;
+}
+
+// XGBoost 1.7 trusts the model it reads: copies cut short or with bytes changed crashed or hung
+// it in a probe. So the file is read by nlohmann-json's checked UBJSON reader, the trees are
+// checked for everything XGBoost indexes by, and XGBoost is given that checked document as JSON
+// text, never the file's bytes (where two readers could disagree: a key given twice, bytes it
+// skips). This pass comes first: the binary reader recurses once per level, and a container may
+// claim more values than the file could hold (with no bytes per value, it would loop that long).
+class ContainerLimits : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  static constexpr int kMaxDepth = 16;  // an XGBoost model nests 7 deep
+  explicit ContainerLimits(std::size_t file_bytes) : file_bytes_(file_bytes) {}
+  bool refused = false;
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t count) override { return enter(count); }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return --depth_, true; }
+  bool start_array(std::size_t count) override { return enter(count); }
+  bool end_array() override { return --depth_, true; }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
+    return false;
+  }
+
+ private:
+  bool value() { return !(refused = refused || ++values_ > file_bytes_); }
+  bool enter(std::size_t count) {
+    const bool too_many = count != static_cast<std::size_t>(-1) && count > file_bytes_;
+    refused = refused || too_many || ++depth_ > kMaxDepth;
+    return !refused;
+  }
+  std::size_t file_bytes_, values_ = 0;
+  int depth_ = 0;
+};
+
+// What RegTree::LoadModel and the predictor index by, per tree: arrays as long as the tree, every
+// node after its parent and named by it as a child, splits on this build's features, no
+// categorical or vector leaves; and one tree per boosting round, each in its own slot.
+void check_tree(const nlohmann::json& tree, std::size_t index, const std::string& where) {
+  const std::string at = where + ": tree " + std::to_string(index) + ": ";
+  auto integer = [&](const nlohmann::json& v) {
+    if (!v.is_number_integer()) throw InputError(at + "an index is not an integer");
+    return v.get<std::int64_t>();
+  };
+  const nlohmann::json& param = tree.at("tree_param");
+  const std::string& count_text = param.at("num_nodes").get_ref<const std::string&>();
+  std::int64_t node_count = -1;
+  if (std::from_chars(count_text.data(), count_text.data() + count_text.size(), node_count).ptr !=
+      count_text.data() + count_text.size())
+    node_count = -1;
+  if (node_count < 1) throw InputError(at + "num_nodes is not a count");
+  if (integer(tree.at("id")) != static_cast<std::int64_t>(index))
+    throw InputError(at + "its id is not its place");
+  if (param.at("num_deleted") != "0" || param.at("size_leaf_vector") != "0" ||
+      param.at("num_feature") != std::to_string(region_feature_count()))
+    throw InputError(at + "deleted nodes, vector leaves or other features, which this build never writes");
+  for (const char* key : {"categories", "categories_nodes", "categories_segments", "categories_sizes"})
+    if (!tree.at(key).empty()) throw InputError(at + "categorical splits, which this build never writes");
+  const auto n = static_cast<std::size_t>(node_count);
+  for (const char* key : {"left_children", "right_children", "parents", "split_indices", "split_conditions",
+                          "default_left", "base_weights", "loss_changes", "sum_hessian", "split_type"})
+    if (!tree.at(key).is_array() || tree.at(key).size() != n)
+      throw InputError(at + key + " does not hold num_nodes entries");
+  const nlohmann::json &left = tree.at("left_children"), &right = tree.at("right_children");
+  const nlohmann::json& parent = tree.at("parents");
+  constexpr std::int64_t kNoParent = 2147483647;  // what XGBoost writes for the root
+  if (integer(parent[0]) != kNoParent) throw InputError(at + "the root has a parent");
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string node = "node " + std::to_string(i);
+    if (!tree["split_conditions"][i].is_number() || !std::isfinite(tree["split_conditions"][i].get<double>()))
+      throw InputError(at + node + ": a split or leaf value is not a finite number");
+    if (i > 0) {
+      const std::int64_t p = integer(parent[i]);
+      if (p < 0 || static_cast<std::size_t>(p) >= i ||
+          (integer(left[static_cast<std::size_t>(p)]) != static_cast<std::int64_t>(i) &&
+           integer(right[static_cast<std::size_t>(p)]) != static_cast<std::int64_t>(i)))
+        throw InputError(at + node + ": its parent is not an earlier node naming it as a child");
+    }
+    const std::int64_t l = integer(left[i]), r = integer(right[i]);
+    if (l == -1 && r == -1) continue;  // a leaf
+    const auto in_tree = [&](std::int64_t c) { return c > static_cast<std::int64_t>(i) && c < node_count; };
+    if (!in_tree(l) || !in_tree(r) || l == r ||
+        integer(parent[static_cast<std::size_t>(l)]) != static_cast<std::int64_t>(i) ||
+        integer(parent[static_cast<std::size_t>(r)]) != static_cast<std::int64_t>(i))
+      throw InputError(at + node + ": its children are not two later nodes naming it as their parent");
+    const std::int64_t feature = integer(tree["split_indices"][i]);
+    if (feature < 0 || feature >= region_feature_count() || integer(tree["split_type"][i]) != 0)
+      throw InputError(at + node + ": it splits on no feature of this build");
+  }
+}
+
+nlohmann::json checked_model(const std::vector<std::uint8_t>& bytes, const std::string& where) {
+  auto fail = [&](const std::string& why) { throw InputError(where + ": " + why); };
+  ContainerLimits limits(bytes.size());
+  nlohmann::json::sax_parse(bytes.begin(), bytes.end(), &limits, nlohmann::json::input_format_t::ubjson);
+  if (limits.refused)
+    fail("nested deeper than " + std::to_string(ContainerLimits::kMaxDepth) +
+         " levels, or claiming more values than the file holds");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::from_ubjson(bytes);
+    (void)j.dump();  // strings that are not UTF-8 throw here, not later in the checksum
+  } catch (const nlohmann::json::exception& e) {
+    fail(std::string("not XGBoost's binary JSON (") + e.what() + ")");
+  }
+  const std::string features = std::to_string(region_feature_count());
+  try {
+    const nlohmann::json& learner = j.at("learner");
+    const nlohmann::json& param = learner.at("learner_model_param");
+    if (param.at("num_feature") != features)
+      fail("trees over " + param.at("num_feature").dump() + " features, this build computes " + features);
+    if (j.at("version").size() < 2 || j["version"][0] != 1 || j["version"][1] != 7)
+      fail("written by XGBoost " + j["version"].dump() + ", this build reads 1.7's models");
+    if (param.at("num_class") != "0" || param.at("num_target") != "1" ||
+        learner.at("objective").at("name") != "binary:logistic" ||
+        learner.at("gradient_booster").at("name") != "gbtree")
+      fail("not boosted trees with one logistic score");
+    if (!learner.at("attributes").is_object() || !learner.at("feature_names").empty() ||
+        !learner.at("feature_types").empty())
+      fail("named or typed features, which this build never writes");
+    const nlohmann::json& model = learner.at("gradient_booster").at("model");
+    const nlohmann::json& trees = model.at("trees");
+    const nlohmann::json& counts = model.at("gbtree_model_param");
+    if (!trees.is_array() || trees.empty() || counts.at("num_trees") != std::to_string(trees.size()) ||
+        counts.at("num_parallel_tree") != "1" || counts.at("size_leaf_vector") != "0")
+      fail("the tree count and the trees disagree");
+    const nlohmann::json& tree_info = model.at("tree_info");  // each tree's output (one score: 0)
+    if (!tree_info.is_array() || tree_info.size() != trees.size() ||
+        !std::all_of(tree_info.begin(), tree_info.end(),
+                     [](const nlohmann::json& v) { return v.is_number_integer() && v == 0; }))
+      fail("tree_info is not one 0 per tree");
+    for (std::size_t t = 0; t < trees.size(); ++t) check_tree(trees[t], t, where);
+  } catch (const nlohmann::json::exception& e) {
+    fail(std::string("not XGBoost's tree model (") + e.what() + ")");
+  }
+  return j;
+}
+
+}  // namespace
+
+RegionModel RegionModel::train(const cv::Mat& features, const std::vector<int>& person,
+                               const TrainOptions& options) {
   if (features.rows != static_cast<int>(person.size()) || features.cols != region_feature_count() ||
       features.type() != CV_32F)
     throw InputError("region model: features and labels do not match");
   const auto positives = std::count(person.begin(), person.end(), 1);
   if (positives == 0 || positives == static_cast<long>(person.size()))
     throw InputError("region model: training needs both persons and non-persons");
+  const cv::Mat rows = features.isContinuous() ? features : features.clone();
+  DMatrixHandle data = nullptr;
+  check(XGDMatrixCreateFromMat(rows.ptr<float>(), static_cast<bst_ulong>(rows.rows),
+                               static_cast<bst_ulong>(rows.cols), NAN, &data),
+        "region model: training rows");
+  const std::unique_ptr<void, int (*)(void*)> data_owner(data, XGDMatrixFree);
+  std::vector<float> labels(person.begin(), person.end());
+  check(XGDMatrixSetFloatInfo(data, "label", labels.data(), static_cast<bst_ulong>(labels.size())),
+        "region model: labels");
   RegionModel m;
-  m.boost_ = cv::ml::Boost::create();
-  m.boost_->setBoostType(cv::ml::Boost::GENTLE);
-  m.boost_->setWeakCount(options.weak_count);
-  m.boost_->setMaxDepth(options.max_depth);
-  m.boost_->setWeightTrimRate(0.0);  // trimming skips samples, and the rare persons are what matters
-  m.boost_->setUseSurrogates(false);
-  cv::Mat labels(static_cast<int>(person.size()), 1, CV_32S);
-  for (std::size_t i = 0; i < person.size(); ++i) labels.at<int>(static_cast<int>(i)) = person[i] ? 1 : 0;
-  m.boost_->train(cv::ml::TrainData::create(features, cv::ml::ROW_SAMPLE, labels));
+  m.booster_ = new_booster(&data, 1);
+  void* booster = m.booster_.get();
+  single_threaded(booster);
+  set(booster, XGBoosterSetParam, "objective", "binary:logistic");
+  set(booster, XGBoosterSetParam, "tree_method", "hist");
+  set(booster, XGBoosterSetParam, "max_depth", std::to_string(options.max_depth));
+  set(booster, XGBoosterSetParam, "eta", exact(options.learning_rate));
+  set(booster, XGBoosterSetParam, "subsample", exact(options.row_share));
+  set(booster, XGBoosterSetParam, "colsample_bytree", exact(options.feature_share));
+  set(booster, XGBoosterSetParam, "min_child_weight", exact(options.min_leaf_weight));
+  set(booster, XGBoosterSetParam, "seed", "0");
+  for (int round = 0; round < options.trees; ++round)
+    check(XGBoosterUpdateOneIter(booster, round, data), "region model: training");
   // The threshold: the score below which only (1 - keep) of the training persons fall.
+  const std::vector<double> all = m.scores(rows);
   std::vector<double> scores;
-  for (int i = 0; i < features.rows; ++i)
-    if (person[static_cast<std::size_t>(i)]) scores.push_back(m.score(features.row(i)));
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (person[i]) scores.push_back(all[i]);
   std::sort(scores.begin(), scores.end());
-  const auto k = static_cast<std::size_t>((1.0 - options.keep_person_fraction) * static_cast<double>(scores.size()));
+  const auto k =
+      static_cast<std::size_t>((1.0 - options.keep_person_fraction) * static_cast<double>(scores.size()));
   m.day_threshold_ = m.night_threshold_ = scores[std::min(k, scores.size() - 1)];
   return m;
 }
 
-double RegionModel::score(const cv::Mat& features) const {
-  // PREDICT_SUM with RAW_OUTPUT: the sum of the trees' responses, a margin (positive = person);
-  // either flag alone returns a 0/1 label.
-  return boost_->predict(features, cv::noArray(), static_cast<int>(cv::ml::DTrees::PREDICT_SUM) | static_cast<int>(cv::ml::StatModel::RAW_OUTPUT));
+std::vector<double> RegionModel::scores(const cv::Mat& features) const {
+  if (features.empty()) return {};
+  if (features.cols != region_feature_count() || features.type() != CV_32F)
+    throw InputError("region model: scored rows are not region features");
+  const cv::Mat rows = features.isContinuous() ? features : features.clone();
+  // The rows in place (NumPy's array interface, which XGBoost reads), scored as the margin: the
+  // sum of the trees' leaves, before the logistic (positive = person).
+  const std::string array = R"({"data": [)" + std::to_string(reinterpret_cast<std::uintptr_t>(rows.data)) +
+                            R"(, true], "shape": [)" + std::to_string(rows.rows) + ", " +
+                            std::to_string(rows.cols) + R"(], "typestr": "<f4", "version": 3})";
+  const char* config = R"({"type": 1, "training": false, "iteration_begin": 0, "iteration_end": 0, )"
+                       R"("strict_shape": false, "missing": NaN, "cache_id": 0})";
+  const bst_ulong* shape = nullptr;
+  bst_ulong dims = 0;
+  const float* out = nullptr;
+  check(XGBoosterPredictFromDense(booster_.get(), array.c_str(), config, nullptr, &shape, &dims, &out),
+        "region model: scoring");
+  if (dims != 1 || shape[0] != static_cast<bst_ulong>(rows.rows))
+    throw InputError("region model: XGBoost returned " + std::to_string(dims) + "-dimensional scores");
+  return {out, out + rows.rows};  // XGBoost's buffer is the thread's own until its next call
 }
 
+double RegionModel::score(const cv::Mat& features) const {
+  if (features.rows != 1)
+    throw InputError("region model: score() takes one row, not " + std::to_string(features.rows));
+  return scores(features).front();
+}
+
+// The file is XGBoost's own model (Universal Binary JSON: XGBoost's tools and its Python package
+// read it), the rest in its string attributes: the features' count, the thresholds and the
+// checksum. A copy of the booster carries them, so a model other threads score with is never
+// written to.
 void RegionModel::save(const std::filesystem::path& file) const {
-  cv::FileStorage fs(file.string(), cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw InputError(file.string() + ": cannot write the region model");
-  fs << "sar_region_model" << "{";
-  fs << "feature_count" << region_feature_count();
-  fs << "threshold" << day_threshold_;
-  fs << "threshold_night" << night_threshold_;
-  fs << "boost" << "{";
-  boost_->write(fs);
-  fs << "}" << "}";
+  const std::string where = file.string();
+  const std::vector<std::uint8_t> trees = model_bytes(booster_.get(), "ubj", where);
+  const std::shared_ptr<void> copy = new_booster(nullptr, 0);
+  check(XGBoosterLoadModelFromBuffer(copy.get(), trees.data(), static_cast<bst_ulong>(trees.size())), where);
+  set(copy.get(), XGBoosterSetAttr, "sar_feature_count", std::to_string(region_feature_count()));
+  set(copy.get(), XGBoosterSetAttr, "sar_threshold_day", exact(day_threshold_));
+  set(copy.get(), XGBoosterSetAttr, "sar_threshold_night", exact(night_threshold_));
+  const nlohmann::json unsigned_model = nlohmann::json::from_ubjson(model_bytes(copy.get(), "ubj", where));
+  set(copy.get(), XGBoosterSetAttr, kChecksumKey, checksum_of(unsigned_model));
+  const std::vector<std::uint8_t> bytes = model_bytes(copy.get(), "ubj", where);
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!out.flush()) throw InputError(where + ": cannot write the region model");
 }
 
 RegionModel RegionModel::load(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) throw InputError(file.string() + ": region model not found");
-  cv::FileStorage fs;
-  try {
-    fs.open(file.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw InputError(file.string() + ": not an OpenCV FileStorage file (" + e.msg + ")");
-  }
-  if (!fs.isOpened()) throw InputError(file.string() + ": cannot read the region model");
-  const cv::FileNode root = fs["sar_region_model"];
-  if (root.empty()) throw InputError(file.string() + ": no sar_region_model in it");
-  if (static_cast<int>(root["feature_count"]) != region_feature_count())
-    throw InputError(file.string() + ": trained on " + std::to_string(static_cast<int>(root["feature_count"])) +
+  const std::string where = file.string();
+  std::error_code error;
+  const std::uintmax_t size_bytes = std::filesystem::file_size(file, error);
+  if (error) throw InputError(where + ": region model not found or unreadable (" + error.message() + ")");
+  // The shipped model is a few MB; its parsed form takes about 16 bytes per byte.
+  constexpr std::uintmax_t kMaxBytes = 64ull << 20;
+  if (size_bytes > kMaxBytes)
+    throw InputError(where + ": " + std::to_string(size_bytes) + " bytes; a region model is at most 64 MiB");
+  std::ifstream in(file, std::ios::binary);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size_bytes));
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size_bytes)))
+    throw InputError(where + ": cannot read the region model");
+  const std::string start(bytes.begin(),
+                          bytes.begin() + static_cast<long>(std::min<std::uintmax_t>(size_bytes, 9)));
+  const bool gzip = start.rfind("\x1f\x8b", 0) == 0;
+  if (gzip || start.rfind("%YAML", 0) == 0 || start.rfind("<?xml", 0) == 0)
+    throw InputError(
+        where +
+        ": an OpenCV file, the region model of an older build: train it again with `sar train thermal`");
+
+  const nlohmann::json model = checked_model(bytes, where);
+  const nlohmann::json& attributes = model.at("learner").at("attributes");
+  auto attribute = [&](const char* key) -> std::string {
+    const auto it = attributes.find(key);
+    if (it == attributes.end() || !it->is_string())
+      throw InputError(where + ": no " + key + " in it (not a model `sar train thermal` wrote)");
+    return it->get<std::string>();
+  };
+  auto number = [&](const char* key) {
+    const std::string text = attribute(key);
+    double value = 0;
+    const auto [end, failed] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (text.empty() || failed != std::errc{} || end != text.data() + text.size() || !std::isfinite(value))
+      throw InputError(where + ": " + key + " '" + text.substr(0, 40) + "' is not a finite number");
+    return value;
+  };
+  if (attribute("sar_feature_count") != std::to_string(region_feature_count()))
+    throw InputError(where + ": trained on " + attribute("sar_feature_count").substr(0, 20) +
                      " features, this build computes " + std::to_string(region_feature_count()));
   RegionModel m;
-  if (root["threshold"].empty()) throw InputError(file.string() + ": no threshold in it");
-  m.day_threshold_ = static_cast<double>(root["threshold"]);
-  // Files written before there was a night threshold: the one threshold serves both.
-  m.night_threshold_ = root["threshold_night"].empty() ? m.day_threshold_ : static_cast<double>(root["threshold_night"]);
-  m.boost_ = cv::ml::Boost::create();
-  try {
-    m.boost_->read(root["boost"]);
-  } catch (const cv::Exception& e) {
-    throw InputError(file.string() + ": boost: " + e.msg);
-  }
-  if (!m.boost_->isTrained()) throw InputError(file.string() + ": boost: no trained trees");
+  m.day_threshold_ = number("sar_threshold_day");
+  m.night_threshold_ = number("sar_threshold_night");
+#ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // the fuzzer's mutations then reach XGBoost
+  if (checksum_of(model) != attribute(kChecksumKey))
+    throw InputError(where + ": its " + kChecksumKey + " does not match what it holds: the file is damaged");
+#endif
+  m.booster_ = new_booster(nullptr, 0);
+  const std::string text = model.dump();
+  check(XGBoosterLoadModelFromBuffer(m.booster_.get(), text.data(), static_cast<bst_ulong>(text.size())),
+        where);
+  bst_ulong features = 0;
+  check(XGBoosterGetNumFeature(m.booster_.get(), &features), where);
+  if (static_cast<int>(features) != region_feature_count())
+    throw InputError(where + ": XGBoost reads " + std::to_string(features) +
+                     " features in it, not this build's " + std::to_string(region_feature_count()));
+  single_threaded(m.booster_.get());
   return m;
 }
 

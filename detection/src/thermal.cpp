@@ -324,11 +324,22 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
           region_mask, box, max_count * config_.radiometric_scale_c_per_count + config_.radiometric_offset_c));
     }
   }
+  // The model scores the regions the filters kept, all in one call.
+  std::vector<ThermalRegion*> to_score;
+  cv::Mat features;
   for (ThermalRegion& r : result.regions) {
     classify_region(r, thermal.size(), view);
     if (model_ && r.rejected == RejectReason::none) {
+      to_score.push_back(&r);
+      features.push_back(region_features(thermal, r, view, result));
+    }
+  }
+  if (!to_score.empty()) {
+    const std::vector<double> scores = model_->scores(features);
+    for (std::size_t i = 0; i < to_score.size(); ++i) {
+      ThermalRegion& r = *to_score[i];
       r.model_scored = true;
-      r.model_score = model_->score(region_features(thermal, r, view, result));
+      r.model_score = scores[i];
       if (r.model_score < model_->threshold(config_.night)) r.rejected = RejectReason::not_person_like;
     }
   }

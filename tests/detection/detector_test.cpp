@@ -166,24 +166,24 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   SAR_REQUIRE_SHARED_DATA("hit-uav");
   const auto root = sar::test::shared_data_dir() / "hit-uav";
   tools::ThermalEvalOptions options = shipped_filters();
-  options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.yml.gz"));
+  options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.ubj"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.970 (day 0.956, night 0.979) at 2.51 false candidates per image (3.09 by
-  // day, 2.06 by night): every person the filters found, on the images it was trained on.
-  // The thresholds were set for 3 false/img on held-out flights, where one serves both lights (the
-  // rate cannot pay for 0.92 of the night persons): the night images are judged at it too.
+  // Measured: recall 0.970 (day 0.956, night 0.979) at 1.84 false candidates per image (2.35 by
+  // day, 1.43 by night): every person the filters found, on the images it was trained on.
+  // The threshold was set for 3 false/img on held-out flights, where one serves both lights: the
+  // night images are judged at it too.
   EXPECT_GE(r.all.recall(), 0.965);
   EXPECT_GE(r.day.recall(), 0.95);
   EXPECT_GE(r.night.recall(), 0.975);
-  EXPECT_LE(r.all.false_per_image(), 2.8);
-  EXPECT_LE(r.day.false_per_image(), 3.4);
-  EXPECT_LE(r.night.false_per_image(), 2.3);
+  EXPECT_LE(r.all.false_per_image(), 2.1);
+  EXPECT_LE(r.day.false_per_image(), 2.6);
+  EXPECT_LE(r.night.false_per_image(), 1.7);
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut
-// the false candidates several-fold and keep nearly every person the filters found. Depth-2 trees:
-// their threshold, set on the training persons, carries to unseen flights. The shipped depth-5
+// the false candidates several-fold and keep nearly every person the filters found. Few shallow
+// trees: their threshold, set on the training persons, carries to unseen flights. The shipped
 // model's threshold is set on held-out folds instead (`sar train thermal`), which a two-way split
 // leaves no flights for.
 TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
@@ -205,9 +205,10 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
     person.push_back(g.persons.empty() ? 0 : 1);
   }
   RegionModel::TrainOptions train;
-  train.weak_count = 40;
-  train.max_depth = 2;
-  train.keep_person_fraction = 0.995;
+  train.trees = 60;
+  train.max_depth = 3;
+  train.learning_rate = 0.3;
+  train.keep_person_fraction = 0.98;
   const RegionModel model = RegionModel::train(rows, person, train);
   auto on_test = [&](bool with_model) {
     // The test flights' images and their regions only, re-indexed.
@@ -232,8 +233,8 @@ TEST(ThermalOnHitUav, RegionModelHoldsOnFlightsItDidNotSee) {
     });
   };
   const tools::ThermalEvalReport filters = on_test(false), checked = on_test(true);
-  // Measured: filters 0.971 at 248 false per image -> with the model 0.942 at 41.9 (behind the
-  // filters before border regions and fainter seeds reached the model: 0.929 at 155 -> 0.897 at 29.0).
+  // Measured: filters 0.971 at 248 false per image -> with the model 0.933 at 31.0 (OpenCV's boosted
+  // trees, 40 of depth 2 keeping 0.995: 0.942 at 41.9).
   const std::string figures = "filters " + std::to_string(filters.all.recall()) + " at " +
                               std::to_string(filters.all.false_per_image()) + " false/img, with the model " +
                               std::to_string(checked.all.recall()) + " at " + std::to_string(checked.all.false_per_image());

@@ -3,11 +3,16 @@
 #include <sar/geo/error.hpp>
 
 #include "synthetic.hpp"
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 namespace sar::detection {
@@ -91,7 +96,7 @@ TEST(RegionModel, LearnsWhatTheFiltersCannotTellApartAndHoldsOnNewScenes) {
     for (int c = 0; c < train.features.cols; ++c) ASSERT_TRUE(std::isfinite(train.features.at<float>(r, c)));
 
   RegionModel::TrainOptions options;
-  options.weak_count = 30;
+  options.trees = 30;
   options.max_depth = 3;
   options.keep_person_fraction = 0.95;
   auto model = std::make_shared<const RegionModel>(RegionModel::train(train.features, train.person, options));
@@ -206,7 +211,7 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   filters.set_frame_statistics(true);  // training features, as a detector with a model computes them
   const Labelled train = scenes(8, 3, filters);
   RegionModel::TrainOptions options;
-  options.weak_count = 10;
+  options.trees = 10;
   options.max_depth = 3;
   const RegionModel model = RegionModel::train(train.features, train.person, options);
   // The threshold keeps the requested share of the training persons.
@@ -224,12 +229,16 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   std::filesystem::create_directories(dir);
   RegionModel two = model;
   two.set_thresholds(model.threshold(false) + 0.25, model.threshold(false) - 0.5);
-  two.save(dir / "m.yml.gz");
-  const RegionModel back = RegionModel::load(dir / "m.yml.gz");
+  two.save(dir / "m.ubj");
+  const RegionModel back = RegionModel::load(dir / "m.ubj");
   EXPECT_DOUBLE_EQ(back.threshold(false), model.threshold(false) + 0.25);
   EXPECT_DOUBLE_EQ(back.threshold(true), model.threshold(false) - 0.5);
   for (int r = 0; r < train.features.rows; ++r)
-    EXPECT_NEAR(back.score(train.features.row(r)), model.score(train.features.row(r)), 1e-5);
+    EXPECT_DOUBLE_EQ(back.score(train.features.row(r)), model.score(train.features.row(r)));
+  // Saved again, the same bytes: `sar train thermal`'s reproduction of the shipped file rests on it.
+  back.save(dir / "again.ubj");
+  const std::string bytes = sar::test::read_text(dir / "m.ubj");
+  EXPECT_EQ(sar::test::read_text(dir / "again.ubj"), bytes);
 
   auto message = [](const std::filesystem::path& f) {
     try {
@@ -239,39 +248,104 @@ TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
     }
     return std::string("no error");
   };
-  EXPECT_NE(message(dir / "missing.yml").find("missing.yml: region model not found"), std::string::npos);
-  std::ofstream(dir / "garbage.yml") << "this is not YAML: [\n";
-  EXPECT_NE(message(dir / "garbage.yml").find("garbage.yml"), std::string::npos);
+  auto says = [&](const std::filesystem::path& f, const std::string& what) {
+    const std::string m = message(f);
+    EXPECT_NE(m.find(f.string()), std::string::npos) << f << ": " << m;
+    EXPECT_NE(m.find(what), std::string::npos) << f << ": " << m;
+  };
+  says(dir / "missing.ubj", "missing.ubj: region model not found");
+  std::ofstream(dir / "garbage.ubj") << "this is not a model: [\n";
+  says(dir / "garbage.ubj", "not XGBoost's binary JSON");
+  std::ofstream(dir / "half.ubj", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  says(dir / "half.ubj", "not XGBoost's binary JSON");
   {
-    cv::FileStorage fs((dir / "other.yml").string(), cv::FileStorage::WRITE);
-    fs << "sar_region_model" << "{" << "feature_count" << 3 << "threshold" << 0.0 << "}";
+    // A model of an older build (OpenCV's own boosted trees in a FileStorage file).
+    cv::FileStorage fs((dir / "old.yml").string(), cv::FileStorage::WRITE);
+    fs << "sar_region_model"
+       << "{"
+       << "feature_count" << region_feature_count() << "threshold" << 0.0 << "}";
   }
-  EXPECT_NE(message(dir / "other.yml").find("trained on 3 features"), std::string::npos) << message(dir / "other.yml");
-  {
-    // A file from before the night threshold (this model saved as text, that line taken out): its
-    // one threshold serves by night too.
-    two.save(dir / "m.yml");
-    std::ifstream in(dir / "m.yml");
-    std::ofstream out(dir / "one.yml");
-    int dropped = 0;
-    for (std::string line; std::getline(in, line);)
-      if (line.find("threshold_night") == std::string::npos) out << line << '\n';
-      else ++dropped;
-    ASSERT_EQ(dropped, 1);
-  }
-  const RegionModel one = RegionModel::load(dir / "one.yml");
-  EXPECT_DOUBLE_EQ(one.threshold(false), model.threshold(false) + 0.25);
-  EXPECT_DOUBLE_EQ(one.threshold(true), model.threshold(false) + 0.25);
-  EXPECT_NEAR(one.score(train.features.row(0)), model.score(train.features.row(0)), 1e-5);
-  {
-    cv::FileStorage fs((dir / "nothreshold.yml").string(), cv::FileStorage::WRITE);
-    fs << "sar_region_model" << "{" << "feature_count" << region_feature_count() << "}";
-  }
-  EXPECT_NE(message(dir / "nothreshold.yml").find("nothreshold.yml: no threshold"), std::string::npos)
-      << message(dir / "nothreshold.yml");
+  says(dir / "old.yml", "older build: train it again with `sar train thermal`");
+  // XGBoost's own reader trusts the bytes (cut short or altered, copies crashed it): each altered
+  // copy (written back by nlohmann-json) is refused before XGBoost reads it, naming what is wrong.
+  const nlohmann::json saved = nlohmann::json::from_ubjson(bytes);
+  int altered_count = 0;
+  auto altered = [&](const std::function<void(nlohmann::json&)>& change) {
+    nlohmann::json j = saved;
+    change(j);
+    const auto file = dir / ("altered-" + std::to_string(altered_count++) + ".ubj");
+    const std::vector<std::uint8_t> out = nlohmann::json::to_ubjson(j);
+    std::ofstream(file, std::ios::binary)
+        .write(reinterpret_cast<const char*>(out.data()), static_cast<std::streamsize>(out.size()));
+    return file;
+  };
+  auto attributes = [](nlohmann::json& j) -> nlohmann::json& { return j["learner"]["attributes"]; };
+  auto tree0 = [](nlohmann::json& j) -> nlohmann::json& {
+    return j["learner"]["gradient_booster"]["model"]["trees"][0];
+  };
+  says(altered([&](nlohmann::json& j) { attributes(j)["sar_feature_count"] = "3"; }),
+       "trained on 3 features");
+  says(altered([&](nlohmann::json& j) { attributes(j).erase("sar_threshold_night"); }),
+       "no sar_threshold_night in it");
+  says(altered([&](nlohmann::json& j) { attributes(j)["sar_threshold_day"] = "nan"; }),
+       "sar_threshold_day 'nan' is not a finite number");
+  says(altered([&](nlohmann::json& j) {
+         tree0(j)["split_conditions"][0] = tree0(j)["split_conditions"][0].get<double>() + 0.5;
+       }),
+       "sar_checksum does not match what it holds: the file is damaged");
+  says(altered([&](nlohmann::json& j) { tree0(j)["left_children"][0] = 0; }),
+       "tree 0: node 0: its children are not two later nodes");
+  ASSERT_NE(
+      saved.at("learner").at("gradient_booster").at("model").at("trees").at(0).at("left_children").at(0), -1)
+      << "the root splits";
+  says(altered([&](nlohmann::json& j) { tree0(j)["split_indices"][0] = 100000; }),
+       "tree 0: node 0: it splits on no feature");
+  says(altered([&](nlohmann::json& j) { tree0(j)["split_indices"][0] = 1.5; }),
+       "tree 0: an index is not an integer");
+  says(altered([&](nlohmann::json& j) { tree0(j)["id"] = 1; }), "tree 0: its id is not its place");
+  says(altered([&](nlohmann::json& j) { j["learner"]["gradient_booster"]["model"]["tree_info"][0] = 5; }),
+       "tree_info is not one 0 per tree");
+  says(altered([&](nlohmann::json& j) {  // a node no other node names as its child, "under" the root
+         nlohmann::json& t = tree0(j);
+         for (const char* key : {"split_indices", "split_conditions", "default_left", "base_weights",
+                                 "loss_changes", "sum_hessian", "split_type"})
+           t[key].push_back(t[key].back());
+         t["left_children"].push_back(-1);
+         t["right_children"].push_back(-1);
+         t["parents"].push_back(0);
+         t["tree_param"]["num_nodes"] = std::to_string(t["parents"].size());
+       }),
+       "its parent is not an earlier node naming it as a child");
+  says(altered([&](nlohmann::json& j) { tree0(j)["categories_nodes"] = {0}; }), "tree 0: categorical splits");
+  says(altered([&](nlohmann::json& j) {
+         j["learner"]["attribute"] = j["learner"]["attributes"];
+         j["learner"].erase("attributes");
+       }),
+       "not XGBoost's tree model");
+  says(altered([&](nlohmann::json& j) { tree0(j)["parents"].erase(tree0(j)["parents"].size() - 1); }),
+       "tree 0: parents does not hold num_nodes entries");
+  says(altered([&](nlohmann::json& j) { tree0(j)["tree_param"]["num_nodes"] = "-7"; }),
+       "tree 0: num_nodes is not a count");
+  says(altered([&](nlohmann::json& j) {
+         j["learner"]["gradient_booster"]["model"]["trees"] = nlohmann::json::array();
+       }),
+       "the tree count and the trees disagree");
+  says(altered([&](nlohmann::json& j) { j["learner"]["objective"]["name"] = "reg:squarederror"; }),
+       "not boosted trees with one logistic score");
+  std::ofstream(dir / "deep.ubj", std::ios::binary) << std::string(100000, '[');
+  says(dir / "deep.ubj", "nested deeper than 16 levels");
+  // An array of 2^62 nulls in 14 bytes (a typed array whose values take no bytes): refused at once.
+  std::ofstream(dir / "nulls.ubj", std::ios::binary) << std::string("[$Z#L\x40\0\0\0\0\0\0\0]", 14);
+  says(dir / "nulls.ubj", "claiming more values than the file holds");
+  std::ofstream(dir / "huge.ubj").close();
+  std::filesystem::resize_file(dir / "huge.ubj", std::uintmax_t{100} << 20);  // sparse: no disk used
+  says(dir / "huge.ubj", "a region model is at most 64 MiB");
+  std::ofstream(dir / "old.yml.gz", std::ios::binary) << std::string("\x1f\x8b\x08\0\0\0\0\0", 8);
+  says(dir / "old.yml.gz", "older build");
   std::filesystem::remove_all(dir);
 
-  EXPECT_THROW((void)RegionModel::train(train.features, std::vector<int>(train.person.size(), 1), options), InputError);
+  EXPECT_THROW((void)RegionModel::train(train.features, std::vector<int>(train.person.size(), 1), options),
+               InputError);
   ThermalDetector radiometric({}, ThermalEncoding::radiometric16);
   EXPECT_THROW(radiometric.set_region_model(std::make_shared<const RegionModel>(model)), InputError);
 }
@@ -284,7 +358,7 @@ TEST(RegionModel, ANightFlightUsesTheNightThreshold) {
   filters.set_frame_statistics(true);
   const Labelled train = scenes(8, 3, filters);
   RegionModel::TrainOptions options;
-  options.weak_count = 10;
+  options.trees = 10;
   options.max_depth = 2;
   RegionModel model = RegionModel::train(train.features, train.person, options);
   model.set_thresholds(1e9, -1e9);

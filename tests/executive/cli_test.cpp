@@ -322,17 +322,17 @@ TEST(EvalThermal, ByDefaultTheShippedFiltersAndModel) {
   const std::string models = std::string(SAR_SOURCE_DIR) + "/data/models/";
   const CommandResult shipped = sar_run(common);
   const CommandResult explicit_ = sar_run(common + " --config " + models + "hit-uav-thermal.json --model " + models +
-                                          "hit-uav-person.yml.gz");
+                                          "hit-uav-person.ubj");
   const CommandResult filters = sar_run(common + " --filters-only");
   ASSERT_EQ(shipped.exit_code, 0) << shipped.output;
   ASSERT_EQ(explicit_.exit_code, 0) << explicit_.output;
   ASSERT_EQ(filters.exit_code, 0) << filters.output;
   const auto a = nlohmann::json::parse(shipped.output), b = nlohmann::json::parse(explicit_.output),
              f = nlohmann::json::parse(filters.output);
-  EXPECT_NE(a["model"].get<std::string>().find("hit-uav-person.yml.gz"), std::string::npos);
+  EXPECT_NE(a["model"].get<std::string>().find("hit-uav-person.ubj"), std::string::npos);
   EXPECT_EQ(a["recall"], b["recall"]);
   EXPECT_EQ(a["false_per_image"], b["false_per_image"]);
-  const auto shipped_model = sar::detection::RegionModel::load(models + "hit-uav-person.yml.gz");
+  const auto shipped_model = sar::detection::RegionModel::load(models + "hit-uav-person.ubj");
   EXPECT_DOUBLE_EQ(a["model_threshold"]["day"].get<double>(), shipped_model.threshold(false));
   EXPECT_DOUBLE_EQ(a["model_threshold"]["night"].get<double>(), shipped_model.threshold(true));
   EXPECT_TRUE(f["model"].is_null());
@@ -386,13 +386,13 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   const std::filesystem::path dir = sar::test::scratch_dir("train-thermal");
   ASSERT_GT(link_hit_uav_70m(dir), 30);
   const std::string common = train_thermal_on(dir) + " --trees 10 --folds 3 --json";
-  const CommandResult one = sar_run(common + " --threads 1 --out " + (dir / "one.yml.gz").string());
-  const CommandResult two = sar_run(common + " --threads 3 --out " + (dir / "two.yml.gz").string());
+  const CommandResult one = sar_run(common + " --threads 1 --out " + (dir / "one.ubj").string());
+  const CommandResult two = sar_run(common + " --threads 3 --out " + (dir / "two.ubj").string());
   ASSERT_EQ(one.exit_code, 0) << one.output;
   ASSERT_EQ(two.exit_code, 0) << two.output;
   nlohmann::json a = nlohmann::json::parse(one.output), b = nlohmann::json::parse(two.output);
   EXPECT_EQ(a["flights"], 14);
-  EXPECT_EQ(a["depth"], 5);  // the shipped model's default
+  EXPECT_EQ(a["depth"], 6);  // the shipped model's default
   EXPECT_EQ(a["folds_of"], "flight");
   EXPECT_GT(a["held_out"]["recall"].get<double>(), 0.5) << a.dump(1);
   // Everything but the file name and the timings (ms_per_image) must agree.
@@ -401,7 +401,7 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
     for (const char* part : {"filters_only", "held_out", "held_out_nested"}) (*j)[part].erase("ms_per_image");
   }
   EXPECT_EQ(a, b);
-  EXPECT_EQ(sar::test::read_text(dir / "one.yml.gz"), sar::test::read_text(dir / "two.yml.gz"));
+  EXPECT_EQ(sar::test::read_text(dir / "one.ubj"), sar::test::read_text(dir / "two.ubj"));
 
   // The written threshold is the one set on the held-out scores for 3 false/img (the default),
   // and the held-out figures are at it; the curve at fixed rates keeps within each rate and
@@ -411,7 +411,7 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
   EXPECT_EQ(a["threshold_from"], a["threshold"] == a["threshold_night"] ? "held_out_false_rate"
                                                                        : "held_out_false_rate_and_night_recall");
   EXPECT_LE(a["held_out"]["false_per_image"].get<double>(), 3.0) << a.dump(1);
-  const auto written = sar::detection::RegionModel::load(dir / "one.yml.gz");
+  const auto written = sar::detection::RegionModel::load(dir / "one.ubj");
   EXPECT_DOUBLE_EQ(written.threshold(false), a["threshold"].get<double>());
   EXPECT_DOUBLE_EQ(written.threshold(true), a["threshold_night"].get<double>());
   ASSERT_EQ(a["held_out_at_false_rate"].size(), 4u) << a.dump(1);  // at 3, 5, 10 and 15 false/img
@@ -423,7 +423,7 @@ TEST(TrainThermal, FiguresAndModelDoNotDependOnTheThreads) {
     last_recall = t["recall"].get<double>();
   }
   // Rate 0: the threshold keeps --keep of the training persons, as the folds' sweep does.
-  const CommandResult keep = sar_run(common + " --held-out-false-rate 0 --keep 0.9 --out " + (dir / "keep.yml.gz").string());
+  const CommandResult keep = sar_run(common + " --held-out-false-rate 0 --keep 0.9 --out " + (dir / "keep.ubj").string());
   ASSERT_EQ(keep.exit_code, 0) << keep.output;
   const nlohmann::json k = nlohmann::json::parse(keep.output);
   EXPECT_EQ(k["threshold_from"], "keep");
@@ -441,7 +441,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
   ASSERT_GT(link_hit_uav_70m(dir), 30);
   // At 9.5 false/img, where these few flights and small trees can pay for a night share.
   const std::string common = train_thermal_on(dir) + " --trees 10 --depth 2 --held-out-false-rate 9.5 --json --out " +
-                             (dir / "m.yml.gz").string();
+                             (dir / "m.ubj").string();
   for (const std::string folds_of : {"flight", "image"}) {
     SCOPED_TRACE(folds_of);
     const std::filesystem::path csv = dir / (folds_of + ".csv");

@@ -137,7 +137,7 @@ TEST(MissionRun, TheThermalModelOfTheMissionIsUsedByTheDetector) {
   if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
   SmallMission m("mission-thermal-model");
   const fs::path models = fs::path(SAR_SOURCE_DIR) / "data" / "models";
-  m.doc["detection"]["thermal_model"] = (models / "hit-uav-person.yml.gz").string();
+  m.doc["detection"]["thermal_model"] = (models / "hit-uav-person.ubj").string();
   m.doc["detection"]["thermal"] = json::parse(text_of(models / "hit-uav-thermal.json"));
   const CommandResult r = m.run();
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -145,10 +145,10 @@ TEST(MissionRun, TheThermalModelOfTheMissionIsUsedByTheDetector) {
   EXPECT_EQ(m.report()["true_positives"], 2) << m.report().dump(1);
   EXPECT_LE(m.report()["false_positives"].get<int>(), 1);
   // The same model with a day threshold nothing reaches: no candidate survives, so no body is found.
-  sar::detection::RegionModel strict = sar::detection::RegionModel::load(models / "hit-uav-person.yml.gz");
+  sar::detection::RegionModel strict = sar::detection::RegionModel::load(models / "hit-uav-person.ubj");
   strict.set_thresholds(1e9, -1e9);
-  strict.save(m.dir / "strict.yml.gz");
-  m.doc["detection"]["thermal_model"] = "strict.yml.gz";  // relative to the mission file
+  strict.save(m.dir / "strict.ubj");
+  m.doc["detection"]["thermal_model"] = "strict.ubj";  // relative to the mission file
   ASSERT_EQ(m.run("strict").exit_code, 0);
   EXPECT_EQ(m.report("strict")["true_positives"], 0);
   EXPECT_EQ(m.report("strict")["false_positives"], 0);
@@ -314,7 +314,7 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["saliency"]["merge_radius_m"] = 0.01; }, "saliency.merge_radius_m: 0.01"},
       {[](json& d) { d["saliency"]["min_observation_s"] = 0; }, "saliency.min_observation_s"},
       {[](json& d) { d["scan"] = {{"min_observation_s", 5}}; }, "scan.min_observation_s: the minimum observation time is saliency.min_observation_s"},
-      {[](json& d) { d["detection"]["thermal_model"] = "no-model.yml.gz"; }, "detection.thermal_model"},
+      {[](json& d) { d["detection"]["thermal_model"] = "no-model.ubj"; }, "detection.thermal_model"},
       {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "thermal_model: "},
       // Water over the whole area: flown in full, nothing could be found there.
       {[](json& d) {

@@ -24,7 +24,7 @@ struct EvalThermalOptions {
 // in docs/detection-config.md): what `sar eval thermal` measures unless told otherwise.
 const std::filesystem::path kShippedModels = std::filesystem::path(SAR_SOURCE_DIR) / "data" / "models";
 const std::filesystem::path kShippedConfig = kShippedModels / "hit-uav-thermal.json";
-const std::filesystem::path kShippedModel = kShippedModels / "hit-uav-person.yml.gz";
+const std::filesystem::path kShippedModel = kShippedModels / "hit-uav-person.ubj";
 
 void print_row(const char* label, const EvalCounts& c) {
   std::cout << std::left << std::setw(10) << label << std::right << std::setw(7) << c.images << std::setw(9)

@@ -60,7 +60,7 @@ struct Rows {
 Rows training_rows(const LabelledRegions& set, const std::function<bool(const LabelledRegions::Region&)>& use,
                    double negative_share) {
   Rows rows;
-  // Non-persons outnumber persons about 20 to 1 and Boost trains in time linear in the rows:
+  // Non-persons outnumber persons about 40 to 1 and the trees train in time linear in the rows:
   // every k-th of them (in file order, so alike on every run) when asked for fewer.
   const auto every = static_cast<std::size_t>(std::max(1.0, std::round(1.0 / negative_share)));
   std::size_t negatives = 0;
@@ -154,8 +154,8 @@ int run(const TrainThermalOptions& o) {
   std::vector<double> score(set.regions.size(), 0.0);
   std::vector<std::vector<double>> thresholds(static_cast<std::size_t>(o.folds));
   std::vector<double> chosen(static_cast<std::size_t>(o.folds));
-  // OpenCV's Boost trains on one core: the folds and the final model (job o.folds) are fitted
-  // side by side, each job writing only its own fold's entries.
+  // Each model trains on one thread (so alike on every machine): the folds and the final model
+  // (job o.folds) are fitted side by side, each job writing only its own fold's entries.
   const Rows all = training_rows(set, [](const auto&) { return true; }, o.negative_share);
   std::optional<detection::RegionModel> final_model;
   auto fit = [&](int f) {
@@ -167,15 +167,22 @@ int run(const TrainThermalOptions& o) {
     const detection::RegionModel model = detection::RegionModel::train(rows.features, rows.person, o.train);
     chosen[static_cast<std::size_t>(f)] = model.threshold(false);  // trained: one threshold
     std::vector<double> persons;
-    for (int i = 0; i < rows.features.rows; ++i)
-      if (rows.person[static_cast<std::size_t>(i)]) persons.push_back(model.score(rows.features.row(i)));
+    const std::vector<double> training_scores = model.scores(rows.features);
+    for (std::size_t i = 0; i < training_scores.size(); ++i)
+      if (rows.person[i]) persons.push_back(training_scores[i]);
     std::sort(persons.begin(), persons.end());
     for (const double keep : sweep)
       thresholds[static_cast<std::size_t>(f)].push_back(
           persons[std::min(persons.size() - 1, static_cast<std::size_t>((1.0 - keep) * static_cast<double>(persons.size())))]);
+    std::vector<std::size_t> held;
+    cv::Mat held_rows;
     for (std::size_t k = 0; k < set.regions.size(); ++k)
-      if (set.feature_row[k] >= 0 && fold(set.regions[k]) == f)
-        score[k] = model.score(set.features.row(set.feature_row[k]));
+      if (set.feature_row[k] >= 0 && fold(set.regions[k]) == f) {
+        held.push_back(k);
+        held_rows.push_back(set.features.row(set.feature_row[k]));
+      }
+    const std::vector<double> held_scores = model.scores(held_rows);
+    for (std::size_t i = 0; i < held.size(); ++i) score[held[i]] = held_scores[i];
   };
   std::atomic<int> next_job{0};
   std::vector<std::exception_ptr> failures(static_cast<std::size_t>(o.folds) + 1);
@@ -312,8 +319,9 @@ int run(const TrainThermalOptions& o) {
   j["threshold_night"] = model.threshold(true);
   j["night_recall"] = o.night_recall;
   if (shipped) j["night_recall_met"] = held_out_shipped.night.recall() >= o.night_recall;
-  j["trees"] = o.train.weak_count;
+  j["trees"] = o.train.trees;
   j["depth"] = o.train.max_depth;
+  j["learning_rate"] = o.train.learning_rate;
   j["training_regions"] = all.features.rows;
   j["negative_share"] = o.negative_share;
   j["training_persons"] = std::count(all.person.begin(), all.person.end(), 1);
@@ -377,7 +385,7 @@ void add_train_commands(CLI::App& app, Action& action) {
   auto o = std::make_shared<TrainThermalOptions>();
   CLI::App* thermal = train->add_subcommand("thermal", "The thermal region model on labelled drone thermal images (HIT-UAV)");
   add_labelled_folder_options(*thermal, o->images, o->annotations);
-  thermal->add_option("--out", o->out, "model file to write (.yml or .yml.gz)")->required();
+  thermal->add_option("--out", o->out, "model file to write (XGBoost's own model file, .ubj)")->required();
   thermal->add_option("--hfov-deg", o->hfov_deg, "horizontal field of view of the thermal camera, degrees");
   thermal->add_option("--config", o->config_file, "JSON object of thermal keys: the candidate filters the model follows");
   thermal->add_option("--folds", o->folds, "cross-validation folds (of what: --folds-of; 0 = none)")
@@ -387,8 +395,10 @@ void add_train_commands(CLI::App& app, Action& action) {
                       "images dealt in name order (other frames of the flights trained on, like a random split)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, FoldsOf>{{"flight", FoldsOf::flight},
                                                                         {"image", FoldsOf::image}}));
-  thermal->add_option("--trees", o->train.weak_count, "boosted trees")->check(CLI::Range(1, 5000));
+  thermal->add_option("--trees", o->train.trees, "boosting rounds, one tree each")->check(CLI::Range(1, 5000));
   thermal->add_option("--depth", o->train.max_depth, "depth of each tree")->check(CLI::Range(1, 10));
+  thermal->add_option("--learning-rate", o->train.learning_rate, "each tree's share (XGBoost's eta)")
+      ->check(CLI::Range(0.001, 1.0));
   thermal->add_option("--keep", o->train.keep_person_fraction, "share of training persons the threshold keeps")
       ->check(CLI::Range(0.5, 1.0));
   thermal->add_option("--held-out-false-rate", o->held_out_false_rate,

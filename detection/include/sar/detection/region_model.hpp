@@ -1,7 +1,7 @@
 // A learned check of thermal regions (8-bit input): is this warm region a person? The hand filters
 // (thermal.hpp) cut by size, shape and isolation; on real footage people, bicycles, roof vents and
 // warm patches of ground overlap in every one of those numbers, so a boosted classifier trained
-// on labelled real imagery (HIT-UAV, `sar train thermal`) looks at the region's appearance on the
+// on labelled real imagery (HIT-UAV, `sar train thermal`; XGBoost) looks at the region's appearance on the
 // ground: its thermal patch at a fixed metric scale and its radial profile, plus the numbers the
 // filters already measured.
 #pragma once
@@ -15,10 +15,6 @@
 #include <memory>
 #include <vector>
 
-namespace cv::ml {
-class Boost;
-}
-
 namespace sar::detection {
 
 /// The features of one region: one row of CV_32F. Depends only on the image, the region and the
@@ -30,16 +26,22 @@ namespace sar::detection {
 /// Length of region_features' row.
 [[nodiscard]] int region_feature_count();
 
-/// Gentle AdaBoost over shallow trees (OpenCV ml), with the decision threshold chosen at training.
-/// Immutable once trained or loaded: score() is const and safe to call from many threads.
+/// Gradient-boosted trees (XGBoost), with the decision threshold chosen at training.
+/// Immutable once trained or loaded: copies share the trees, and score() and scores() are const
+/// and safe to call from many threads.
 class RegionModel {
  public:
   struct TrainOptions {
-    // The shipped model's settings (data/models/hit-uav-person.yml.gz): 100 trees held out better
-    // than 50, and each depth from 2 to 5 better than the one before at the same held-out
-    // false-alarm rate (docs/detection-config.md).
-    int weak_count = 100;  ///< trees
-    int max_depth = 5;
+    // The shipped model's settings (data/models/hit-uav-person.ubj; docs/detection-config.md).
+    int trees = 600;  ///< boosting rounds, one tree each
+    int max_depth = 6;
+    double learning_rate = 0.1;  ///< each tree's share (XGBoost's eta)
+    // Each tree sees a share of the rows and of the features (drawn from a fixed seed, so
+    // training repeats exactly), and a leaf needs this much evidence: on held-out flights these
+    // kept more persons at 3 false/img than every row and feature.
+    double row_share = 0.8;      ///< XGBoost's subsample
+    double feature_share = 0.5;  ///< XGBoost's colsample_bytree
+    double min_leaf_weight = 2;  ///< XGBoost's min_child_weight (a sum of hessians)
     /// The threshold keeps this share of the training persons. Training persons score higher than
     /// unseen ones, the more so the deeper the trees: `sar train thermal` with folds replaces this
     /// threshold by one set on the folds' held-out scores (its --held-out-false-rate).
@@ -47,21 +49,23 @@ class RegionModel {
   };
   /// @param features one row per region (region_features); @param person 1 = a person, 0 = not
   static RegionModel train(const cv::Mat& features, const std::vector<int>& person, const TrainOptions& options);
-  /// Reads a model written by save() (OpenCV FileStorage, .yml or .yml.gz); sar::InputError naming
-  /// the file when it is missing, unreadable, or was trained on other features.
+  /// Reads a model written by save() (XGBoost's own model file, .ubj); sar::InputError naming the
+  /// file when it is missing, unreadable, damaged, or was trained on other features.
   static RegionModel load(const std::filesystem::path& file);
   void save(const std::filesystem::path& file) const;
 
-  /// The boosted margin: higher is more person-like.
+  /// The boosted margin of one row (sar::InputError for any other count): higher is more person-like.
   [[nodiscard]] double score(const cv::Mat& features) const;
+  /// The margins of many rows at once (one call into the trees, as a frame's regions are scored).
+  [[nodiscard]] std::vector<double> scores(const cv::Mat& features) const;
   /// score() at or above this: a person. By night the ground is cool and a person stands out, so
   /// a lower threshold finds more of them for the false alarms a day threshold allows
-  /// (ThermalConfig::night; docs/detection-config.md). A model with one threshold uses it for both.
+  /// (ThermalConfig::night; docs/detection-config.md). The two may be equal.
   [[nodiscard]] double threshold(bool night) const { return night ? night_threshold_ : day_threshold_; }
   void set_thresholds(double day, double night) { day_threshold_ = day, night_threshold_ = night; }
 
  private:
-  cv::Ptr<cv::ml::Boost> boost_;
+  std::shared_ptr<void> booster_;  // XGBoost's BoosterHandle
   double day_threshold_ = 0, night_threshold_ = 0;
 };
 
