@@ -60,7 +60,7 @@ struct Rows {
 Rows training_rows(const LabelledRegions& set, const std::function<bool(const LabelledRegions::Region&)>& use,
                    double negative_share) {
   Rows rows;
-  // Non-persons outnumber persons about 40 to 1 and the trees train in time linear in the rows:
+  // Non-persons outnumber persons about 24 to 1 and the trees train in time linear in the rows:
   // every k-th of them (in file order, so alike on every run) when asked for fewer.
   const auto every = static_cast<std::size_t>(std::max(1.0, std::round(1.0 / negative_share)));
   std::size_t negatives = 0;
