@@ -13,9 +13,10 @@ add_library(sar_tools
   src/thermal_train.cpp
 )
 add_library(sar::tools ALIAS sar_tools)
+find_package(pugixml REQUIRED)  # Pascal VOC annotations
 target_include_directories(sar_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sar_tools
   PUBLIC sar::detection sar::db sar::planning sar::report sar::sim CLI11::CLI11 nlohmann_json::nlohmann_json
-  PRIVATE sar_build_flags opencv_imgcodecs opencv_objdetect benchmark::benchmark)
+  PRIVATE sar_build_flags opencv_imgcodecs opencv_imgproc opencv_objdetect benchmark::benchmark pugixml)
 # The shipped region model and its filters (data/models) are what `sar eval thermal` measures by default.
 target_compile_definitions(sar_tools PRIVATE SAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

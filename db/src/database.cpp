@@ -521,6 +521,13 @@ Database::CacheCounters Database::cache_counters() const {
   return c;
 }
 
+void Database::verify() const {
+  const std::string quick = query_text("PRAGMA quick_check(1)");
+  if (quick != "ok")
+    throw InputError(file_.string() + ": damaged (SQLite's quick_check: " + quick.substr(0, 120) + ")");
+  (void)locations();
+}
+
 void Database::checkpoint() {
   if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr) != SQLITE_OK)
     sql_fail(db_, "checkpoint");
@@ -916,7 +923,10 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     }
   } cleanup{partial};
   std::vector<Database> sources;
-  for (const auto& in : inputs) sources.push_back(Database::open_existing(in, {.read_only = true}));
+  for (const auto& in : inputs) {
+    sources.push_back(Database::open_existing(in, {.read_only = true}));
+    sources.back().verify();  // a damaged input refused before anything is written
+  }
   // One search's maps: another's, on a tangent plane thousands of km away, would merge distorted.
   constexpr double kFarthestOrigin_m = 100'000.0;
   for (std::size_t i = 1; i < sources.size(); ++i) {

@@ -71,6 +71,15 @@ const char* to_string(RejectReason reason) {
 ThermalDetector::ThermalDetector(ThermalConfig config, ThermalEncoding encoding)
     : config_(config), encoding_(encoding) {
   validate_parameters(thermal_parameters(), config_, "detection.thermal");
+  // Each key within its range can still make a band no region fits: every person silently lost.
+  auto ordered = [](double low, double high, const char* low_key, const char* high_key) {
+    if (low > high)
+      throw InputError(std::string("detection.thermal: ") + low_key + " " + std::to_string(low) +
+                       " is above " + high_key + " " + std::to_string(high) + "; no region could pass");
+  };
+  ordered(config_.body_min_c, config_.body_max_c, "body_min_c", "body_max_c");
+  ordered(config_.min_area_m2, config_.max_area_m2, "min_area_m2", "max_area_m2");
+  ordered(config_.min_major_m, config_.max_major_m, "min_major_m", "max_major_m");
 }
 
 void ThermalDetector::set_region_model(std::shared_ptr<const RegionModel> model) {

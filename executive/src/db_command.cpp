@@ -36,6 +36,7 @@ int run_export(const ExportOptions& o) {
         throw InputError(std::string(outputs[j].first) + " " + file + ": already the file of " + flag);
   }
   const db::Database map = db::Database::open_existing(o.db, {.read_only = true});
+  map.verify();  // a damaged map says so rather than giving the ground team what it still reads
   const auto locations = o.all ? map.locations() : map.locations(db::LocationStatus::confirmed);
   if (!o.geojson.empty()) db::write_text(o.geojson, db::to_geojson(locations, map.frame()));
   if (!o.kml.empty()) db::write_text(o.kml, db::to_kml(locations, map.frame()));

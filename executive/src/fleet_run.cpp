@@ -146,6 +146,9 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     const fs::path onboard = out / onboard_map_name(f.vehicle);
     if (!fs::is_regular_file(onboard)) throw InputError("--resume: " + onboard.string() + " is not there to resume from");
     const db::Database before = db::Database::open_existing(onboard, {.read_only = true});
+    // All of it now, before a flight is added to it: a damaged row found in flight would end the
+    // detector's thread with the map already changed.
+    before.verify();
     const std::string flown_by = before.query_text("SELECT COALESCE(group_concat(DISTINCT vehicle_id), '') FROM flights");
     if (!flown_by.empty() && flown_by != f.vehicle)
       throw InputError("--resume: " + onboard.string() + " is the map of '" + flown_by.substr(0, 80) + "', not of '" +

@@ -222,8 +222,11 @@ void add_plan_commands(CLI::App& app, Action& action) {
   scan->add_option("--overlap", s->overlap, "side overlap fraction");
   add_parameter_option(scan, db::saliency_rule_parameters(), "min_observation_s", "--min-observation-s", s->rule);
   scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
-  scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)");
-  scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)");
+  // The mission file's ranges (docs/mission-format.md): a .plan carries the pan as the gimbal's yaw.
+  scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)")
+      ->check(finite_number() & CLI::Range(-90.0, 0.0));
+  scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)")
+      ->check(finite_number() & CLI::Range(-180.0, 180.0));
   scan->add_flag("--shortest-sweeps", s->shortest_sweeps,
                  "per cell the shortest sweep length, not the fastest");
   scan->add_flag("--json", s->json, "print the metrics as JSON");

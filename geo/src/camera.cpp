@@ -223,6 +223,20 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
   require(reach > corner, "camera.distortion_coefficients",
           "the radial distortion turns back at " + std::to_string(r) + " (normalised radius), inside the image (corner " +
               std::to_string(corner) + "): no real lens does; is the calibration for this camera?");
+  // OpenCV inverts the distortion by fixed-point iteration, which converges for a real lens but
+  // not for a strong one (k1 = 100 put pixel (0, 0) 18 m from where it looks, 5 m): every pixel
+  // of a grid over the image must come back to itself, or the calibration is refused.
+  if (!has_distortion()) return;
+  constexpr int kGrid = 9;
+  for (int i = 0; i < kGrid; ++i)
+    for (int j = 0; j < kGrid; ++j) {
+      const Eigen::Vector2d pixel(-0.5 + k.width_px * i / (kGrid - 1.0),
+                                  -0.5 + k.height_px * j / (kGrid - 1.0));
+      const double off_px = (distort_from_normalized(undistort_to_normalized(pixel)) - pixel).norm();
+      require(off_px < 0.01, "camera.distortion_coefficients",
+              "too strong to invert: pixel (" + std::to_string(pixel.x()) + ", " + std::to_string(pixel.y()) +
+                  ") comes back " + std::to_string(off_px) + " px away; is the calibration for this camera?");
+    }
 }
 
 Camera Camera::load_yaml(const std::filesystem::path& file) {

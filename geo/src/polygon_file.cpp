@@ -192,11 +192,17 @@ nlohmann::json kml_as_geojson(const std::string& text, const std::string& source
     const std::string name = text_of(child(placemarks[i], "name"));
     const std::string shown = name.size() > 60 ? name.substr(0, 57) + "..." : name;  // messages stay readable
     const std::string where = source + ": Placemark " + std::to_string(i) + (name.empty() ? "" : " '" + shown + "'");
+    const std::string kind = kml_kind(placemarks[i], name);
+    try {
+      (void)nlohmann::json({name, kind}).dump();  // both go on as JSON (the map, the reports): UTF-8 only
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(source + ": Placemark " + std::to_string(i) + ": its name or kind is not UTF-8 text");
+    }
     std::vector<std::vector<Ring>> polygons;
     const std::vector<pugi::xml_node> found = descendants(placemarks[i], "Polygon");
     for (std::size_t k = 0; k < found.size(); ++k)
       polygons.push_back(kml_polygon(found[k], where + " Polygon " + std::to_string(k)));
-    if (!polygons.empty()) features.push_back(feature(polygons, name, kml_kind(placemarks[i], name)));
+    if (!polygons.empty()) features.push_back(feature(polygons, name, kind));
   }
   if (features.empty()) throw InputError(source + ": a KML file without any Placemark holding a Polygon");
   return collection(std::move(features));

@@ -520,7 +520,10 @@ geo::MultiPolygon workable(const geo::MultiPolygon& mp, const char* what) {
 ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
   const auto t0 = std::chrono::steady_clock::now();
   if (problem_in.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
-  if (!(config.min_observation_s > 0)) throw InputError("min_observation_s must be positive");
+  if (!(config.min_observation_s > 0))
+    throw InputError("min_observation_s (--min-observation-s) is " +
+                     std::to_string(config.min_observation_s) +
+                     ": a scan plan needs a positive time in view (its speed is the footprint over it)");
   ScanProblem problem = problem_in;
   problem.area = workable(problem_in.area, "area");
   problem.no_fly = workable(problem_in.no_fly, "no-fly zones");

@@ -457,7 +457,9 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     std::ifstream in(csv);
     std::string line;
     ASSERT_TRUE(std::getline(in, line));
-    EXPECT_EQ(line, "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score");
+    EXPECT_EQ(
+        line,
+        "image,night,altitude_m,camera_angle_deg,image_persons,fold,x_px,y_px,persons,dont_care,other,score");
     const double day_threshold = j["threshold"].get<double>(), night_threshold = j["threshold_night"].get<double>();
     EXPECT_LT(night_threshold, day_threshold);
     struct Row {
@@ -466,6 +468,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       int fold = 0;
       std::vector<std::string> persons;
       bool dont_care = false;
+      std::string other;            // the non-Person box it lies in, or "background"
       std::optional<double> score;  // none: the filters rejected it
     };
     std::vector<Row> rows;
@@ -476,11 +479,14 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       std::stringstream cells(line);
       for (std::string cell; std::getline(cells, cell, ',');) f.push_back(cell);
       if (line.back() == ',') f.emplace_back();  // a region the filters rejected: no score
-      ASSERT_EQ(f.size(), 9u) << line;
-      Row row{f[0], f[1] == "1", std::stoi(f[5]), {}, f[7] == "1", std::nullopt};
-      std::stringstream persons(f[6]);
+      ASSERT_EQ(f.size(), 12u) << line;
+      Row row{f[0], f[1] == "1", std::stoi(f[5]), {}, f[9] == "1", f[10], std::nullopt};
+      // The centre lies in HIT-UAV's 640 x 512 frame.
+      const double x_px = std::stod(f[6]), y_px = std::stod(f[7]);
+      EXPECT_TRUE(x_px >= 0 && x_px < 640 && y_px >= 0 && y_px < 512) << line;
+      std::stringstream persons(f[8]);
       for (std::string p; std::getline(persons, p, ';');) row.persons.push_back(f[0] + "/" + p);
-      if (!f[8].empty()) row.score = std::stod(f[8]);
+      if (!f[11].empty()) row.score = std::stod(f[11]);
       folds_agree &= fold_of_image.emplace(row.image, row.fold).first->second == row.fold;
       rows.push_back(std::move(row));
     }
@@ -491,6 +497,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     struct Figures {
       std::set<std::string> found, night_found;
       int false_candidates = 0;
+      std::map<std::string, int> false_on;  // by the box they lie in, as the JSON's false_on
     };
     auto replay = [&](const std::function<double(int, bool)>& threshold, const std::function<bool(int)>& use) {
       Figures out;
@@ -501,6 +508,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
           if (r.night) out.night_found.insert(p);
         }
         out.false_candidates += r.persons.empty() && !r.dont_care;
+        if (r.persons.empty()) ++out.false_on[r.dont_care ? "DontCare" : r.other];
       }
       return out;
     };
@@ -510,6 +518,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     EXPECT_DOUBLE_EQ(static_cast<double>(shipped.found.size()) / held["persons"].get<double>(), held["recall"].get<double>());
     EXPECT_DOUBLE_EQ(shipped.false_candidates / held["images"].get<double>(), held["false_per_image"].get<double>());
     EXPECT_LE(held["false_per_image"].get<double>(), 9.5);
+    EXPECT_EQ(nlohmann::json(shipped.false_on), held["false_on"]);
     // The night threshold keeps the share, and the next score up would not.
     // (Night persons: those found over the recall, as the JSON counts them; some lie in no region.)
     ASSERT_GT(shipped.night_found.size(), 20u);

@@ -5,6 +5,7 @@
 #include <sar/db/database.hpp>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "small_mission.hpp"
 
@@ -220,6 +221,31 @@ TEST(Processes, BadFleetOptionsAreRefusedBeforeAnythingFlies) {
   r = sar::test::sar_run(vehicle + (s.dir / "d").string() + " --resume");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("is the map of 'uav2', not of 'uav1'"), std::string::npos) << r.output;
+  // --resume on a tampered map (a body seen longer than its frames): refused before a flight is
+  // added to it, not an abort in flight with the map changed.
+  fs::create_directories(s.dir / "t");
+  {
+    auto map = sar::db::Database::open(s.dir / "t" / "saliency-uav1.sqlite", sar::test::kOrigin);
+    const auto flight = map.add_flight("uav1", "x", 0.0);
+    const auto frame = map.add_frame(flight, 1, 1, 1, 1, 0);
+    sar::db::Location l;
+    l.n_obs = 1, l.t_frame_s = 6, l.t_body_s = 4;
+    map.insert_observation(map.insert_location(l), frame, 1, 0, 0, true, 1);
+  }
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open((s.dir / "t" / "saliency-uav1.sqlite").c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "PRAGMA ignore_check_constraints = 1; UPDATE locations SET t_body_s = 100",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(h);
+  r = sar::test::sar_run(vehicle + (s.dir / "t").string() + " --resume");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("saliency-uav1.sqlite: location 1: its times or counts break the map's invariants"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(sar::db::Database::open_existing(s.dir / "t" / "saliency-uav1.sqlite", {.read_only = true})
+                .count_rows("flights"),
+            1);
   // An id a fleet cannot carry, refused before the flight.
   s.doc["vehicles"][1]["id"] = std::string(40, 'u');
   sar::test::write(s.mission, s.doc);

@@ -1,7 +1,8 @@
 // What a careless or hostile user found in the planning and map commands, one test per class:
 // a polygon of thousands of vertices or with a repeated one, vehicle limits that would never end,
 // a plan longer than the endurance; a map merged with itself or exported over itself, an empty or
-// tampered map, a failed merge or import leaving a file behind.
+// tampered map, a failed merge or import leaving a file behind; labelled thermal images whose
+// annotation or image is not what it claims.
 #include <sar/db/database.hpp>
 #include <sar/geo/geodesy.hpp>
 
@@ -12,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -160,6 +162,11 @@ TEST(DbHostile, MapsAreNeitherCountedTwiceNorOverwrittenNorInvented) {
     r = sar_run("db export " + t.string() + " --csv " + (dir / "t.csv").string() + " --all");
     EXPECT_EQ(r.exit_code, 2) << sql << ": " << r.output;
     EXPECT_NE(r.output.find("tampered.sqlite"), std::string::npos) << sql << ": " << r.output;
+    // Nor merged into another map: refused before anything is written.
+    r = sar_run("db merge --out " + (dir / "tm.sqlite").string() + " " + map.string() + " " + t.string());
+    EXPECT_EQ(r.exit_code, 2) << sql << ": " << r.output;
+    EXPECT_NE(r.output.find("tampered.sqlite"), std::string::npos) << sql << ": " << r.output;
+    EXPECT_FALSE(fs::exists(dir / "tm.sqlite"));
   }
   // A corrupted map names its file.
   {
@@ -254,4 +261,109 @@ TEST(DbHostile, RegionsAndMapsFarFromTheOriginAreRefused) {
   EXPECT_EQ(m.exit_code, 2) << m.output;
   EXPECT_NE(m.output.find("km from"), std::string::npos) << m.output;
   EXPECT_FALSE(fs::exists(dir / "m.sqlite"));
+}
+
+namespace {
+
+// `sar eval thermal` on one labelled frame: the annotation given, the image as written.
+struct LabelledFrame {
+  fs::path dir = sar::test::scratch_dir("hostile-voc");
+  std::string stem = "0_60_90_0_00001";
+  CommandResult run(const std::string& annotation, const std::string& image_ext = ".png") {
+    fs::create_directories(dir / "ann");
+    std::ofstream(dir / "ann" / (stem + ".xml"), std::ios::binary) << annotation;
+    return sar_run("eval thermal --json --images " + (dir / image_ext.substr(1)).string() +
+                   " --annotations " + (dir / "ann").string());
+  }
+  void write_image(const cv::Mat& image, const std::string& ext = ".png") {
+    fs::create_directories(dir / ext.substr(1));
+    ASSERT_TRUE(cv::imwrite((dir / ext.substr(1) / (stem + ext)).string(), image));
+  }
+};
+
+std::string voc(const std::string& objects,
+                const std::string& size = "<size><width>640</width><height>512</height></size>") {
+  return "<annotation><filename>0_60_90_0_00001.png</filename>" + size + objects + "</annotation>";
+}
+
+std::string object(const std::string& name, const std::string& xmin, const std::string& ymin,
+                   const std::string& xmax, const std::string& ymax, const std::string& extra = "") {
+  return "<object><name>" + name + "</name>" + extra + "<bndbox><xmin>" + xmin + "</xmin><ymin>" + ymin +
+         "</ymin><xmax>" + xmax + "</xmax><ymax>" + ymax + "</ymax></bndbox></object>";
+}
+
+}  // namespace
+
+// The annotation is the truth every figure is measured against: one that is not well-formed
+// Pascal VOC, or whose boxes are not boxes in the image, was read as fewer or more persons and
+// reported as recall (a long <object> crashed the regex reader). Each is refused naming the file.
+TEST(EvalThermalHostile, AnnotationsThatAreNotVocBoxesInTheImageAreRefusedNamingTheFile) {
+  LabelledFrame f;
+  f.write_image(cv::Mat(512, 640, CV_8UC1, cv::Scalar(90)));
+  const std::string person = object("Person", "300", "200", "320", "230");
+  const CommandResult good = f.run(voc(person));
+  ASSERT_EQ(good.exit_code, 0) << good.output;
+  EXPECT_EQ(json::parse(good.output)["persons"], 1) << good.output;
+  // A long but well-formed object is an object.
+  const CommandResult long_pose = f.run(
+      voc(object("Person", "300", "200", "320", "230", "<pose>" + std::string(200000, 'x') + "</pose>")));
+  ASSERT_EQ(long_pose.exit_code, 0) << long_pose.output;
+  EXPECT_EQ(json::parse(long_pose.output)["persons"], 1) << long_pose.output;
+  const std::string whole = voc(person);
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {"\x13\x88garbage\xff", "not well-formed XML"},
+      {"", "not well-formed XML"},
+      {whole.substr(0, whole.size() / 2), "not well-formed XML"},
+      {whole + whole, "not a Pascal VOC annotation"},
+      {"<annotation><object></bndbox></object></annotation>", "not well-formed XML"},
+      {"<kml>" + person + "</kml>", "not a Pascal VOC annotation"},
+      {"<!DOCTYPE a [<!ENTITY p \"Person\">]>" + voc(object("&p;", "300", "200", "320", "230")), "DOCTYPE"},
+      {voc(object("Person", "300", "200", "228", "230")), "inverted or outside"},
+      {voc(object("Person", "-5", "200", "20", "230")), "inverted or outside"},
+      {voc(object("Person", "300", "200", "300", "230")), "inverted or outside"},
+      {voc(object("Person", "600", "200", "700", "230")), "inverted or outside"},
+      {voc(object("Person", "300", "200", "1e20", "230")), "inverted or outside"},
+      {voc(object("Person", ".", "200", "320", "230")), "<xmin> is '.', not a number"},
+      {voc(object("Person", "300", "200", std::string(400, '9'), "230")), "not a number"},
+      {voc(object("Person", "300", "200", "nan", "230")), "not a number"},
+      {voc("<object><name>Person</name></object>"), "no <bndbox>"},
+      {voc(object("Pers\xff\xfeon", "300", "200", "320", "230")), "not UTF-8"},
+      {voc(person, "<size><width>1280</width><height>1024</height></size>"), "drawn on a 1280 x 1024 image"},
+  };
+  for (const auto& [text, why] : refused) {
+    const CommandResult r = f.run(text);
+    EXPECT_EQ(r.exit_code, 2) << why << ": " << r.output;
+    EXPECT_NE(r.output.find(f.stem + ".xml"), std::string::npos) << why << ": " << r.output;
+    EXPECT_NE(r.output.find(why), std::string::npos) << r.output;
+  }
+  fs::remove_all(f.dir);
+}
+
+// A 16-bit frame was cut to 8 bits and a JPEG cut short decoded half grey, each scored as a
+// frame; a 1 x 1 image failed in OpenCV without naming it. Each is refused naming the image.
+TEST(EvalThermalHostile, ImagesThatAreNotEightBitFramesAreRefusedNamingTheImage) {
+  LabelledFrame f;
+  const std::string annotation = voc(object("Person", "300", "200", "320", "230"));
+  f.write_image(cv::Mat(512, 640, CV_16UC1, cv::Scalar(30000)));
+  CommandResult r = f.run(annotation);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(f.stem + ".png: not an 8-bit image (16 bits"), std::string::npos) << r.output;
+  f.write_image(cv::Mat(1, 1, CV_8UC1, cv::Scalar(30)));
+  r = f.run(voc("", ""));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(f.stem + ".png: 1 x 1 pixels"), std::string::npos) << r.output;
+  // A JPEG cut short.
+  cv::Mat noise(512, 640, CV_8UC1);
+  cv::randu(noise, 0, 255);
+  f.write_image(noise, ".jpg");
+  const fs::path jpg = f.dir / "jpg" / (f.stem + ".jpg");
+  r = f.run(annotation, ".jpg");
+  ASSERT_EQ(r.exit_code, 0) << r.output;  // whole, it is a frame
+  fs::resize_file(jpg, fs::file_size(jpg) / 2);
+  r = f.run(annotation, ".jpg");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(f.stem + ".jpg: a JPEG that does not end with its end-of-image marker"),
+            std::string::npos)
+      << r.output;
+  fs::remove_all(f.dir);
 }

@@ -221,5 +221,26 @@ TEST(Camera, DistortionThatFoldsInsideTheImageIsRefused) {
   EXPECT_FALSE(c.project_optical({1.5, 0.0, 1.0}).has_value());  // beyond the fold: would land inside
 }
 
+// A strong distortion that never folds (k1 > 0) defeats OpenCV's fixed-point inversion: pixel
+// (0, 0) of a 50 deg camera with k1 = 100 came back as a ray 3.5 times too far out. Refused; a
+// moderate one inverts, so every pixel's ray projects back onto it.
+TEST(Camera, DistortionTooStrongToInvertIsRefused) {
+  CameraIntrinsics k = CameraIntrinsics::from_hfov(640, 480, 50.0 * M_PI / 180.0);
+  for (const double k1 : {15.0, 100.0, 1e6}) {
+    k.distortion = {k1, 0, 0, 0, 0};
+    try {
+      (void)Camera(k);
+      FAIL() << "k1 = " << k1 << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("too strong to invert"), std::string::npos) << e.what();
+    }
+  }
+  k.distortion = {0.8, -0.3, 0.001, -0.002, 0.05};
+  const Camera c(k);
+  for (const Eigen::Vector2d& pixel :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(639, 479), Eigen::Vector2d(320, 10)})
+    EXPECT_LT((*c.project_optical(c.ray_optical(pixel)) - pixel).norm(), 1e-6) << pixel.transpose();
+}
+
 }  // namespace
 }  // namespace sar::geo

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <set>
 
 namespace sar::tools {
 namespace {
@@ -108,15 +109,26 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   std::vector<TruthPoint> truth, est;
   std::vector<std::string> kinds;
   const nlohmann::json truth_doc = read_json(outdir / "truth.geojson");
+  const std::string truth_file = (outdir / "truth.geojson").string();
+  std::set<std::string> ids;
   try {
     for (const auto& f : truth_doc.at("features")) {
       const auto& c = f.at("geometry").at("coordinates");
-      const Eigen::Vector3d ned = frame.to_ned({c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m});
-      truth.push_back({f.at("properties").value("id", ""), ned.x(), ned.y()});
+      const double lon_deg = c.at(0).get<double>(), lat_deg = c.at(1).get<double>();
+      const std::string id = f.at("properties").value("id", "");
+      // A body the frame cannot hold would drop out of the count unseen, or match after a wrap.
+      if (!(std::abs(lat_deg) <= 90 && std::abs(lon_deg) <= 180))
+        throw InputError(truth_file + ": body '" + id.substr(0, 40) + "' at latitude " +
+                         std::to_string(lat_deg) + ", longitude " + std::to_string(lon_deg) +
+                         ": outside [-90, 90] x [-180, 180]");
+      if (!id.empty() && !ids.insert(id).second)
+        throw InputError(truth_file + ": body id '" + id.substr(0, 40) + "' given twice");
+      const Eigen::Vector3d ned = frame.to_ned({lat_deg, lon_deg, frame.origin().alt_m});
+      truth.push_back({id, ned.x(), ned.y()});
       kinds.push_back(f.at("properties").value("kind", "person"));
     }
   } catch (const nlohmann::json::exception& e) {
-    throw InputError((outdir / "truth.geojson").string() + ": " + e.what());
+    throw InputError(truth_file + ": " + e.what());
   }
   // Only bodies inside the search area count: a mission over part of a world cannot find the rest.
   if (fs::exists(outdir / "search-area.geojson")) {

@@ -3,14 +3,18 @@
 #include <sar/tools/thermal_eval.hpp>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <pugixml.hpp>
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <chrono>
-#include <iostream>
+#include <cmath>
 #include <fstream>
+#include <iostream>
+#include <iterator>
 #include <regex>
-#include <sstream>
 
 namespace sar::tools {
 
@@ -21,35 +25,153 @@ HitUavName parse_hit_uav_name(const std::string& stem) {
     throw InputError(stem + ": not a HIT-UAV name {0|1}_{altitude}_{angle}_{0}_{frame}");
   HitUavName n;
   n.night = m[1] == "1";
-  n.altitude_m = std::stod(m[2]);
-  n.camera_angle_deg = std::stod(m[3]);
-  if (n.altitude_m <= 0 || n.camera_angle_deg <= 0 || n.camera_angle_deg > 90)
+  auto number = [](const std::string& digits) {
+    double v = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+    return ec == std::errc() && end == digits.data() + digits.size() ? v : -1.0;  // -1: out of range below
+  };
+  n.altitude_m = number(m[2]);
+  n.camera_angle_deg = number(m[3]);
+  if (n.altitude_m <= 0 || n.altitude_m > 10000 || n.camera_angle_deg <= 0 || n.camera_angle_deg > 90)
     throw InputError(stem + ": altitude or camera angle out of range");
   return n;
 }
 
-std::vector<VocBox> read_voc(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot read the annotation");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  static const std::regex object(R"(<object>([\s\S]*?)</object>)");
-  static const std::regex name(R"(<name>\s*([^<]+?)\s*</name>)");
-  auto field = [&](const std::string& body, const char* tag) {
-    const std::regex re(std::string("<") + tag + R"(>\s*(-?[0-9.]+)\s*</)" + tag + ">");
-    std::smatch m;
-    if (!std::regex_search(body, m, re)) throw InputError(file.string() + ": object without <" + tag + ">");
-    return static_cast<int>(std::lround(std::stod(m[1])));
-  };
+namespace {
+
+// An annotation is a few kilobytes; a file this big is not one (and would take minutes to match).
+constexpr std::uintmax_t kMaxAnnotationBytes = 16u << 20;
+// The images are thermal frames: smaller than this cannot hold a person, larger is not a frame.
+constexpr int kMinImageSidePx = 32, kMaxImageSidePx = 8192;
+constexpr std::uintmax_t kMaxImageBytes = 256u << 20;
+
+std::string trimmed(const char* text) {
+  std::string_view v(text);
+  const auto first = v.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  return std::string(v.substr(first, v.find_last_not_of(" \t\r\n") - first + 1));
+}
+
+// A box coordinate: a finite decimal number, as VOC writes them (some tools write 12.0).
+double coordinate(const pugi::xml_node& box, const char* tag, const std::string& where) {
+  const std::string text = trimmed(box.child_value(tag));
+  double v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v))
+    throw InputError(where + ": <" + tag + "> is '" + text.substr(0, 40) + "', not a number");
+  return v;
+}
+
+}  // namespace
+
+std::vector<VocBox> read_voc(const std::filesystem::path& file, int width_px, int height_px) {
+  const std::string source = file.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw InputError(source + ": cannot read the annotation (not a file)");
+  const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
+  if (ec) throw InputError(source + ": cannot read the annotation (" + ec.message() + ")");
+  if (bytes > kMaxAnnotationBytes)
+    throw InputError(source + ": " + std::to_string(bytes) + " bytes; an annotation is at most " +
+                     std::to_string(kMaxAnnotationBytes) + " bytes");
+  pugi::xml_document doc;
+  // Default parsing: no DTD entities are expanded and nothing is fetched, so no XML bomb.
+  const pugi::xml_parse_result parsed =
+      doc.load_file(file.c_str(), pugi::parse_default | pugi::parse_doctype);
+  if (!parsed)
+    throw InputError(source + ": byte " + std::to_string(parsed.offset) + ": not well-formed XML (" +
+                     parsed.description() + ")");
+  int roots = 0;
+  for (const pugi::xml_node n : doc.children()) {
+    // An entity the DTD defines would stay unexpanded in a class name: a person silently dropped.
+    if (n.type() == pugi::node_doctype)
+      throw InputError(source + ": has a DOCTYPE; Pascal VOC annotations have none");
+    roots += n.type() == pugi::node_element;
+  }
+  const pugi::xml_node root = doc.document_element();
+  if (roots != 1 || std::string_view(root.name()) != "annotation")
+    throw InputError(source + ": not a Pascal VOC annotation (one <annotation> element, not " +
+                     std::to_string(roots) + " top-level elements, the first <" + root.name() + ">)");
+  // The size it was drawn on, when it says, is the image's: else the boxes are another image's.
+  if (const pugi::xml_node size = root.child("size")) {
+    const std::string w = trimmed(size.child_value("width")), h = trimmed(size.child_value("height"));
+    if (w != std::to_string(width_px) || h != std::to_string(height_px))
+      throw InputError(source + ": drawn on a " + w.substr(0, 20) + " x " + h.substr(0, 20) +
+                       " image; the image is " + std::to_string(width_px) + " x " +
+                       std::to_string(height_px));
+  }
   std::vector<VocBox> boxes;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), object); it != std::sregex_iterator(); ++it) {
-    const std::string body = (*it)[1];
-    std::smatch m;
-    if (!std::regex_search(body, m, name)) throw InputError(file.string() + ": object without <name>");
-    boxes.push_back({m[1], field(body, "xmin"), field(body, "ymin"), field(body, "xmax"), field(body, "ymax")});
+  int index = 0;
+  for (const pugi::xml_node object : root.children("object")) {
+    const std::string where = source + ": object " + std::to_string(index++);
+    const std::string name = trimmed(object.child_value("name"));
+    if (name.empty()) throw InputError(where + ": no <name>");
+    try {
+      (void)nlohmann::json(name).dump();  // reports go out as JSON: the name must be UTF-8 text
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(where + ": <name> is not UTF-8 text");
+    }
+    const pugi::xml_node box = object.child("bndbox");
+    if (!box) throw InputError(where + " '" + name.substr(0, 40) + "': no <bndbox>");
+    const double x0 = coordinate(box, "xmin", where), y0 = coordinate(box, "ymin", where),
+                 x1 = coordinate(box, "xmax", where), y1 = coordinate(box, "ymax", where);
+    // VOC's pixels count from 1, so a box may touch the far edge (xmax = width).
+    if (!(x0 >= 0 && x0 < x1 && x1 <= width_px && y0 >= 0 && y0 < y1 && y1 <= height_px))
+      throw InputError(where + " '" + name.substr(0, 40) + "': box (" + std::to_string(x0) + ", " +
+                       std::to_string(y0) + ") - (" + std::to_string(x1) + ", " + std::to_string(y1) +
+                       ") is empty, inverted or outside the " + std::to_string(width_px) + " x " +
+                       std::to_string(height_px) + " image");
+    boxes.push_back({name, static_cast<int>(std::lround(x0)), static_cast<int>(std::lround(y0)),
+                     static_cast<int>(std::lround(x1)), static_cast<int>(std::lround(y1))});
   }
   return boxes;
+}
+
+// The image as 8-bit grey, or an error naming it: a 16-bit image cut to 8 bits, a truncated JPEG
+// decoded half grey, or a frame too small or too big would be scored as if it were a frame.
+cv::Mat read_thermal_image(const std::filesystem::path& file) {
+  const std::string source = file.string();
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".jpg" || ext == ".jpeg") {
+    // libjpeg only warns of a file cut short and fills the rest grey. Within the coded data a
+    // 0xFF byte is always followed by 0x00, so the end-of-image marker (FF D9) after the last
+    // start-of-scan (FF DA) says the image is whole (trailers some cameras append come after it).
+    std::error_code ec;
+    if (std::filesystem::file_size(file, ec) > kMaxImageBytes || ec)
+      throw InputError(source + ": not a thermal frame (" + (ec ? ec.message() : "over 256 MiB") + ")");
+    std::ifstream in(file, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t scan = bytes.rfind("\xFF\xDA");
+    if (scan == std::string::npos || bytes.find("\xFF\xD9", scan) == std::string::npos)
+      throw InputError(source + ": a JPEG that does not end with its end-of-image marker (cut short?)");
+  }
+  cv::Mat image;
+  try {
+    image = cv::imread(source, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(source + ": cannot decode the image (" + e.err + ")");
+  }
+  if (image.empty()) throw InputError(source + ": cannot decode the image");
+  if (image.depth() != CV_8U)
+    throw InputError(source + ": not an 8-bit image (" + std::to_string(8 * image.elemSize1()) +
+                     " bits per sample); convert it to 8-bit grey as the camera's own palette would");
+  if (image.cols < kMinImageSidePx || image.rows < kMinImageSidePx || image.cols > kMaxImageSidePx ||
+      image.rows > kMaxImageSidePx)
+    throw InputError(source + ": " + std::to_string(image.cols) + " x " + std::to_string(image.rows) +
+                     " pixels; a thermal frame here is " + std::to_string(kMinImageSidePx) + " to " +
+                     std::to_string(kMaxImageSidePx) + " on a side");
+  cv::Mat grey;
+  if (image.channels() == 1)
+    grey = image;
+  else if (image.channels() == 3)
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+  else
+    throw InputError(source + ": " + std::to_string(image.channels()) +
+                     " channels; a thermal frame has one or three");
+  return grey;
 }
 
 nlohmann::json ThermalEvalReport::to_json() const {
@@ -86,6 +208,9 @@ std::vector<LabelledFolder> labelled_folders(const std::vector<std::string>& ima
 }
 
 LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, const ThermalEvalOptions& options) {
+  if (!(options.hfov_deg >= 1 && options.hfov_deg <= 170))
+    throw InputError("--hfov-deg " + std::to_string(options.hfov_deg) +
+                     ": a thermal camera's field of view is 1 to 170 degrees");
   struct File {
     std::filesystem::path image, annotation;
   };
@@ -139,8 +264,7 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
   std::vector<cv::Mat> rows;
   for (const auto& [file, xml] : files) {
     const HitUavName name = parse_hit_uav_name(file.stem().string());
-    const cv::Mat image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-    if (image.empty()) throw InputError(file.string() + ": cannot decode the image");
+    const cv::Mat image = read_thermal_image(file);
     const geo::Camera camera(geo::CameraIntrinsics::from_hfov(image.cols, image.rows, geo::deg_to_rad(options.hfov_deg)));
     detection::View view;
     view.camera = &camera;
@@ -152,7 +276,7 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
     const detection::ThermalResult found = (name.night ? night : day).detect(image, view);
     set.detect_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
-    const std::vector<VocBox> boxes = read_voc(xml);
+    const std::vector<VocBox> boxes = read_voc(xml, image.cols, image.rows);
     auto inside = [&](const VocBox& b, const Eigen::Vector2d& p) {
       return p.x() >= b.xmin - options.margin_px && p.x() <= b.xmax + options.margin_px &&
              p.y() >= b.ymin - options.margin_px && p.y() <= b.ymax + options.margin_px;

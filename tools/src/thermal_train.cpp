@@ -77,21 +77,32 @@ Rows training_rows(const LabelledRegions& set, const std::function<bool(const La
   return rows;
 }
 
-// One row per region: which image and flight, which persons it lies in, and its held-out score
-// (empty when the filters rejected it), for studying thresholds without refitting.
+// A CSV cell as RFC 4180 quotes it: an annotation's class name may hold a comma or a quote.
+std::string csv_cell(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + '"';
+}
+
+// One row per region: which image and flight, where in it (the centre, pixels), which persons or
+// other box it lies in, and its held-out score (empty when the filters rejected it), for studying
+// thresholds and looking at the errors without refitting.
 void write_scores(const std::string& file, const LabelledRegions& set, const std::vector<double>& score,
                   const std::function<int(const LabelledRegions::Region&)>& fold) {
   std::ofstream out(file);
   if (!out) throw InputError(file + ": cannot write the held-out scores");
-  out << "image,night,altitude_m,camera_angle_deg,image_persons,fold,persons,dont_care,score\n"
+  out << "image,night,altitude_m,camera_angle_deg,image_persons,fold,x_px,y_px,persons,dont_care,other,"
+         "score\n"
       << std::setprecision(17);  // scores round-trip: a score at the threshold stays at it
   for (std::size_t k = 0; k < set.regions.size(); ++k) {
     const auto& g = set.regions[k];
     const auto& image = set.images[static_cast<std::size_t>(g.image)];
-    out << image.stem << ',' << image.name.night << ',' << image.name.altitude_m << ',' << image.name.camera_angle_deg
-        << ',' << image.persons << ',' << fold(g) << ',';
+    out << image.stem << ',' << image.name.night << ',' << image.name.altitude_m << ','
+        << image.name.camera_angle_deg << ',' << image.persons << ',' << fold(g) << ','
+        << g.region.centre_px.x() << ',' << g.region.centre_px.y() << ',';
     for (std::size_t i = 0; i < g.persons.size(); ++i) out << (i ? ";" : "") << g.persons[i];
-    out << ',' << g.dont_care << ',';
+    out << ',' << g.dont_care << ',' << csv_cell(g.other) << ',';
     if (set.feature_row[k] >= 0) out << score[k];
     out << '\n';
   }

@@ -269,6 +269,12 @@ class Database {
   void store_peer_body(const PeerBody& body);
   [[nodiscard]] std::vector<PeerBody> peer_bodies() const;
 
+  /// Reads the whole map as a tool would before trusting it: SQLite's quick_check of every page
+  /// and index, then every location through the checks reading one makes (sar::InputError naming
+  /// the file and what is wrong). Linear in the map's size: for a map opened to be resumed or
+  /// copied, not for each frame.
+  void verify() const;
+
   /// Copies the whole WAL into the database and empties it (after bulk loads; blocks writers).
   void checkpoint();
 

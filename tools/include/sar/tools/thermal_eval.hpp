@@ -30,8 +30,13 @@ struct VocBox {
   std::string name;
   int xmin = 0, ymin = 0, xmax = 0, ymax = 0;
 };
-/// Reads the objects of a Pascal VOC annotation (sar::InputError naming the file when malformed).
-[[nodiscard]] std::vector<VocBox> read_voc(const std::filesystem::path& file);
+/// Reads the objects of a Pascal VOC annotation of a width_px x height_px image (sar::InputError
+/// naming the file and the object when it is not well-formed XML, not VOC, drawn on another size,
+/// or a box is not a box inside the image).
+[[nodiscard]] std::vector<VocBox> read_voc(const std::filesystem::path& file, int width_px, int height_px);
+/// A labelled thermal image as 8-bit grey (sar::InputError naming it when it cannot be decoded,
+/// is cut short, is not 8-bit, or is too small or too big to be a frame).
+[[nodiscard]] cv::Mat read_thermal_image(const std::filesystem::path& file);
 
 /// Recall and false candidates over a group of images.
 struct EvalCounts {
