@@ -28,6 +28,9 @@
 namespace sar::db {
 
 constexpr int kTrimEvery = 32;
+// The most WAL the background checkpoints let a writer keep before they start it over: seconds of
+// frames at 25 Hz (about 10 KB each), and a bound on the file beside the map.
+constexpr std::int64_t kWalRestartBytes = 4 << 20;
 
 std::vector<std::string> migrations() {
   const std::string text = schema_sql();
@@ -139,20 +142,49 @@ void Location::add_observation(double north, double east) {
   m2_ne += dn * (east - east_m);
 }
 
-// A second connection that checkpoints the WAL now and then (PASSIVE: it never blocks the writer
-// or readers), so that the frame path never does.
+// A second connection that checkpoints the WAL now and then, so that the frame path never
+// copies it. PASSIVE never blocks the writer, but the frames a writer commits while it copies stay
+// beyond what it copied, and SQLite starts the WAL over only when a writer begins with all of it
+// copied: frames back to back (a replay, a fast simulation) grew it by every write of the flight.
+// So once it holds more than kWalRestartBytes, a RESTART checkpoint takes the write lock between
+// two frames, copies the few frames since, and the next frame starts the WAL from its beginning.
 struct Database::Checkpointer {
   Checkpointer(const std::filesystem::path& file, int interval_ms) {
-    if (sqlite3_open_v2(file.c_str(), &handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) != SQLITE_OK) {
+    auto fail = [&](const std::string& why) {
+      const std::string msg = handle ? sqlite3_errmsg(handle) : "out of memory";
       sqlite3_close(handle);
-      handle = nullptr;
-      return;
-    }
-    worker = std::thread([this, interval_ms] {
+      throw RuntimeFault(file.string() + ": cannot open the checkpoint connection (" + why + ": " + msg +
+                         ")");
+    };
+    if (sqlite3_open_v2(file.c_str(), &handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) !=
+        SQLITE_OK)
+      fail("open");
+    // A connection learns the file is in WAL mode when it first reads it: until then a checkpoint
+    // is a no-op (log -1), which left every map's pages in its WAL until it closed.
+    if (sqlite3_exec(handle, "PRAGMA journal_mode = WAL", nullptr, nullptr, nullptr) != SQLITE_OK)
+      fail("journal_mode");
+    // How long a RESTART waits for the writer's frame to commit (a frame takes a millisecond).
+    sqlite3_busy_timeout(handle, 200);
+    const std::int64_t frame_bytes = 24 + query_page_size();
+    worker = std::thread([this, interval_ms, frame_bytes] {
       std::unique_lock lock(mutex);
-      while (!wake.wait_for(lock, std::chrono::milliseconds(interval_ms), [this] { return stop; }))
-        sqlite3_wal_checkpoint_v2(handle, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+      while (!wake.wait_for(lock, std::chrono::milliseconds(interval_ms), [this] { return stop; })) {
+        int wal_frames = 0;
+        sqlite3_wal_checkpoint_v2(handle, nullptr, SQLITE_CHECKPOINT_PASSIVE, &wal_frames, nullptr);
+        if (wal_frames * frame_bytes > kWalRestartBytes) {
+          sqlite3_wal_checkpoint_v2(handle, nullptr, SQLITE_CHECKPOINT_RESTART, nullptr, nullptr);
+        }
+      }
     });
+  }
+  std::int64_t query_page_size() const {
+    sqlite3_stmt* s = nullptr;
+    std::int64_t bytes = 4096;
+    if (sqlite3_prepare_v2(handle, "PRAGMA page_size", -1, &s, nullptr) == SQLITE_OK &&
+        sqlite3_step(s) == SQLITE_ROW)
+      bytes = sqlite3_column_int64(s, 0);
+    sqlite3_finalize(s);
+    return bytes;
   }
   ~Checkpointer() {
     {
@@ -357,6 +389,8 @@ void configure(sqlite3* h, const OpenOptions& o) {
   exec_on(h, "PRAGMA cache_size = -" + std::to_string(o.cache_mib * 1024), "cache_size");
   if (!o.read_only) {
     exec_on(h, "PRAGMA journal_mode = WAL", "journal_mode");
+    // Started over, the WAL file keeps its size unless told: cut it back to what a restart allows.
+    exec_on(h, "PRAGMA journal_size_limit = " + std::to_string(kWalRestartBytes), "journal_size_limit");
     exec_on(h, o.synchronous == Synchronous::full ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL",
             "synchronous");
   }

@@ -137,7 +137,11 @@ void add_db_commands(CLI::App& app, Action& action) {
   const auto& rule = db::saliency_rule_parameters();
   add_parameter_option(mg, rule, "merge_radius_m", "--radius", m->rule);
   add_parameter_option(mg, rule, "min_observation_s", "--min-observation-s", m->rule);
-  add_parameter_option(mg, rule, "p_body_threshold", "--p-body-threshold", m->rule);
+  CLI::Option* threshold = add_parameter_option(mg, rule, "p_body_threshold", "--p-body-threshold", m->rule);
+  // The looks a vehicle confirmed (and announced) were judged on board; this judges the rest.
+  threshold->description(
+      threshold->get_description() +
+      "; applied to each merged location's times: a look the onboard map confirmed alone stays confirmed");
   add_parameter_option(mg, rule, "revisit_merge_radius_m", "--revisit-radius", m->rule);
   mg->callback([&action, m] { action = [m] { return run_merge(*m); }; });
 

@@ -21,7 +21,7 @@ fs::path existing_file(const Node& n, const std::string& key, const fs::path& ba
   fs::path p = n.string(key);
   if (p.empty()) throw InputError(n.at(key) + ": empty file name");
   if (p.is_relative()) p = base / p;
-  if (!fs::is_regular_file(p)) throw InputError(n.at(key) + ": " + p.string() + ": no such file");
+  require_regular_file(p, n.at(key) + ": ");
   return fs::weakly_canonical(p);
 }
 
@@ -42,7 +42,7 @@ std::string geojson_text(const nlohmann::json& value, const std::string& at, con
   if (!value.is_string()) throw InputError(at + ": expected a GeoJSON object or a file name");
   fs::path p = value.get<std::string>();
   if (p.is_relative()) p = base / p;
-  if (!fs::is_regular_file(p)) throw InputError(at + ": " + p.string() + ": no such file");
+  require_regular_file(p, at + ": ");
   source = at + " (" + p.string() + ")";
   return geo::read_text_file(p);
 }

@@ -26,10 +26,7 @@ fs::path file_in(const fs::path& dir, const std::string& name, const std::string
   if (name.empty()) throw InputError(at + ": empty file name");
   fs::path p = name;
   if (p.is_relative()) p = dir / p;
-  std::error_code ec;
-  const auto status = fs::status(p, ec);
-  if (ec || !fs::exists(status)) throw InputError(at + ": " + p.string() + ": no such file" + (ec ? " (" + ec.message() + ")" : ""));
-  if (!fs::is_regular_file(status)) throw InputError(at + ": " + p.string() + ": not a regular file");
+  require_regular_file(p, at + ": ");
   return fs::absolute(p).lexically_normal();
 }
 

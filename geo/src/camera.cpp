@@ -239,6 +239,21 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
     }
 }
 
+Camera Camera::resampled(int width_px, int height_px) const {
+  require(width_px > 0, "camera.image_width", "must be positive, got " + std::to_string(width_px));
+  require(height_px > 0, "camera.image_height", "must be positive, got " + std::to_string(height_px));
+  const double sx = static_cast<double>(width_px) / k_.width_px,
+               sy = static_cast<double>(height_px) / k_.height_px;
+  Camera out = *this;
+  out.k_.width_px = width_px;
+  out.k_.height_px = height_px;
+  out.k_.fx_px = k_.fx_px * sx;
+  out.k_.fy_px = k_.fy_px * sy;
+  out.k_.cx_px = (k_.cx_px + 0.5) * sx - 0.5;
+  out.k_.cy_px = (k_.cy_px + 0.5) * sy - 0.5;
+  return out;
+}
+
 Camera Camera::load_yaml(const std::filesystem::path& file) {
   const std::string name = file.string();
   const CalibrationYaml doc(file);

@@ -73,7 +73,7 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
                      std::optional<double> spacing_m, long max_posts) {
   register_gdal();
   const std::string name = file.string();
-  if (!std::filesystem::is_regular_file(file)) throw InputError(name + ": no such file");
+  require_regular_file(file);
   if (!std::isfinite(datum.geoid_offset_m) || std::abs(datum.geoid_offset_m) > 200)
     throw InputError(name + ": geoid offset " + std::to_string(datum.geoid_offset_m) + " m is outside [-200, 200]");
   Dataset ds(GDALOpen(name.c_str(), GA_ReadOnly));

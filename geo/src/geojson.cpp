@@ -187,9 +187,7 @@ std::string read_text_file(const std::filesystem::path& file) {
   // A polygon file is kilobytes; /dev/zero, a FIFO or a directory would read for ever or as nothing.
   constexpr std::uintmax_t kMaxBytes = 256u << 20;
   std::error_code ec;
-  if (std::filesystem::is_directory(file, ec)) throw InputError(file.string() + ": is a directory, not a file");
-  if (!std::filesystem::is_regular_file(file, ec))
-    throw InputError(file.string() + (std::filesystem::exists(file, ec) ? ": not a regular file" : ": no such file"));
+  require_regular_file(file);
   const std::uintmax_t bytes = std::filesystem::file_size(file, ec);
   if (ec || bytes > kMaxBytes)
     throw InputError(file.string() + ": " + (ec ? "cannot read its size" : std::to_string(bytes >> 20) + " MiB; at most 256 MiB is read"));

@@ -247,8 +247,7 @@ class SimPlatform {
     n.only({"world", "seed", "thermal_encoding", "render", "faults", "base_dir", "cascade_dir", "origin"});
     std::filesystem::path world_file = n.string("world");
     if (world_file.is_relative()) world_file = std::filesystem::path(n.string("base_dir", ".")) / world_file;
-    if (!std::filesystem::is_regular_file(world_file))
-      throw InputError(n.at("world") + ": " + world_file.string() + ": no such file");
+    require_regular_file(world_file, n.at("world") + ": ");
     world_ = sim::read_world(world_file);
     if (n.has("origin")) {
       // Every state this platform reports is in the world's local frame; the mission's must be it.

@@ -135,8 +135,7 @@ struct Orthophoto {
 };
 
 Orthophoto open_orthophoto(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + (fs::exists(file, ec) ? ": not a regular file" : ": no such file"));
+  require_regular_file(file);
   GDALAllRegister();
   Orthophoto o;
   o.dataset.reset(GDALDataset::Open(file.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));

@@ -14,6 +14,7 @@
 #endif
 
 #include "sar/geo/error.hpp"
+#include "sar/geo/numbers.hpp"
 #include "sar/geo/projection.hpp"
 
 namespace sar::sim {
@@ -97,21 +98,31 @@ Orthomosaic::Orthomosaic(const World& world, const std::vector<PedestrianCrop>& 
 
 Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(config) {
   double min_n = 0, max_n = 0, min_e = 0, max_e = 0;
-  auto grow = [&](double n, double e) {
+  double farthest_m = 0;  // from the origin: what to name when the world is too large to paint
+  std::string farthest = "the origin";
+  auto grow = [&](double n, double e, const std::string& what) {
     min_n = std::min(min_n, n), max_n = std::max(max_n, n), min_e = std::min(min_e, e),
     max_e = std::max(max_e, e);
+    if (std::hypot(n, e) > farthest_m) farthest_m = std::hypot(n, e), farthest = what;
   };
-  for (const auto& c : world.cover)
-    for (const auto& p : c.polygon.outer()) grow(p.y(), p.x());
-  for (const auto& b : world.bodies) grow(b.position_ne_m.x(), b.position_ne_m.y());
-  for (const auto& d : world.distractors) grow(d.position_ne_m.x(), d.position_ne_m.y());
+  for (std::size_t i = 0; i < world.cover.size(); ++i)
+    for (const auto& p : world.cover[i].polygon.outer())
+      grow(p.y(), p.x(), "cover[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < world.bodies.size(); ++i)
+    grow(world.bodies[i].position_ne_m.x(), world.bodies[i].position_ne_m.y(),
+         "bodies[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < world.distractors.size(); ++i)
+    grow(world.distractors[i].position_ne_m.x(), world.distractors[i].position_ne_m.y(),
+         "distractors[" + std::to_string(i) + "]");
   min_n -= config.margin_m, max_n += config.margin_m, min_e -= config.margin_m, max_e += config.margin_m;
   const double res = config.resolution_m;
-  const int cols = static_cast<int>(std::ceil((max_e - min_e) / res)) + 1;
-  const int rows = static_cast<int>(std::ceil((max_n - min_n) / res)) + 1;
-  if (static_cast<double>(rows) * cols > kMaxRasterPixels)
-    throw InputError("world: " + std::to_string(rows) + " x " + std::to_string(cols) +
-                     " raster pixels at this resolution; make the world smaller or the resolution coarser");
+  const double cols_px = std::ceil((max_e - min_e) / res) + 1, rows_px = std::ceil((max_n - min_n) / res) + 1;
+  if (rows_px * cols_px > kMaxRasterPixels)
+    throw InputError("world: " + geo::format_number(rows_px) + " x " + geo::format_number(cols_px) +
+                     " raster pixels at " + geo::format_number(res) + " m (" + farthest + " lies " +
+                     geo::format_number(std::round(farthest_m)) +
+                     " m from the origin); make the world smaller or the resolution coarser");
+  const int cols = static_cast<int>(cols_px), rows = static_cast<int>(rows_px);
   north0_m_ = max_n;
   east0_m_ = min_e;
   std::mt19937 rng(world.seed * 2654435761u + 17u);
@@ -702,17 +713,10 @@ cv::Mat Renderer::thermal(const geo::Camera& camera, const geo::CameraPose& pose
   const int w = std::max(2, static_cast<int>(std::lround(k.width_px * scale)));
   const int h = std::max(2, static_cast<int>(std::lround(k.height_px * scale)));
   if (w == k.width_px && h == k.height_px) return thermal_at_detector(camera, pose, exposure, 1.0);
-  // The detector as a camera of its own: the same lens and field of view on a coarser grid, with
-  // its pixel centres where cv::resize puts them (frame u = (detector u + 0.5) W / w - 0.5).
-  geo::CameraIntrinsics d = k;
-  const double sx = static_cast<double>(w) / k.width_px, sy = static_cast<double>(h) / k.height_px;
-  d.width_px = w;
-  d.height_px = h;
-  d.fx_px = k.fx_px * sx;
-  d.fy_px = k.fy_px * sy;
-  d.cx_px = (k.cx_px + 0.5) * sx - 0.5;
-  d.cy_px = (k.cy_px + 0.5) * sy - 0.5;
-  const cv::Mat detector = thermal_at_detector(geo::Camera(d), pose, exposure, 1.0 / sx);
+  // The detector as a camera of its own: the same lens and field of view on a coarser grid.
+  const geo::Camera detector_camera = camera.resampled(w, h);
+  const cv::Mat detector =
+      thermal_at_detector(detector_camera, pose, exposure, static_cast<double>(k.width_px) / w);
   cv::Mat out;
   cv::resize(detector, out, cv::Size(k.width_px, k.height_px), 0, 0, cv::INTER_LINEAR);
   return out;

@@ -5,14 +5,15 @@
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>
-#include <pugixml.hpp>
+#include <sqlite3.h>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <pugixml.hpp>
 #include <set>
-#include <sqlite3.h>
+#include <thread>
 
 namespace sar::db {
 namespace {
@@ -89,6 +90,32 @@ class Migration : public ::testing::TestWithParam<int> {};
 
 // The maps a mission leaves are handed over as files: one file each, with nothing beside it that a
 // copy could forget, however many read-only readers opened it after the writer closed.
+// A flight writes through the WAL for hours: the background checkpoints must copy it into the
+// map and let it start again, or the WAL grows by the map's every write (200 MB in the paper
+// mission's 80 s, its map 5 MB).
+TEST(Database, TheWalStaysSmallWhileAFlightWritesFrameAfterFrame) {
+  const auto dir = sar::test::scratch_dir("db-wal");
+  const auto file = dir / "map.sqlite";
+  Database db = Database::open(file, kOrigin, {.checkpoint_interval_ms = 50});
+  const std::int64_t flight = db.add_flight("uav1", "wal", 0.0);
+  std::uintmax_t largest_wal_bytes = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(2000); ++i) {
+    Database::Transaction tx(db);
+    const std::int64_t frame = db.add_frame(flight, i, 0.04 * i, 0.04, 2, 0);
+    const std::int64_t id = db.insert_location(at(0.4 * i, 0, 1, 0.04, 0.04));
+    db.insert_observation(id, frame, 0.04 * i, 0.4 * i, 0, true, 1);
+    tx.commit();
+    largest_wal_bytes = std::max(largest_wal_bytes, std::filesystem::file_size(file.string() + "-wal"));
+    std::this_thread::sleep_for(std::chrono::microseconds(200));  // still tens of times a camera's rate
+  }
+  const std::uintmax_t map_bytes = std::filesystem::file_size(file);
+  std::printf("map %ju bytes, largest WAL %ju bytes, locations %lld\n", map_bytes, largest_wal_bytes,
+              static_cast<long long>(db.count_rows("locations")));
+  EXPECT_GT(map_bytes, 100u << 10) << "nothing was checkpointed into the map";
+  EXPECT_LT(largest_wal_bytes, 8u << 20);
+}
+
 TEST(Database, AClosedMapIsOneFileAndReadersLeaveNothingBesideIt) {
   const auto dir = sar::test::scratch_dir("db-closed");
   const auto file = dir / "map.sqlite";

@@ -329,6 +329,12 @@ TEST(EvalThermalHostile, AnnotationsThatAreNotVocBoxesInTheImageAreRefusedNaming
       {voc("<object><name>Person</name></object>"), "no <bndbox>"},
       {voc(object("Pers\xff\xfeon", "300", "200", "320", "230")), "not UTF-8"},
       {voc(person, "<size><width>1280</width><height>1024</height></size>"), "drawn on a 1280 x 1024 image"},
+      {[&] {
+         std::string crowd;
+         for (int k = 0; k < 2001; ++k) crowd += person;
+         return voc(crowd);
+       }(),
+       "more than 2000 objects"},
   };
   for (const auto& [text, why] : refused) {
     const CommandResult r = f.run(text);

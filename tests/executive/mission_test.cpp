@@ -302,18 +302,35 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
       {[](json& d) { d["colour"] = "blue"; }, "mission.colour: unknown key"},
       {[](json& d) { d["vehicles"][0]["altitude_m"] = "high"; }, "vehicles[0].altitude_m"},
       {[](json& d) { d["vehicles"][0]["altitude_m"] = -5.0; }, "vehicles[0].altitude_m"},
-      {[](json& d) { d["vehicles"][0]["thermal_camera"] = "/no/such/camera.yaml"; }, "vehicles[0].thermal_camera"},
+      {[](json& d) { d["vehicles"][0]["thermal_camera"] = "/no/such/camera.yaml"; },
+       "vehicles[0].thermal_camera"},
       {[](json& d) { d.erase("origin"); }, "mission.origin: missing"},
       {[](json& d) { d["search_area"] = "missing-area.geojson"; }, "mission.search_area"},
-      {[](json& d) { d["vehicles"][0]["ptu"] = {{"tilt_deg", 30}}; }, "vehicles[0].ptu.tilt_deg"},
+      {[](json& d) { d["search_area"] = "/tmp"; }, "mission.search_area: /tmp: is a directory, not a file"},
+      {[](json& d) { d["search_area"] = "/dev/zero"; }, "mission.search_area: /dev/zero: not a regular file"},
+      {[](json& d) { d["platform"]["config"]["world"] = "/dev/zero"; },
+       "world: /dev/zero: not a regular file"},
+      {[](json& d) {
+         d["vehicles"][0]["ptu"] = {{"tilt_deg", 30}};
+       },
+       "vehicles[0].ptu.tilt_deg"},
       {[](json& d) { d["platform"]["config"]["world"] = "no-world.json"; }, "world"},
-      {[](json& d) { d["platform"]["config"]["faults"] = {{{"kind", "meteor"}}}; }, "faults[0].kind"},
-      {[](json& d) { d["platform"]["config"]["render"] = {{"profile", "blurry"}}; }, "render.profile"},
+      {[](json& d) {
+         d["platform"]["config"]["faults"] = {{{"kind", "meteor"}}};
+       },
+       "faults[0].kind"},
+      {[](json& d) {
+         d["platform"]["config"]["render"] = {{"profile", "blurry"}};
+       },
+       "render.profile"},
       {[](json& d) { d["detection"]["thermal"]["contrast"] = 3; }, "thermal.contrast: unknown key"},
       {[](json& d) { d["saliency"]["p_body_threshold"] = 2.0; }, "saliency.p_body_threshold"},
       {[](json& d) { d["saliency"]["merge_radius_m"] = 0.01; }, "saliency.merge_radius_m: 0.01"},
       {[](json& d) { d["saliency"]["min_observation_s"] = 0; }, "saliency.min_observation_s"},
-      {[](json& d) { d["scan"] = {{"min_observation_s", 5}}; }, "scan.min_observation_s: the minimum observation time is saliency.min_observation_s"},
+      {[](json& d) {
+         d["scan"] = {{"min_observation_s", 5}};
+       },
+       "scan.min_observation_s: the minimum observation time is saliency.min_observation_s"},
       {[](json& d) { d["detection"]["thermal_model"] = "no-model.ubj"; }, "detection.thermal_model"},
       {[](json& d) { d["detection"]["thermal_model"] = "world.json"; }, "thermal_model: "},
       // Water over the whole area: flown in full, nothing could be found there.

@@ -242,5 +242,25 @@ TEST(Camera, DistortionTooStrongToInvertIsRefused) {
     EXPECT_LT((*c.project_optical(c.ray_optical(pixel)) - pixel).norm(), 1e-6) << pixel.transpose();
 }
 
+// A resampled camera sees through each of its pixels what the original sees at the frame pixel
+// cv::resize maps it to, distortion included, and keeps the original's fold.
+TEST(Camera, ResampledSeesWhatTheOriginalSeesWhereResizePutsItsPixels) {
+  const Camera frame(wide_angle());
+  const Camera detector = frame.resampled(456, 304);
+  EXPECT_EQ(detector.width_px(), 456);
+  EXPECT_EQ(detector.height_px(), 304);
+  const double sx = 1368.0 / 456, sy = 912.0 / 304;
+  double worst_rad = 0;
+  for (const Eigen::Vector2d& d :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(455, 303), Eigen::Vector2d(227.5, 151.5),
+        Eigen::Vector2d(-0.5, 303.5), Eigen::Vector2d(400, 20)}) {
+    const Eigen::Vector2d f((d.x() + 0.5) * sx - 0.5, (d.y() + 0.5) * sy - 0.5);
+    worst_rad = std::max(worst_rad, (detector.ray_optical(d) - frame.ray_optical(f)).norm());  // unit rays
+  }
+  EXPECT_LT(worst_rad, 1e-9);
+  EXPECT_NEAR(detector.resampled(1368, 912).intrinsics().cx_px, frame.intrinsics().cx_px, 1e-9);
+  EXPECT_THROW((void)frame.resampled(0, 10), InputError);
+}
+
 }  // namespace
 }  // namespace sar::geo

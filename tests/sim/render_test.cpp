@@ -150,6 +150,21 @@ void expect_marker_where_geo_projects_it(const sim::World& world) {
 
 TEST(Render, MarkerAppearsWhereGeoProjectsIt) { expect_marker_where_geo_projects_it(marker_world(55.69512, 13.44415)); }
 
+// A world too large to paint is refused naming what lies farthest out (a body put 0.3 deg of
+// latitude, 33 km, away by a typing slip), before any raster is allocated.
+TEST(Render, WorldTooLargeToPaintNamesItsFarthestObject) {
+  json w = marker_json(55.69512, 13.44415);
+  w["bodies"] = {{{"id", "near"}, {"lat", 55.6951}, {"lon", 13.4441}},
+                 {{"id", "slip"}, {"lat", 55.9951}, {"lon", 13.4441}}};
+  const sim::World world = sim::parse_world(w, "slip.json");
+  try {
+    const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+    ADD_FAILURE() << "a 33 km world was painted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bodies[1] lies 33"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Render, ThermalDetectorHasFewerPixelsThanTheFrame) {
   // A 768 x 576 stream from a 384 x 288 detector: the same scene, without the detail finer than
   // the detector's pitch; a hot spot of one detector pixel loses its peak; the scale is checked.

@@ -41,6 +41,9 @@ namespace {
 
 // An annotation is a few kilobytes; a file this big is not one (and would take minutes to match).
 constexpr std::uintmax_t kMaxAnnotationBytes = 16u << 20;
+// HIT-UAV's busiest frame holds 39 objects; fifty times that is not a frame's annotation (16 000
+// objects took seconds an image to match against its regions).
+constexpr int kMaxAnnotationObjects = 2000;
 // The images are thermal frames: smaller than this cannot hold a person, larger is not a frame.
 constexpr int kMinImageSidePx = 32, kMaxImageSidePx = 8192;
 constexpr std::uintmax_t kMaxImageBytes = 256u << 20;
@@ -103,6 +106,9 @@ std::vector<VocBox> read_voc(const std::filesystem::path& file, int width_px, in
   std::vector<VocBox> boxes;
   int index = 0;
   for (const pugi::xml_node object : root.children("object")) {
+    if (index == kMaxAnnotationObjects)
+      throw InputError(source + ": more than " + std::to_string(kMaxAnnotationObjects) +
+                       " objects; an annotation of one frame holds tens");
     const std::string where = source + ": object " + std::to_string(index++);
     const std::string name = trimmed(object.child_value("name"));
     if (name.empty()) throw InputError(where + ": no <name>");

@@ -45,6 +45,11 @@ class Camera {
   [[nodiscard]] int height_px() const { return k_.height_px; }
   [[nodiscard]] bool has_distortion() const;
 
+  /// @return the same lens on a grid of another size over the same field of view, its pixel
+  /// centres where cv::resize puts them (u = (u' + 0.5) width / width' - 0.5). The distortion
+  /// checks this camera passed hold for it, and are not made again (a renderer resamples per frame).
+  [[nodiscard]] Camera resampled(int width_px, int height_px) const;
+
   /// @return the undistorted normalised image point (x/z, y/z) of a distorted pixel (OpenCV's
   /// iterative undistortion, refined to 1e-12 px).
   [[nodiscard]] Eigen::Vector2d undistort_to_normalized(const Eigen::Vector2d& pixel) const;

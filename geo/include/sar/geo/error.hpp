@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 
@@ -39,6 +40,20 @@ inline void check_vehicle_id(const std::string& id, const std::string& what) {
   std::string shown;  // printable, and short: the id may be anything
   for (unsigned char c : id.substr(0, 64)) shown += std::isprint(c) ? static_cast<char>(c) : '?';
   throw InputError(what + ": '" + shown + "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
+}
+
+/// Throws InputError "<what><file>: <reason>" unless `file` is a regular file: no such file, a
+/// folder, or a device, pipe or socket (/dev/zero would read for ever). Every reader of a named
+/// file asks this first, so each says the same thing.
+inline void require_regular_file(const std::filesystem::path& file, const std::string& what = "") {
+  std::error_code ec;
+  const auto status = std::filesystem::status(file, ec);
+  if (!ec && std::filesystem::is_regular_file(status)) return;
+  const std::string reason = ec && ec != std::errc::no_such_file_or_directory ? ec.message()
+                             : !std::filesystem::exists(status)               ? "no such file"
+                             : std::filesystem::is_directory(status)          ? "is a directory, not a file"
+                                                                              : "not a regular file";
+  throw InputError(what + file.string() + ": " + reason);
 }
 
 }  // namespace sar
