@@ -108,9 +108,16 @@ int run_detect(DetectOptions o) {
   // platform reads them again to serve their frames.
   std::vector<flight::Flight> flights;
   nlohmann::json entries = nlohmann::json::array();
+  // One recording given twice would be two vehicles seeing the same place at the same time, and
+  // the merged map would add up their views: a body confirmed that neither confirmed.
+  std::map<fs::path, std::string> given;
   for (const auto& f : o.flights) {
     const auto several = flight::flights_in(f);
     for (const auto& p : several.empty() ? std::vector<fs::path>{fs::path(f)} : several) {
+      std::error_code ec;
+      const fs::path same = fs::weakly_canonical(p, ec);
+      if (!ec && !given.emplace(same, p.string()).second)
+        throw InputError("sar detect: " + p.string() + " is the flight " + given[same] + " given again");
       flights.push_back(flight::read_flight(p, read_options(o)));
       entries.push_back(flight_entry(p, o));
     }
@@ -167,7 +174,15 @@ int run_detect(DetectOptions o) {
   mission["excluded_regions"] = excluded;
   // Detection keys: the recording's, then --config's, then the flags.
   nlohmann::json detection = first.mission.value("detection", nlohmann::json::object());
-  if (!o.config.empty()) merge_into(detection, read_json_file(o.config, "--config"));
+  if (!o.config.empty()) {
+    // An object of detection keys; `null`, `[]` or a string would be no keys, silently.
+    const nlohmann::json config = read_json_file(o.config, "--config");
+    if (!config.is_object())
+      throw InputError("--config " + o.config +
+                       ": expected an object of detection keys (docs/detection-config.md), not " +
+                       std::string(config.type_name()));
+    merge_into(detection, config);
+  }
   if (!o.model.empty()) detection["thermal_model"] = fs::absolute(o.model).string();
   if (o.night) detection["thermal"]["night"] = true;
   mission["detection"] = detection;

@@ -31,6 +31,10 @@ int run_seeds(const SeedsOptions& o) {
   const fs::path out = fs::absolute(o.out);
   if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
     throw InputError(out.string() + ": exists and is not an empty directory (outputs of an earlier run?)");
+  if (o.first + o.count - 1 > 4294967295L)
+    throw InputError("--first " + std::to_string(o.first) + " --count " + std::to_string(o.count) +
+                     ": the last seed would be " + std::to_string(o.first + o.count - 1) +
+                     ", beyond 4294967295");
   const Mission mission = read_mission(o.mission);
   nlohmann::json rows = nlohmann::json::array();
   if (!o.json)

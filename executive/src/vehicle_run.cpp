@@ -185,9 +185,24 @@ void VehicleRun::note_coverage(const sar_frame& f) {
                          ? geo::footprint_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
                          : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
                                                    kReach_m);
+  // Rays that leave the elevation model are cut at the reach: no candidate is located beyond its
+  // edge, so that ground was not searched (a DEM half under the flight counted 40 times the area).
+  geo::MultiPolygon parts{seen};
+  if (coverage.terrain) {
+    const geo::TerrainGrid& t = *coverage.terrain;
+    const Eigen::Vector2d sw = t.south_west_corner_m();
+    const double n1 = sw.x() + t.spacing_m() * (t.rows() - 1), e1 = sw.y() + t.spacing_m() * (t.cols() - 1);
+    try {
+      parts = geo::intersection(seen,
+                                geo::make_polygon({{sw.x(), sw.y()}, {n1, sw.y()}, {n1, e1}, {sw.x(), e1}}));
+    } catch (const std::exception&) {
+      parts.clear();  // a footprint Boost cannot cut is degenerate (a view along the horizon): none
+    }
+  }
   // Under a square metre (a view at the horizon, or from barely above the ground) covers nothing
   // worth drawing, and the GeoJSON writers refuse rings that small.
-  if (geo::area_m2(seen) >= 1.0) covered.push_back(std::move(seen));
+  for (auto& part : parts)
+    if (geo::area_m2(part) >= 1.0) covered.push_back(std::move(part));
 }
 
 void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
@@ -196,6 +211,7 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
   bool resumed = false;
   set_phase(Phase::Preflight, 0.0);
   int stuck_calls = 0;
+  std::int64_t last_frame_index = -1;
   for (;;) {
     sar_frame f{};
     CallStatus st;
@@ -207,9 +223,13 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     }
     if (st.status == SAR_END) break;
     const double t = f.state.t_s;
+    // Progress is the clock or the frame count moving: a recording's rows without a time (10 000
+    // of them in a row) are frames dropped one by one, not a platform stuck on one.
     const bool clock_moved = std::isfinite(t) && t > sim_t_s;
+    const bool frames_moved = f.frame_index > last_frame_index;
     if (std::isfinite(t)) sim_t_s = t;
-    stuck_calls = clock_moved ? 0 : stuck_calls + 1;
+    last_frame_index = std::max(last_frame_index, f.frame_index);
+    stuck_calls = clock_moved || frames_moved ? 0 : stuck_calls + 1;
     if (stuck_calls >= kPlatformStuckAfterConsecutive) {
       platform_failure = std::to_string(kPlatformStuckAfterConsecutive) +
                          " calls in a row without its clock moving; last: " + (st.message.empty() ? "no frame" : st.message);

@@ -1,6 +1,7 @@
 // DJI stills: XMP and EXIF through Exiv2, pairing by file name, intrinsics from EXIF.
 #include <sar/flight/dji.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/jpeg.hpp>
 #include <sar/geo/numbers.hpp>
 
 #include <exiv2/exiv2.hpp>
@@ -124,7 +125,8 @@ DjiStill read_dji_still(const fs::path& file) {
       if (text.empty()) text = tag(alt);
     if (text.empty()) throw InputError(name + ": XMP drone-dji:" + t + " is missing");
     const auto v = number(text);
-    if (!v) throw InputError(name + ": XMP drone-dji:" + t + " = '" + text + "' is not a number");
+    if (!v)
+      throw InputError(name + ": XMP drone-dji:" + t + " = '" + text.substr(0, 40) + "' is not a number");
     return *v;
   };
   s.make = exif_text(exif, "Exif.Image.Make");
@@ -137,10 +139,18 @@ DjiStill read_dji_still(const fs::path& file) {
   s.lat_deg = need("GpsLatitude");
   s.lon_deg = need("GpsLongitude", {"GpsLongtitude"});  // DJI's misspelling on some models
   if (std::abs(s.lat_deg) > 90 || std::abs(s.lon_deg) > 180)
-    throw InputError(name + ": XMP position " + std::to_string(s.lat_deg) + ", " + std::to_string(s.lon_deg) +
-                     " is not a WGS84 latitude/longitude");
-  s.absolute_alt_m = need("AbsoluteAltitude");
-  s.relative_alt_m = need("RelativeAltitude");
+    throw InputError(name + ": XMP position " + geo::format_number(s.lat_deg) + ", " +
+                     geo::format_number(s.lon_deg) + " is not a WGS84 latitude/longitude");
+  // The range every other reader of a height holds it to (geo::validate_geodetic).
+  auto height = [&](const std::string& t) {
+    const double v = need(t);
+    if (!(v >= -1000 && v <= 20000))
+      throw InputError(name + ": XMP drone-dji:" + t + " = " + geo::format_number(v) +
+                       " m is outside [-1000, 20000]");
+    return v;
+  };
+  s.absolute_alt_m = height("AbsoluteAltitude");
+  s.relative_alt_m = height("RelativeAltitude");
   s.gimbal = {geo::deg_to_rad(need("GimbalRollDegree")), geo::deg_to_rad(need("GimbalPitchDegree")),
               geo::deg_to_rad(need("GimbalYawDegree"))};
   s.flight = {geo::deg_to_rad(need("FlightRollDegree")), geo::deg_to_rad(need("FlightPitchDegree")),
@@ -311,8 +321,13 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
   if (with_colour != reads.end()) f.colour_camera = camera_of(options.colour_camera, *with_colour->colour, "colour");
 
   // Encoding: DJI writes the thermal JPEG in the chosen palette; white-hot comes out grey.
-  const cv::Mat probe = cv::imread(head.file.string(), cv::IMREAD_COLOR);
-  if (probe.empty()) throw InputError(head.file.string() + ": cannot decode the image");
+  // From the first still whose image is whole (a JPEG cut short is grey where it was cut).
+  const auto whole = std::find_if(reads.begin(), reads.end(), [](const Read& r) {
+    return r.thermal && geo::jpeg_is_whole(r.thermal->file);
+  });
+  if (whole == reads.end()) throw InputError(name + ": no thermal still is a whole JPEG (each is cut short)");
+  const cv::Mat probe = cv::imread(whole->thermal->file.string(), cv::IMREAD_COLOR);
+  if (probe.empty()) throw InputError(whole->thermal->file.string() + ": cannot decode the image");
   std::vector<cv::Mat> ch;
   cv::split(probe, ch);
   const bool grey = cv::norm(ch[0], ch[1], cv::NORM_INF) <= 2 && cv::norm(ch[1], ch[2], cv::NORM_INF) <= 2;

@@ -3,6 +3,7 @@
 #include <sar/flight/source.hpp>
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/jpeg.hpp>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,6 +24,10 @@ cv::Mat read_image(const std::filesystem::path& file, int flags, std::string& wh
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) {
     why = "missing image";
+    return {};
+  }
+  if (geo::named_jpeg(file) && !geo::jpeg_is_whole(file)) {
+    why = "unreadable image (a JPEG cut short: no end-of-image marker)";
     return {};
   }
   try {

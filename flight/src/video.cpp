@@ -10,6 +10,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace sar::flight {
 namespace {
@@ -73,11 +74,14 @@ bool Telemetry::state_at(double t_s, double max_gap_s, FrameRecord& f) const {
     return false;
   }
   const double w = b.t_s > a.t_s ? (t_s - a.t_s) / (b.t_s - a.t_s) : 0.0;
-  f.position = {a.position.lat_deg + w * (b.position.lat_deg - a.position.lat_deg),
-                a.position.lon_deg + w * (b.position.lon_deg - a.position.lon_deg),
+  // Longitude and pan the short way round: 179.9999 to -179.9999 is 0.0002 deg, not 360.
+  const double lon_deg = std::remainder(
+      a.position.lon_deg + w * std::remainder(b.position.lon_deg - a.position.lon_deg, 360.0), 360.0);
+  f.position = {a.position.lat_deg + w * (b.position.lat_deg - a.position.lat_deg), lon_deg,
                 a.position.alt_m + w * (b.position.alt_m - a.position.alt_m)};
   f.vehicle = slerp(a.vehicle, b.vehicle, w);
-  f.ptu = {a.ptu.pan_rad + w * (b.ptu.pan_rad - a.ptu.pan_rad), a.ptu.tilt_rad + w * (b.ptu.tilt_rad - a.ptu.tilt_rad)};
+  f.ptu = {a.ptu.pan_rad + w * std::remainder(b.ptu.pan_rad - a.ptu.pan_rad, 2 * M_PI),
+           a.ptu.tilt_rad + w * (b.ptu.tilt_rad - a.ptu.tilt_rad)};
   const geo::Attitude g = slerp({a.gimbal.roll_rad, a.gimbal.pitch_rad, a.gimbal.yaw_rad},
                                 {b.gimbal.roll_rad, b.gimbal.pitch_rad, b.gimbal.yaw_rad}, w);
   f.gimbal = {g.roll_rad, g.pitch_rad, g.yaw_rad};

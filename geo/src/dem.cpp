@@ -80,8 +80,11 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
   if (!ds) throw InputError(name + ": not a raster GDAL can read (" + last_gdal_error() + ")");
   const auto dh = static_cast<GDALDatasetH>(ds.get());
   const int width = GDALGetRasterXSize(dh), height = GDALGetRasterYSize(dh);
-  if (GDALGetRasterCount(dh) < 1 || width < 2 || height < 2)
-    throw InputError(name + ": needs one band of at least 2 x 2 pixels");
+  // Heights are one band; three are an orthophoto or a hillshade given in its place.
+  if (GDALGetRasterCount(dh) != 1 || width < 2 || height < 2)
+    throw InputError(name + ": needs one band of at least 2 x 2 pixels (has " +
+                     std::to_string(GDALGetRasterCount(dh)) + " of " + std::to_string(width) + " x " +
+                     std::to_string(height) + ")");
   double gt[6];
   if (GDALGetGeoTransform(dh, gt) != CE_None) throw InputError(name + ": not georeferenced (no geotransform)");
   if (gt[2] != 0.0 || gt[4] != 0.0) throw InputError(name + ": rotated rasters are not supported");
@@ -109,12 +112,23 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
     throw InputError(name + ": cannot read band 1 (" + last_gdal_error() + ")");
   int has_nodata = 0;
   const double nodata = GDALGetRasterNoDataValue(band, &has_nodata);
+  // Heights stored as integers carry a scale and offset (height = offset + scale * stored): the
+  // stored numbers alone put the ground 100 m or 1300 m off. No-data is a stored value.
+  int has_scale = 0, has_offset = 0;
+  const double scale = GDALGetRasterScale(band, &has_scale), offset = GDALGetRasterOffset(band, &has_offset);
+  const double k = has_scale ? scale : 1.0, b = has_offset ? offset : 0.0;
+  if (!std::isfinite(k) || k == 0.0 || !std::isfinite(b))
+    throw InputError(name + ": band 1's scale " + format_number(k) + " or offset " + format_number(b) +
+                     " is not a usable height conversion");
   long valid = 0;
   for (double& v : raster) {
-    if ((has_nodata && v == nodata) || !std::isfinite(v) || std::abs(v) > 20'000) v = std::nan("");
+    if (has_nodata && v == nodata) v = std::nan("");
+    v = b + k * v;
+    if (!std::isfinite(v) || std::abs(v) > 20'000) v = std::nan("");
     valid += std::isfinite(v) ? 1 : 0;
   }
-  if (valid == 0) throw InputError(name + ": no pixel holds a height (all no-data)");
+  if (valid == 0)
+    throw InputError(name + ": no pixel holds a height within +/-20000 m (all no-data or out of range)");
 
   // The extent of the raster's pixel centres in local metres: its border, sampled, through WGS84.
   Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);

@@ -17,6 +17,8 @@ namespace {
 
 RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std::string& where) {
   if (!ring.is_array()) throw InputError(where + ": a ring must be an array of [lon, lat] positions");
+  if (ring.size() > kMaxRingVertices + 1)  // the closing position repeats the first
+    throw InputError(where + ": more than " + std::to_string(kMaxRingVertices) + " vertices in one ring");
   std::vector<Eigen::Vector2d> lonlat;
   for (std::size_t i = 0; i < ring.size(); ++i) {
     const auto& p = ring[i];

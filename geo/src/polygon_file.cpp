@@ -23,8 +23,7 @@ namespace {
 using LonLat = std::array<double, 2>;
 using Ring = std::vector<LonLat>;
 
-// So many vertices no operator draws; a ring beyond it is an attack on the geometry checks.
-constexpr std::size_t kMaxVertices = 200'000;
+constexpr std::size_t kMaxVertices = kMaxRingVertices;
 
 void check_position(double lon, double lat, const std::string& where) {
   if (!std::isfinite(lon) || !std::isfinite(lat) || std::abs(lat) > 90 || std::abs(lon) > 180)

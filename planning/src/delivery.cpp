@@ -151,6 +151,13 @@ void improve(Schedule& schedule, const std::vector<std::size_t>& nodes, const Ev
 DeliveryPlan plan_delivery(const DeliveryProblem& problem, const DeliveryConfig& config) {
   const auto t0 = std::chrono::steady_clock::now();
   if (problem.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
+  // Every pair of bodies is a leg and every insertion tries every trip: 200 bodies plan in about
+  // 3 s, 400 in 18 s, 1000 in minutes. A search confirms tens; hundreds are a map of false alarms.
+  constexpr std::size_t kMostBodies = 250;
+  if (problem.bodies.size() > kMostBodies)
+    throw InputError("bodies: " + std::to_string(problem.bodies.size()) +
+                     " to serve; a plan serves at most " + std::to_string(kMostBodies) +
+                     " (is every location of the map a confirmed body?)");
   for (const auto& v : problem.vehicles) {
     if (v.packages_per_trip < 1)
       throw InputError("vehicle " + v.id + ": packages_per_trip must be at least 1");

@@ -98,6 +98,12 @@ TEST(MissionSeeds, RunsEverySeedAndTabulatesTheirFigures) {
   EXPECT_NE(table["seeds"][0]["mean_m"], table["seeds"][1]["mean_m"]);
   // An output directory in use is refused before anything runs.
   EXPECT_EQ(sar_run("mission seeds " + m.mission.string() + " --out " + out.string()).exit_code, 2);
+  // Seeds beyond 2^32 - 1 are refused before the first run, not after it.
+  const CommandResult beyond = sar_run("mission seeds " + m.mission.string() + " --out " +
+                                       (m.dir / "beyond").string() + " --first 4294967295 --count 2");
+  EXPECT_EQ(beyond.exit_code, 2) << beyond.output;
+  EXPECT_NE(beyond.output.find("the last seed would be 4294967296"), std::string::npos) << beyond.output;
+  EXPECT_FALSE(fs::exists(m.dir / "beyond" / "seed-4294967295"));
 }
 
 // A body missed by the match radius says how far the nearest confirmed location was, and a false

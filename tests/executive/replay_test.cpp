@@ -345,6 +345,25 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
   const json rep = read(far / "out" / "report.json");
   EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no frame: other place", 0), 1) << rep.dump(1);
   EXPECT_EQ(rep["frames_processed"], 2);
+  // The same recording given twice would be two vehicles adding up one view: refused.
+  r = sar_run("detect " + far.string() + " " + (far / ".").string() + " --out " + (far / "twice").string() +
+              " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("given again"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(far / "twice"));
+  // Ten thousand rows without a time in a row are frames dropped one by one, not a platform stuck:
+  // the good rows after them are read.
+  std::vector<std::string> rows = {"0.0,a.png,47.8,8.0,140,0,0,0,0,-90"};
+  rows.insert(rows.end(), 10'001, "nan,a.png,47.8,8.0,140,0,0,0,0,-90");
+  rows.insert(rows.end(), {"1.0,a.png,47.8,8.0,140,0,0,0,0,-90", "1.5,a.png,47.8,8.0,140,0,0,0,0,-90"});
+  const fs::path gap = little_flight("hostile-untimed", rows);
+  r = sar_run("detect " + gap.string() + " --out " + (gap / "out").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json untimed = read(gap / "out" / "report.json");
+  EXPECT_EQ(untimed["frames_processed"], 3) << untimed.dump(1).substr(0, 2000);
+  EXPECT_EQ(untimed["frames_dropped"], 10'001);
+  EXPECT_EQ(sar::test::read_text(gap / "out" / "mission.log").find("FAILED"), std::string::npos);
+  fs::remove_all(gap);
   // Nothing usable: exit 2 with the reasons, the outputs kept for reading.
   const fs::path none = little_flight("hostile-none", {"0.0,missing.png,47.8,8.0,140,0,0,0,0,-90"});
   r = sar_run("detect " + none.string() + " --out " + (none / "out").string() + " --quiet");
@@ -358,6 +377,15 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
     EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
     EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << bad << ": " << r.output;
     EXPECT_FALSE(fs::exists(far / "opt")) << bad;
+  }
+  // A --config that is no object of keys (null, [], a string) would set nothing, silently.
+  for (const char* config : {"null", "[]", "\"hello\""}) {
+    std::ofstream(far / "config.json") << config;
+    r = sar_run("detect " + far.string() + " --config " + (far / "config.json").string() + " --out " +
+                (far / "cfg").string() + " --quiet");
+    EXPECT_EQ(r.exit_code, 2) << config << ": " << r.output;
+    EXPECT_NE(r.output.find("config.json: expected an object of detection keys"), std::string::npos)
+        << r.output;
   }
   // A frames.csv that is a link loop: bad input naming it, not a library's exception.
   const fs::path loop = little_flight("hostile-loop", {});
@@ -376,7 +404,19 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
               " --quiet");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("below the ground"), std::string::npos) << r.output;
-  for (const auto& d : {far, none, loop, low}) fs::remove_all(d);
+  // An elevation model under half the view: what lies beyond its edge was not searched.
+  const fs::path half = little_flight(
+      "hostile-half-dem", {"0.0,a.png,55.7,13.4,140,0,0,0,0,-90", "0.5,a.png,55.7,13.4,140,0,0,0,0,-90"});
+  sar::geo::save_dem_geotiff(half / "half.tif",
+                             sar::geo::TerrainGrid({-10, 0}, 10.0, 3, 3, std::vector<double>(9, 0.0)),
+                             sar::geo::LocalFrame({55.7, 13.4, 100}));
+  r = sar_run("detect " + half.string() + " --dem " + (half / "half.tif").string() + " --out " +
+              (half / "out").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const double covered_km2 = read(half / "out" / "report.json")["covered_km2"].get<double>();
+  EXPECT_GT(covered_km2, 0.0001);  // the DEM's 20 x 20 m under a 29 x 23 m view: about 0.0003
+  EXPECT_LE(covered_km2, 0.0004 + 1e-6);
+  for (const auto& d : {far, none, loop, low, half}) fs::remove_all(d);
 }
 
 // A ground height above the camera (or a metre under it: a wrong datum, a mistyped --ground-alt)

@@ -1,6 +1,7 @@
 // DJI stills as the drone wrote them: the XMP pose (Exiv2), the pairing, EXIF intrinsics, and the
 // real check no simulator gives: the oblique H20N still's image centre lands on its laser target.
 #include <sar/flight/dji.hpp>
+#include <sar/flight/source.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/projection.hpp>
 
@@ -103,6 +104,46 @@ TEST(DjiStill, MissingOrMisspeltTagsNameThemselves) {
   EXPECT_THROW((void)read_dji_still(bad), InputError);
   const fs::path steep = edited_copy(src, dir / "DJI_0004_R.JPG", {}, {{"GimbalPitchDegree", "-120"}});
   EXPECT_THROW((void)read_dji_still(steep), InputError);
+  // Heights in the range every other reader holds them to; a 300-digit number is not shown whole.
+  for (const auto& [tag, value] : std::vector<std::pair<std::string, std::string>>{
+           {"AbsoluteAltitude", "1e9"}, {"AbsoluteAltitude", "25000"}, {"RelativeAltitude", "-5000"}}) {
+    const fs::path f = edited_copy(src, dir / "DJI_0005_R.JPG", {}, {{tag, value}});
+    try {
+      (void)read_dji_still(f);
+      ADD_FAILURE() << tag << " = " << value << " read";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("XMP drone-dji:" + tag), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("is outside [-1000, 20000]"), std::string::npos) << e.what();
+    }
+  }
+  try {
+    (void)read_dji_still(
+        edited_copy(src, dir / "DJI_0006_R.JPG", {}, {{"GpsLatitude", "1" + std::string(300, '0')}}));
+    ADD_FAILURE() << "latitude 1e300 read";
+  } catch (const InputError& e) {
+    EXPECT_LT(std::string(e.what()).size(), 300u) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+// A still whose image is cut short (its XMP whole) is a dropped frame naming the reason, not a
+// frame libjpeg filled grey; the folder is read from its whole stills.
+TEST(DjiFolder, AStillCutShortIsADroppedFrame) {
+  SAR_REQUIRE_SHARED_DATA("dji-h20t");
+  const fs::path dir = sar::test::scratch_dir("dji-cut");
+  const fs::path survey = sar::test::shared_data_dir() / "dji-h20t";
+  for (const char* still :
+       {"DJI_20220602143532_0191_T.JPG", "DJI_20220602143534_0192_T.JPG", "DJI_20220602143536_0193_T.JPG"})
+    fs::copy_file(survey / still, dir / still);
+  const fs::path cut = dir / "DJI_20220602143532_0191_T.JPG";
+  fs::resize_file(cut, fs::file_size(cut) * 6 / 10);
+  FrameSource source(read_dji_folder(dir));
+  std::vector<std::string> dropped;
+  while (const auto f = source.next()) dropped.push_back(f->dropped);
+  ASSERT_EQ(dropped.size(), 3u);
+  EXPECT_NE(dropped[0].find("a JPEG cut short"), std::string::npos) << dropped[0];
+  EXPECT_EQ(dropped[1], "");
+  EXPECT_EQ(dropped[2], "");
   fs::remove_all(dir);
 }
 

@@ -1,6 +1,6 @@
 // Video with telemetry: each frame's state interpolated at its time (attitude by slerp, through
-// the 360/0 wrap), a gap or the ends of the log drop the frame with the reason, the offset moves
-// the clocks; and a real video file (OpenCV's vtest.avi) read frame by frame.
+// the 360/0 wrap, longitude and pan through 180), a gap or the ends of the log drop the frame with the
+// reason, the offset moves the clocks; and a real video file (OpenCV's vtest.avi) read frame by frame.
 #include <sar/flight/source.hpp>
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -27,6 +28,9 @@ fs::path camera_yaml(const fs::path& dir, int w, int h) {
 
 double yaw_at(double t_s) { return 350.0 + 8.0 * (t_s + 0.5); }  // through north: 350 .. 378 (= 18)
 double lat_at(double t_s) { return 55.7 + 1e-5 * t_s; }
+// Over the antimeridian (179.99998 .. 180.00005, written as -179.99995), the pan through 180 deg.
+double lon_at(double t_s) { return 179.99998 + 2e-5 * t_s; }
+double pan_at(double t_s) { return 170.0 + 8.0 * (t_s + 0.5); }
 
 // 40 grey frames at 10 fps, and a log at 7 Hz from -0.5 s to 3.0 s missing 1.5-2.4 s.
 void write_flight(const fs::path& dir) {
@@ -44,7 +48,8 @@ void write_flight(const fs::path& dir) {
     char row[256];
     double yaw = yaw_at(t);
     if (yaw > 360) yaw -= 360;  // as a log writes headings
-    std::snprintf(row, sizeof row, "%.9f,%.12f,13.4,100,0,0,%.9f,0,-90\n", t, lat_at(t), yaw);
+    std::snprintf(row, sizeof row, "%.9f,%.12f,%.12f,100,0,0,%.9f,%.9f,-90\n", t, lat_at(t),
+                  std::remainder(lon_at(t), 360.0), yaw, std::remainder(pan_at(t), 360.0));
     csv << row;
   }
   csv << "1.0,not-a-number,13.4,100,0,0,0,0,-90\n";  // out of order and bad: left out, counted
@@ -79,6 +84,11 @@ TEST(Video, EachFrameGetsTheTelemetryAtItsTime) {
     const double expected = std::remainder(yaw_at(t_log), 360.0);
     EXPECT_NEAR(std::remainder(geo::rad_to_deg(frame->record.vehicle.yaw_rad) - expected, 360.0), 0.0, 1e-6) << t_video;
     EXPECT_NEAR(geo::rad_to_deg(frame->record.ptu.tilt_rad), -90.0, 1e-9);
+    // Longitude and pan the short way round the 180 deg meridian.
+    EXPECT_NEAR(std::remainder(frame->record.position.lon_deg - lon_at(t_log), 360.0), 0.0, 1e-9) << t_video;
+    EXPECT_LE(std::abs(frame->record.position.lon_deg), 180.0);
+    EXPECT_NEAR(std::remainder(geo::rad_to_deg(frame->record.ptu.pan_rad) - pan_at(t_log), 360.0), 0.0, 1e-6)
+        << t_video;
   }
   // Video 0..3.9 s is log -0.2..3.7 s; the log's last sample is at -0.5 + 24/7 = 2.93 s, so
   // frames from 3.2 s on (8) are beyond it; the gap 1.5-2.4 s drops some more.

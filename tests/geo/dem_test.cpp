@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 
 namespace sar::geo {
@@ -45,6 +46,31 @@ TEST(Dem, WhatWeWriteReadsBackAtThePosts) {
   EXPECT_NEAR(geoid.height_up_m(40, -60) - back.height_up_m(40, -60), 35.0, 1e-6);
   // Coarser posts on request.
   EXPECT_NEAR(load_dem(dir / "hills.tif", frame, {}, 10.0).spacing_m(), 10.0, 1e-12);
+  fs::remove_all(dir);
+}
+
+// Heights stored with a band scale and offset (integer DEMs) are the converted heights: with
+// scale 0.5 and offset 100 a stored height h stands at 100 + h / 2. Several bands are refused.
+TEST(Dem, BandScaleAndOffsetAreApplied) {
+  const fs::path dir = sar::test::scratch_dir("dem-scale");
+  const LocalFrame frame({55.703, 13.405, 60.0});
+  const TerrainGrid t = hills();
+  save_dem_geotiff(dir / "hills.tif", t, frame);
+  const std::string in = (dir / "hills.tif").string(), scaled = (dir / "scaled.tif").string();
+  ASSERT_EQ(std::system(("gdal_translate -q -a_scale 0.5 -a_offset 100 " + in + " " + scaled).c_str()), 0);
+  const TerrainGrid back = load_dem(scaled, frame, {});
+  for (const auto& [n, e] : {std::pair{40.0, -60.0}, {-50.0, 90.0}, {0.0, 0.0}})
+    // Stored above the ellipsoid (the origin's 60 m plus the hill), read back above the origin.
+    EXPECT_NEAR(back.height_up_m(n, e), 100 + 0.5 * (60 + t.height_up_m(n, e)) - 60, 0.01) << n << ", " << e;
+  const std::string three = (dir / "three.tif").string();
+  ASSERT_EQ(std::system(("gdal_translate -q -b 1 -b 1 -b 1 " + in + " " + three).c_str()), 0);
+  try {
+    (void)load_dem(three, frame, {});
+    ADD_FAILURE() << "a three-band raster was read as heights";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("needs one band of at least 2 x 2 pixels (has 3"), std::string::npos)
+        << e.what();
+  }
   fs::remove_all(dir);
 }
 

@@ -324,5 +324,21 @@ TEST(PolygonFile, XmlBombsAndDeepNestingAreAnsweredQuickly) {
   EXPECT_NE(refusal(deep).find("without any Placemark"), std::string::npos);
 }
 
+// Every reader holds a ring to the same 200 000 vertices: GeoJSON as KML and .plan do.
+TEST(PolygonFile, AGeoJsonRingOfMoreThan200000VerticesIsRefused) {
+  auto circle = [](int n) {
+    nlohmann::json ring = nlohmann::json::array();
+    for (int i = 0; i <= n; ++i) {
+      const double a = 2 * M_PI * (i % n) / n;
+      ring.push_back({13.405 + 0.002 * std::cos(a), 55.703 + 0.001 * std::sin(a)});
+    }
+    return nlohmann::json{{"type", "Polygon"}, {"coordinates", {ring}}}.dump();
+  };
+  EXPECT_EQ(parse_polygon_features(circle(200'000), "big.geojson", kFrame).size(), 1u);
+  EXPECT_NE(refusal(circle(200'001), "bigger.geojson").find("bigger.geojson"), std::string::npos);
+  EXPECT_NE(refusal(circle(200'001), "bigger.geojson").find("more than 200000 vertices in one ring"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace sar::geo

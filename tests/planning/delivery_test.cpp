@@ -137,3 +137,18 @@ TEST(DeliveryPlanner, BaseInsideNoFlyIsAnError) {
   p.bodies = {{"a", {100, 0}, 0.9}};
   EXPECT_THROW((void)planning::plan_delivery(p), InputError);
 }
+
+// A map of hundreds of "bodies" is a map of false alarms: refused at once, saying the limit, not
+// planned for minutes (1000 took more than two).
+TEST(DeliveryPlanner, MoreBodiesThanAPlanServesAreRefusedAtOnce) {
+  auto p = small_problem();
+  for (int i = 0; i < 251; ++i)
+    p.bodies.push_back({"b" + std::to_string(i), {10.0 + i % 16 * 10, 10.0 + i / 16 * 10}, 0.9});
+  try {
+    (void)planning::plan_delivery(p);
+    ADD_FAILURE() << "251 bodies planned";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("251 to serve; a plan serves at most 250"), std::string::npos)
+        << e.what();
+  }
+}

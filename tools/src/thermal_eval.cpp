@@ -1,5 +1,6 @@
 // `sar eval thermal`: the thermal stage against labelled real thermal imagery.
 #include <sar/geo/error.hpp>
+#include <sar/geo/jpeg.hpp>
 #include <sar/tools/thermal_eval.hpp>
 
 #include <opencv2/imgcodecs.hpp>
@@ -137,19 +138,11 @@ std::vector<VocBox> read_voc(const std::filesystem::path& file, int width_px, in
 // decoded half grey, or a frame too small or too big would be scored as if it were a frame.
 cv::Mat read_thermal_image(const std::filesystem::path& file) {
   const std::string source = file.string();
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext == ".jpg" || ext == ".jpeg") {
-    // libjpeg only warns of a file cut short and fills the rest grey. Within the coded data a
-    // 0xFF byte is always followed by 0x00, so the end-of-image marker (FF D9) after the last
-    // start-of-scan (FF DA) says the image is whole (trailers some cameras append come after it).
+  if (geo::named_jpeg(file)) {
     std::error_code ec;
     if (std::filesystem::file_size(file, ec) > kMaxImageBytes || ec)
       throw InputError(source + ": not a thermal frame (" + (ec ? ec.message() : "over 256 MiB") + ")");
-    std::ifstream in(file, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::size_t scan = bytes.rfind("\xFF\xDA");
-    if (scan == std::string::npos || bytes.find("\xFF\xD9", scan) == std::string::npos)
+    if (!geo::jpeg_is_whole(file))
       throw InputError(source + ": a JPEG that does not end with its end-of-image marker (cut short?)");
   }
   cv::Mat image;

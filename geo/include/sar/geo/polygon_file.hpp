@@ -3,6 +3,7 @@
 // that every reader of polygons checks them by the same rules (geo/geojson.hpp).
 #pragma once
 
+#include <cstddef>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -11,6 +12,10 @@
 #include "sar/geo/polygon.hpp"
 
 namespace sar::geo {
+
+/// So many vertices no operator draws in one ring (GeoJSON, KML or a .plan): a ring beyond it is
+/// an attack on the geometry checks, refused by every reader.
+inline constexpr std::size_t kMaxRingVertices = 200'000;
 
 /// The kinds a .plan gives its polygons (properties.kind); KML and GeoJSON name theirs.
 inline constexpr const char* kSearchAreaKind = "search_area";  ///< a survey's polygon
