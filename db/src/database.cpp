@@ -161,10 +161,10 @@ struct Database::Checkpointer {
       fail("open");
     // A connection learns the file is in WAL mode when it first reads it: until then a checkpoint
     // is a no-op (log -1), which left every map's pages in its WAL until it closed.
+    // How long a RESTART (and this first read) waits for the writer's frame to commit.
+    sqlite3_busy_timeout(handle, 200);
     if (sqlite3_exec(handle, "PRAGMA journal_mode = WAL", nullptr, nullptr, nullptr) != SQLITE_OK)
       fail("journal_mode");
-    // How long a RESTART waits for the writer's frame to commit (a frame takes a millisecond).
-    sqlite3_busy_timeout(handle, 200);
     const std::int64_t frame_bytes = 24 + query_page_size();
     worker = std::thread([this, interval_ms, frame_bytes] {
       std::unique_lock lock(mutex);

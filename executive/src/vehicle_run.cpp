@@ -181,28 +181,17 @@ void VehicleRun::note_coverage(const sar_frame& f) {
   const geo::CameraPose pose = pose_of(f, coverage.mount);
   // The ground within 300 m (an oblique view's far edge says little of what was searched).
   constexpr double kReach_m = 300.0;
-  geo::Polygon seen = coverage.terrain
-                         ? geo::footprint_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
-                         : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
-                                                   kReach_m);
-  // Rays that leave the elevation model are cut at the reach: no candidate is located beyond its
-  // edge, so that ground was not searched (a DEM half under the flight counted 40 times the area).
-  geo::MultiPolygon parts{seen};
-  if (coverage.terrain) {
-    const geo::TerrainGrid& t = *coverage.terrain;
-    const Eigen::Vector2d sw = t.south_west_corner_m();
-    const double n1 = sw.x() + t.spacing_m() * (t.rows() - 1), e1 = sw.y() + t.spacing_m() * (t.cols() - 1);
-    try {
-      parts = geo::intersection(seen,
-                                geo::make_polygon({{sw.x(), sw.y()}, {n1, sw.y()}, {n1, e1}, {sw.x(), e1}}));
-    } catch (const std::exception&) {
-      parts.clear();  // a footprint Boost cannot cut is degenerate (a view along the horizon): none
-    }
-  }
+  // On an elevation model, only where the rays meet it: no candidate is located beyond its edge or
+  // in its holes, so that ground was not searched (rays cut at the reach counted 40 times the
+  // area of a DEM under half the view).
+  const geo::Polygon seen =
+      coverage.terrain
+          ? geo::footprint_met_on_terrain(*coverage.thermal, pose, *coverage.terrain, 4, kReach_m)
+          : geo::footprint_on_plane(*coverage.thermal, pose, geo::Plane::level(coverage.ground_down_m), 4,
+                                    kReach_m);
   // Under a square metre (a view at the horizon, or from barely above the ground) covers nothing
   // worth drawing, and the GeoJSON writers refuse rings that small.
-  for (auto& part : parts)
-    if (geo::area_m2(part) >= 1.0) covered.push_back(std::move(part));
+  if (seen.outer().size() >= 4 && geo::area_m2(seen) >= 1.0) covered.push_back(seen);
 }
 
 void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
@@ -223,16 +212,18 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     }
     if (st.status == SAR_END) break;
     const double t = f.state.t_s;
-    // Progress is the clock or the frame count moving: a recording's rows without a time (10 000
-    // of them in a row) are frames dropped one by one, not a platform stuck on one.
+    // Progress is the clock moving, or a frame (or a dropped one) counted past the last: a
+    // recording's rows without a time (10 000 in a row) are frames dropped one by one, not a
+    // platform stuck. Errors never count: a plugin failing every call with a rising index is lost.
     const bool clock_moved = std::isfinite(t) && t > sim_t_s;
-    const bool frames_moved = f.frame_index > last_frame_index;
+    const bool frames_moved = (st.ok() || st.status == SAR_NO_FRAME) && f.frame_index > last_frame_index;
     if (std::isfinite(t)) sim_t_s = t;
     last_frame_index = std::max(last_frame_index, f.frame_index);
     stuck_calls = clock_moved || frames_moved ? 0 : stuck_calls + 1;
     if (stuck_calls >= kPlatformStuckAfterConsecutive) {
       platform_failure = std::to_string(kPlatformStuckAfterConsecutive) +
-                         " calls in a row without its clock moving; last: " + (st.message.empty() ? "no frame" : st.message);
+                         " calls in a row without its clock or its frame index moving; last: " +
+                         (st.message.empty() ? "no frame" : st.message);
       break;
     }
     if (st.status == SAR_NO_FRAME) {

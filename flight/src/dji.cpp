@@ -323,7 +323,7 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
   // Encoding: DJI writes the thermal JPEG in the chosen palette; white-hot comes out grey.
   // From the first still whose image is whole (a JPEG cut short is grey where it was cut).
   const auto whole = std::find_if(reads.begin(), reads.end(), [](const Read& r) {
-    return r.thermal && geo::jpeg_is_whole(r.thermal->file);
+    return r.thermal && !geo::jpeg_cut_short(r.thermal->file);
   });
   if (whole == reads.end()) throw InputError(name + ": no thermal still is a whole JPEG (each is cut short)");
   const cv::Mat probe = cv::imread(whole->thermal->file.string(), cv::IMREAD_COLOR);

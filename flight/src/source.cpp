@@ -26,8 +26,8 @@ cv::Mat read_image(const std::filesystem::path& file, int flags, std::string& wh
     why = "missing image";
     return {};
   }
-  if (geo::named_jpeg(file) && !geo::jpeg_is_whole(file)) {
-    why = "unreadable image (a JPEG cut short: no end-of-image marker)";
+  if (geo::jpeg_cut_short(file)) {
+    why = "unreadable image (a JPEG cut short: no end-of-image marker; or over 256 MiB)";
     return {};
   }
   try {

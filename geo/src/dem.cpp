@@ -80,11 +80,15 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
   if (!ds) throw InputError(name + ": not a raster GDAL can read (" + last_gdal_error() + ")");
   const auto dh = static_cast<GDALDatasetH>(ds.get());
   const int width = GDALGetRasterXSize(dh), height = GDALGetRasterYSize(dh);
-  // Heights are one band; three are an orthophoto or a hillshade given in its place.
-  if (GDALGetRasterCount(dh) != 1 || width < 2 || height < 2)
-    throw InputError(name + ": needs one band of at least 2 x 2 pixels (has " +
-                     std::to_string(GDALGetRasterCount(dh)) + " of " + std::to_string(width) + " x " +
-                     std::to_string(height) + ")");
+  // Heights are one band, with at most an alpha band beside it (gdalwarp -dstalpha); three are an
+  // orthophoto or a hillshade given in its place.
+  const int bands = GDALGetRasterCount(dh);
+  const bool with_alpha =
+      bands == 2 && GDALGetRasterColorInterpretation(GDALGetRasterBand(dh, 2)) == GCI_AlphaBand;
+  if ((bands != 1 && !with_alpha) || width < 2 || height < 2)
+    throw InputError(
+        name + ": needs one band of heights (and at most an alpha band) of at least 2 x 2 pixels (has " +
+        std::to_string(bands) + " of " + std::to_string(width) + " x " + std::to_string(height) + ")");
   double gt[6];
   if (GDALGetGeoTransform(dh, gt) != CE_None) throw InputError(name + ": not georeferenced (no geotransform)");
   if (gt[2] != 0.0 || gt[4] != 0.0) throw InputError(name + ": rotated rasters are not supported");
@@ -110,6 +114,13 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
   std::vector<double> raster(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
   if (GDALRasterIO(band, GF_Read, 0, 0, width, height, raster.data(), width, height, GDT_Float64, 0, 0) != CE_None)
     throw InputError(name + ": cannot read band 1 (" + last_gdal_error() + ")");
+  std::vector<double> alpha;
+  if (with_alpha) {
+    alpha.resize(raster.size());
+    if (GDALRasterIO(GDALGetRasterBand(dh, 2), GF_Read, 0, 0, width, height, alpha.data(), width, height,
+                     GDT_Float64, 0, 0) != CE_None)
+      throw InputError(name + ": cannot read its alpha band (" + last_gdal_error() + ")");
+  }
   int has_nodata = 0;
   const double nodata = GDALGetRasterNoDataValue(band, &has_nodata);
   // Heights stored as integers carry a scale and offset (height = offset + scale * stored): the
@@ -121,8 +132,9 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
     throw InputError(name + ": band 1's scale " + format_number(k) + " or offset " + format_number(b) +
                      " is not a usable height conversion");
   long valid = 0;
-  for (double& v : raster) {
-    if (has_nodata && v == nodata) v = std::nan("");
+  for (std::size_t i = 0; i < raster.size(); ++i) {
+    double& v = raster[i];
+    if ((has_nodata && v == nodata) || (with_alpha && alpha[i] == 0)) v = std::nan("");  // transparent: none
     v = b + k * v;
     if (!std::isfinite(v) || std::abs(v) > 20'000) v = std::nan("");
     valid += std::isfinite(v) ? 1 : 0;

@@ -128,7 +128,7 @@ Ring coordinates(const pugi::xml_node& ring, const std::string& where) {
     if (n < 2) throw InputError(at + ": '" + std::string(tuple.substr(0, 60)) + "' is not lon,lat[,alt]");
     check_position(v[0], v[1], at);
     out.push_back({v[0], v[1]});
-    if (out.size() > kMaxVertices)
+    if (out.size() > kMaxVertices + 1)  // the closing position repeats the first
       throw InputError(where + ": more than " + std::to_string(kMaxVertices) + " vertices in one ring");
     i = end;
   }

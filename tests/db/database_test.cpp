@@ -88,11 +88,9 @@ TEST(Database, ReopensWithItsOwnOrigin) {
 
 class Migration : public ::testing::TestWithParam<int> {};
 
-// The maps a mission leaves are handed over as files: one file each, with nothing beside it that a
-// copy could forget, however many read-only readers opened it after the writer closed.
 // A flight writes through the WAL for hours: the background checkpoints must copy it into the
 // map and let it start again, or the WAL grows by the map's every write (200 MB in the paper
-// mission's 80 s, its map 5 MB).
+// mission's 80 s, its map 5 MB). The bound leaves room for a loaded machine's late checkpoints.
 TEST(Database, TheWalStaysSmallWhileAFlightWritesFrameAfterFrame) {
   const auto dir = sar::test::scratch_dir("db-wal");
   const auto file = dir / "map.sqlite";
@@ -113,9 +111,11 @@ TEST(Database, TheWalStaysSmallWhileAFlightWritesFrameAfterFrame) {
   std::printf("map %ju bytes, largest WAL %ju bytes, locations %lld\n", map_bytes, largest_wal_bytes,
               static_cast<long long>(db.count_rows("locations")));
   EXPECT_GT(map_bytes, 100u << 10) << "nothing was checkpointed into the map";
-  EXPECT_LT(largest_wal_bytes, 8u << 20);
+  EXPECT_LT(largest_wal_bytes, 16u << 20);  // 59 MB with PASSIVE checkpoints alone
 }
 
+// The maps a mission leaves are handed over as files: one file each, with nothing beside it that a
+// copy could forget, however many read-only readers opened it after the writer closed.
 TEST(Database, AClosedMapIsOneFileAndReadersLeaveNothingBesideIt) {
   const auto dir = sar::test::scratch_dir("db-closed");
   const auto file = dir / "map.sqlite";

@@ -404,18 +404,23 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
               " --quiet");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("below the ground"), std::string::npos) << r.output;
-  // An elevation model under half the view: what lies beyond its edge was not searched.
+  // An elevation model with no data west of 5 m west of the camera (its holes), under half of a
+  // 29 x 23 m view: what lies there was not searched.
   const fs::path half = little_flight(
       "hostile-half-dem", {"0.0,a.png,55.7,13.4,140,0,0,0,0,-90", "0.5,a.png,55.7,13.4,140,0,0,0,0,-90"});
-  sar::geo::save_dem_geotiff(half / "half.tif",
-                             sar::geo::TerrainGrid({-10, 0}, 10.0, 3, 3, std::vector<double>(9, 0.0)),
-                             sar::geo::LocalFrame({55.7, 13.4, 100}));
+  std::vector<double> holes(25, 0.0);
+  for (int row = 0; row < 5; ++row)
+    holes[static_cast<std::size_t>(row * 5)] = holes[static_cast<std::size_t>(row * 5 + 1)] = NAN;
+  sar::geo::save_dem_geotiff(
+      half / "half.tif",
+      sar::geo::TerrainGrid({-20, -25}, 10.0, 5, 5, holes, sar::geo::TerrainGrid::Holes::allowed),
+      sar::geo::LocalFrame({55.7, 13.4, 100}));
   r = sar_run("detect " + half.string() + " --dem " + (half / "half.tif").string() + " --out " +
               (half / "out").string() + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const double covered_km2 = read(half / "out" / "report.json")["covered_km2"].get<double>();
-  EXPECT_GT(covered_km2, 0.0001);  // the DEM's 20 x 20 m under a 29 x 23 m view: about 0.0003
-  EXPECT_LE(covered_km2, 0.0004 + 1e-6);
+  EXPECT_GT(covered_km2, 0.0001);  // east of the holes: 0.00018 (the whole view 0.00068)
+  EXPECT_LT(covered_km2, 0.0005);
   for (const auto& d : {far, none, loop, low, half}) fs::remove_all(d);
 }
 

@@ -3,6 +3,7 @@
 #include <sar/flight/recorder.hpp>
 #include <sar/flight/source.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/jpeg.hpp>
 
 #include "test_data.hpp"
 
@@ -242,6 +243,36 @@ TEST(FlightFolder, AColourImageInAGreyFlightIsAWrongImage) {
   const auto frame = source.next();
   ASSERT_TRUE(frame.has_value());
   EXPECT_EQ(frame->dropped.rfind("wrong image", 0), 0u) << frame->dropped;
+  fs::remove_all(dir);
+}
+
+// A JPEG is cut short when it ends before its end-of-image marker; baseline, progressive, one
+// with bytes appended after the marker (a camera's trailer, itself holding FF DA) are whole, and
+// a PNG named .jpg is not a JPEG to judge.
+TEST(JpegFile, CutShortOnlyWhenItEndsBeforeItsEndOfImageMarker) {
+  const auto dir = sar::test::scratch_dir("jpeg-whole");
+  cv::Mat noise(256, 320, CV_8UC3);
+  cv::randu(noise, 0, 255);
+  const auto base = dir / "base.jpg", progressive = dir / "progressive.jpg", trailer = dir / "trailer.jpg";
+  ASSERT_TRUE(cv::imwrite(base.string(), noise));
+  ASSERT_TRUE(cv::imwrite(progressive.string(), noise, {cv::IMWRITE_JPEG_PROGRESSIVE, 1}));
+  fs::copy_file(base, trailer);
+  std::ofstream(trailer, std::ios::app | std::ios::binary) << std::string("\xFF\xDA\x00\x08junk", 8);
+  EXPECT_FALSE(geo::jpeg_cut_short(base));
+  EXPECT_FALSE(geo::jpeg_cut_short(progressive));
+  EXPECT_FALSE(geo::jpeg_cut_short(trailer));
+  for (const auto& whole : {base, progressive}) {
+    const auto cut = dir / ("cut-" + whole.filename().string());
+    fs::copy_file(whole, cut);
+    fs::resize_file(cut, fs::file_size(whole) * 6 / 10);
+    EXPECT_TRUE(geo::jpeg_cut_short(cut)) << cut;
+    fs::resize_file(cut, fs::file_size(whole) - 2);  // all but the end-of-image marker
+    EXPECT_TRUE(geo::jpeg_cut_short(cut)) << cut;
+  }
+  const auto png = dir / "png.jpg";
+  ASSERT_TRUE(cv::imwrite((dir / "a.png").string(), noise));
+  fs::rename(dir / "a.png", png);
+  EXPECT_FALSE(geo::jpeg_cut_short(png));
   fs::remove_all(dir);
 }
 

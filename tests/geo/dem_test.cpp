@@ -50,7 +50,8 @@ TEST(Dem, WhatWeWriteReadsBackAtThePosts) {
 }
 
 // Heights stored with a band scale and offset (integer DEMs) are the converted heights: with
-// scale 0.5 and offset 100 a stored height h stands at 100 + h / 2. Several bands are refused.
+// scale 0.5 and offset 100 a stored height h stands at 100 + h / 2. Several bands are refused; an alpha band
+// beside the heights is read.
 TEST(Dem, BandScaleAndOffsetAreApplied) {
   const fs::path dir = sar::test::scratch_dir("dem-scale");
   const LocalFrame frame({55.703, 13.405, 60.0});
@@ -68,9 +69,15 @@ TEST(Dem, BandScaleAndOffsetAreApplied) {
     (void)load_dem(three, frame, {});
     ADD_FAILURE() << "a three-band raster was read as heights";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("needs one band of at least 2 x 2 pixels (has 3"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find(
+                  "needs one band of heights (and at most an alpha band) of at least 2 x 2 pixels (has 3"),
+              std::string::npos)
         << e.what();
   }
+  // Heights with an alpha band (gdalwarp -dstalpha): read, transparent pixels no ground.
+  const std::string alpha = (dir / "alpha.tif").string();
+  ASSERT_EQ(std::system(("gdalwarp -q -dstalpha " + in + " " + alpha).c_str()), 0);
+  EXPECT_NEAR(load_dem(alpha, frame, {}).height_up_m(40, -60), t.height_up_m(40, -60), 0.01);
   fs::remove_all(dir);
 }
 

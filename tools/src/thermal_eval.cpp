@@ -142,7 +142,7 @@ cv::Mat read_thermal_image(const std::filesystem::path& file) {
     std::error_code ec;
     if (std::filesystem::file_size(file, ec) > kMaxImageBytes || ec)
       throw InputError(source + ": not a thermal frame (" + (ec ? ec.message() : "over 256 MiB") + ")");
-    if (!geo::jpeg_is_whole(file))
+    if (geo::jpeg_cut_short(file))
       throw InputError(source + ": a JPEG that does not end with its end-of-image marker (cut short?)");
   }
   cv::Mat image;

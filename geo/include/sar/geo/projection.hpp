@@ -43,6 +43,12 @@ namespace sar::geo {
                                            int samples_per_edge = 8, double max_range_m = 1'000.0,
                                            double inset_px = 0.0);
 
+/// As footprint_on_terrain, but the border rays that leave the grid or meet a hole in it are left
+/// out (what was searched, for coverage: no candidate is located where there is no terrain).
+[[nodiscard]] Polygon footprint_met_on_terrain(const Camera& camera, const CameraPose& pose,
+                                               const TerrainGrid& terrain, int samples_per_edge = 8,
+                                               double max_range_m = 1'000.0);
+
 /// Ground sampling distance at a pixel on a plane: the ground length covered by one pixel step.
 struct GroundSampling {
   double along_u_m_per_px = 0.0;  ///< one pixel to the right
