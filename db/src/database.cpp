@@ -159,10 +159,10 @@ struct Database::Checkpointer {
     if (sqlite3_open_v2(file.c_str(), &handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) !=
         SQLITE_OK)
       fail("open");
+    // How long a RESTART (and the first read below) waits for the writer's frame to commit.
+    sqlite3_busy_timeout(handle, 200);
     // A connection learns the file is in WAL mode when it first reads it: until then a checkpoint
     // is a no-op (log -1), which left every map's pages in its WAL until it closed.
-    // How long a RESTART (and this first read) waits for the writer's frame to commit.
-    sqlite3_busy_timeout(handle, 200);
     if (sqlite3_exec(handle, "PRAGMA journal_mode = WAL", nullptr, nullptr, nullptr) != SQLITE_OK)
       fail("journal_mode");
     const std::int64_t frame_bytes = 24 + query_page_size();
