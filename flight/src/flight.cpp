@@ -210,10 +210,6 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
       } else {
         last_t = r.t_s;
       }
-    } else if (table.has("t_s")) {
-      // A row dropped for another cell keeps its time when it reads: the flight's clock runs on.
-      const auto t = geo::parse_decimal(row.cells[table.columns.at("t_s")]);
-      if (t && std::isfinite(*t) && *t > last_t && std::abs(*t) <= 1e9) r.t_s = last_t = *t;
     }
     f.frames.push_back(std::move(r));
   }
