@@ -90,6 +90,16 @@ void merge_into(nlohmann::json& base, const nlohmann::json& over) {
 }
 
 // The median time between consecutive usable frames of the flights (0 for video: unknown ahead).
+// Where a flight first was: its first frame with a usable pose, else a video's first telemetry.
+std::optional<geo::Geodetic> first_position(const flight::Flight& f) {
+  const auto good = std::find_if(f.frames.begin(), f.frames.end(),
+                                 [](const flight::FrameRecord& r) { return r.problem.empty(); });
+  if (good != f.frames.end()) return good->position;
+  if (f.kind == "video" && f.telemetry && !f.telemetry->samples().empty())
+    return f.telemetry->samples().front().position;
+  return std::nullopt;
+}
+
 double median_interval_s(const std::vector<flight::Flight>& flights) {
   std::vector<double> dt;
   for (const auto& f : flights) {
@@ -176,12 +186,9 @@ int run_detect(DetectOptions o) {
   if (first.origin) {
     origin = *first.origin;
   } else {
-    const auto good = std::find_if(first.frames.begin(), first.frames.end(),
-                                   [](const flight::FrameRecord& r) { return r.problem.empty(); });
-    if (good == first.frames.end() && first.kind != "video")
-      throw InputError(first.path.string() + ": no frame with a usable pose");
-    const geo::Geodetic at = good != first.frames.end() ? good->position
-                                                        : first.telemetry->samples().front().position;
+    const auto at_or_none = first_position(first);
+    if (!at_or_none) throw InputError(first.path.string() + ": no frame with a usable pose");
+    const geo::Geodetic at = *at_or_none;
     double ground = NAN;
     if (first.ground_alt_m) {
       ground = *first.ground_alt_m;
@@ -251,12 +258,17 @@ int run_detect(DetectOptions o) {
     if (!f.thermal_camera.camera) throw InputError(f.path.string() + ": the thermal camera is not known");
     const std::string thermal = yaml(f.thermal_camera, "thermal");
     const std::string colour = f.colour_camera && f.colour_camera->camera ? yaml(*f.colour_camera, "colour") : thermal;
-    vehicles.push_back({{"id", f.vehicle_id},
-                        {"home", {{"lat", origin.lat_deg}, {"lon", origin.lon_deg}, {"alt_m", f.ground_alt_m.value_or(origin.alt_m)}}},
-                        {"altitude_m", 50.0},
-                        {"thermal_camera", thermal},
-                        {"colour_camera", colour},
-                        {"colour_offset_m", {f.colour_offset_m.x(), f.colour_offset_m.y(), f.colour_offset_m.z()}}});
+    // Home, where the flat ground lies, is under the flight's first pose: at an origin kilometres off
+    // the plane at the origin's height is the Earth's curvature off under the flight (8 m at 10 km).
+    const geo::Geodetic start = first_position(f).value_or(origin);
+    vehicles.push_back(
+        {{"id", f.vehicle_id},
+         {"home",
+          {{"lat", start.lat_deg}, {"lon", start.lon_deg}, {"alt_m", f.ground_alt_m.value_or(origin.alt_m)}}},
+         {"altitude_m", 50.0},
+         {"thermal_camera", thermal},
+         {"colour_camera", colour},
+         {"colour_offset_m", {f.colour_offset_m.x(), f.colour_offset_m.y(), f.colour_offset_m.z()}}});
   }
   mission["vehicles"] = vehicles;
   // Named after the first flight: its origin, search area and keys are what the mission is made of.

@@ -223,7 +223,8 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     geo::apply_parameters(db::saliency_rule_parameters(), rule, m.at("saliency"), out.saliency_rule);
   }
   if (!(out.saliency_rule.min_observation_s > 0))
-    throw InputError(m.at("saliency.min_observation_s") + ": the scan needs a time in view above 0 s");
+    throw InputError(m.at("saliency.min_observation_s") +
+                     ": a location is confirmed after that long in view: give a time above 0 s");
   out.scan.min_observation_s = out.saliency_rule.min_observation_s;
   if (!m.has("platform")) throw InputError(m.at("platform") + ": missing");
   out.platform = plugin_choice(m.object("platform"), "");

@@ -238,7 +238,7 @@ std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const st
                                                       const geo::TerrainGrid* terrain) {
   const nlohmann::json truth = [&] {
     const auto t = plugins.platform->truth();
-    return t.empty() ? nlohmann::json() : truth_geojson(t);
+    return t ? truth_geojson(*t) : nlohmann::json();
   }();
   std::vector<std::unique_ptr<VehicleRun>> runs;
   for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
@@ -471,9 +471,10 @@ nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
 }
 
 nlohmann::json evaluate(Plugins& plugins, const fs::path& out, const RunOptions& o) {
+  // A truth of no body is evaluated too: every confirmed location there is a false positive.
   const auto truth = plugins.platform->truth();
-  if (!truth.empty()) write_json(out / "truth.geojson", truth_geojson(truth));
-  if (!truth.empty() && o.evaluate_truth) return o.evaluate_truth(out);  // it draws the map with the truth
+  if (truth) write_json(out / "truth.geojson", truth_geojson(*truth));
+  if (truth && o.evaluate_truth) return o.evaluate_truth(out);  // it draws the map with the truth
   const db::Database merged = db::Database::open_existing(out / "merged.sqlite", {.read_only = true});
   report::draw_map(out, merged, report::confirmed_only(merged));
   return nlohmann::json::object();

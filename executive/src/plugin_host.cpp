@@ -243,14 +243,18 @@ long PlatformInstance::frames_expected(int vehicle) {
   return static_cast<long>(info.frames_expected);
 }
 
-std::vector<PlatformInstance::TruthBody> PlatformInstance::truth() {
+std::optional<std::vector<PlatformInstance::TruthBody>> PlatformInstance::truth() {
   const std::unique_lock alone(calls_);
-  if (!api_->truth_bodies) return {};  // a platform without truth: nothing to evaluate against
+  if (!api_->truth_bodies) return std::nullopt;  // a platform without truth: nothing to evaluate against
   std::array<char, kMessageSize> msg{};
   std::vector<sar_truth_body> buffer(256);
   std::size_t n = 0;
-  if (api_->truth_bodies(instance_, buffer.data(), buffer.size(), &n, msg.data(), msg.size()) != SAR_OK)
-    throw RuntimeFault(library_->file().string() + ": truth_bodies: " + message_of(msg));
+  const sar_status status =
+      api_->truth_bodies(instance_, buffer.data(), buffer.size(), &n, msg.data(), msg.size());
+  if (status == SAR_END) return std::nullopt;
+  if (status != SAR_OK) throw RuntimeFault(library_->file().string() + ": truth_bodies: " + message_of(msg));
+  if (n == 0 && library_->descriptor().abi_version < 3)
+    return std::nullopt;  // before ABI 3 none meant no truth
   if (n > 1'000'000) throw RuntimeFault(library_->file().string() + ": truth_bodies: " + std::to_string(n) + " bodies");
   if (n > buffer.size()) {
     buffer.resize(n);

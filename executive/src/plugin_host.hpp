@@ -8,6 +8,7 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <shared_mutex>
 #include <string>
 #include <vector>
@@ -90,8 +91,9 @@ class PlatformInstance {
     double north_m, east_m, lat_deg, lon_deg;
     bool dummy;
   };
-  /// The platform's truth; empty when it has none (its truth_bodies is NULL).
-  [[nodiscard]] std::vector<TruthBody> truth();
+  /// The platform's truth (perhaps of no body); nullopt when it has none (its truth_bodies is NULL
+  /// or says SAR_END).
+  [[nodiscard]] std::optional<std::vector<TruthBody>> truth();
 
  private:
   std::shared_ptr<PluginLibrary> library_;

@@ -11,6 +11,9 @@
 namespace sar::flight::csv {
 namespace {
 
+// A flight clock may be Unix seconds (1.7e9 now; 1e10 is the year 2286): doubles keep 2 us there.
+constexpr double kMaxClock_s = 1e10;
+
 // Splits one record; `more` is set when a quoted field runs past the end of the line.
 std::vector<std::string> split(const std::string& line, bool& open_quote) {
   std::vector<std::string> cells(1);
@@ -136,14 +139,15 @@ std::optional<State> parse_state(const Table& t, const Table::Row& row, Pointing
       return std::nullopt;
     }
     if (*v < c.lo || *v > c.hi) {
-      problem = "bad value: " + where + ", column " + c.name + ": " + geo::format_number(*v) + " is outside [" +
+      // The cell as written: six digits of 1000000028.3 would read as the bound, inside the range.
+      problem = "bad value: " + where + ", column " + c.name + ": " + cell.substr(0, 40) + " is outside [" +
                 geo::format_number(c.lo) + ", " + geo::format_number(c.hi) + "]";
       return std::nullopt;
     }
     return v;
   };
   State s;
-  const auto t_s = value({"t_s", -1e9, 1e9});
+  const auto t_s = value({"t_s", -kMaxClock_s, kMaxClock_s});
   const auto lat = value({"lat_deg", -90, 90});
   const auto lon = value({"lon_deg", -180, 180});
   const auto alt = value({"alt_m", -1000, 20000});

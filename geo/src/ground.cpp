@@ -85,6 +85,62 @@ Eigen::Vector2d TerrainGrid::north_east_corner_m() const {
   return sw_ne_m_ + spacing_m_ * Eigen::Vector2d(rows_ - 1, cols_ - 1);
 }
 
+Clearance clearance_over_posts(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m,
+                               const Eigen::Vector3d& b_ned_m) {
+  Clearance out;
+  if (!a_ned_m.allFinite() || !b_ned_m.allFinite()) return {std::nan(""), Eigen::Vector2d::Zero()};
+  // Grid coordinates (row along north, column along east) and the part of the leg over the grid.
+  const double s = terrain.spacing_m();
+  const Eigen::Vector2d sw = terrain.south_west_corner_m();
+  const Eigen::Vector2d a = (a_ned_m.head<2>() - sw) / s, d = (b_ned_m.head<2>() - a_ned_m.head<2>()) / s;
+  const Eigen::Vector2d hi(terrain.rows() - 1, terrain.cols() - 1);
+  double t0 = 0.0, t1 = 1.0;
+  for (int axis = 0; axis < 2; ++axis) {
+    if (std::abs(d[axis]) < 1e-12) {
+      if (a[axis] < 0.0 || a[axis] > hi[axis]) return out;
+      continue;
+    }
+    const double u = -a[axis] / d[axis], v = (hi[axis] - a[axis]) / d[axis];
+    t0 = std::max(t0, std::min(u, v));
+    t1 = std::min(t1, std::max(u, v));
+  }
+  if (t0 > t1) return out;
+  auto up_at = [&](double t) { return -(a_ned_m.z() + t * (b_ned_m.z() - a_ned_m.z())); };
+  // The cell a leg starts in: on a grid line, the one it heads into (a leg and its reverse agree).
+  auto cell_of = [&](double x, double dx, int last) {
+    return std::clamp(static_cast<int>(dx < 0 ? std::ceil(x) - 1 : std::floor(x)), 0, last - 1);
+  };
+  auto visit = [&](int r, int c, double ta, double tb) {
+    const double lowest_up_m = std::min(up_at(ta), up_at(tb));
+    for (int i = r; i <= r + 1; ++i)
+      for (int j = c; j <= c + 1; ++j) {
+        const double post = terrain.post_up_m(i, j);
+        if (std::isnan(post) || lowest_up_m - post >= out.clearance_m) continue;
+        out.clearance_m = lowest_up_m - post;
+        out.post_ne_m = sw + s * Eigen::Vector2d(i, j);
+      }
+  };
+  // Walk the cells in order (Amanatides and Woo): each step crosses one row or column line.
+  const Eigen::Vector2d start = a + t0 * d;
+  int r = cell_of(start.x(), d.x(), terrain.rows() - 1), c = cell_of(start.y(), d.y(), terrain.cols() - 1);
+  auto next_line = [&](double x, double dx, int cell) {
+    if (std::abs(dx) < 1e-12) return std::numeric_limits<double>::infinity();
+    return ((dx > 0 ? cell + 1 : cell) - x) / dx;
+  };
+  double t = t0;
+  while (true) {
+    const double tr = next_line(a.x(), d.x(), r), tc = next_line(a.y(), d.y(), c);
+    const double t_exit = std::min({tr, tc, t1});
+    visit(r, c, t, t_exit);
+    if (t_exit >= t1) break;
+    if (tr <= tc) r += d.x() > 0 ? 1 : -1;
+    if (tc <= tr) c += d.y() > 0 ? 1 : -1;
+    if (r < 0 || c < 0 || r > terrain.rows() - 2 || c > terrain.cols() - 2) break;
+    t = t_exit;
+  }
+  return out;
+}
+
 GroundHit intersect_terrain(const Ray& ray, const TerrainGrid& terrain, double max_range_m, double tolerance_m) {
   if (!valid_ray(ray)) return miss(GroundStatus::invalid_input, "ray holds NaN or a zero direction");
   const Eigen::Vector3d dir = ray.direction_ned.normalized();

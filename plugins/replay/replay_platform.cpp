@@ -120,7 +120,8 @@ class ReplayPlatform {
     return SAR_OK;
   }
 
-  std::size_t truth(sar_truth_body* out, std::size_t capacity) const {
+  std::optional<std::size_t> truth(sar_truth_body* out, std::size_t capacity) const {
+    if (!has_truth_) return std::nullopt;  // a real recording: nothing to evaluate against
     std::size_t n = 0;
     for (const auto& b : truth_) {
       if (n < capacity) {
@@ -229,6 +230,7 @@ class ReplayPlatform {
 
   // The flights of one recording each carry the mission's truth: a body is one body in all.
   void read_truth(const fs::path& file) {
+    has_truth_ = true;
     for (const geo::PointFeature& p : geo::read_point_features(file)) {
       if (std::any_of(truth_.begin(), truth_.end(), [&](const TruthBody& b) { return b.id == p.id; }))
         continue;
@@ -240,6 +242,7 @@ class ReplayPlatform {
   geo::LocalFrame frame_{geo::Geodetic{0, 0, 0}};
   std::vector<flight::Flight> flights_;
   std::vector<TruthBody> truth_;
+  bool has_truth_ = false;  // a truth file of no bodies is a truth: every confirmed location is false
   std::vector<std::unique_ptr<Vehicle>> vehicles_;
 };
 

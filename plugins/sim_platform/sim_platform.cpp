@@ -19,6 +19,9 @@ namespace {
 
 using namespace sar;
 
+constexpr double kHomeOnGround_m = 5.0;    // a home farther off the world's ground is refused
+constexpr double kRouteClearance_m = 2.0;  // the least height a route passes above the ground's posts
+
 enum class FaultKind { NanAttitude, GpsDropout, TimeBackwards, DropFrames, CorruptFrame };
 
 struct Fault {
@@ -103,20 +106,30 @@ class SimPlatform {
       route.push_back({{in.route[i].north_m, in.route[i].east_m, in.route[i].down_m},
                        in.route[i].speed_mps,
                        in.route[i].hold_s});
+    // The helicopter takes off from the ground the detector assumes (flat at its home, docs/planning.md):
+    // a home inside a hill or in the air would be flown, and its bodies silently missed.
+    const Eigen::Vector3d home_ned_m(in.home_north_m, in.home_east_m, in.home_down_m);
+    if (!home_ned_m.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": home not finite");
+    const double home_above_ground_m = -home_ned_m.z() - world_.ground_up_m(home_ned_m.x(), home_ned_m.y());
+    if (std::abs(home_above_ground_m) > kHomeOnGround_m)
+      throw plugin::BadInput(
+          "vehicle " + v->id + ": its home is " + geo::format_number(std::abs(home_above_ground_m)) + " m " +
+          (home_above_ground_m > 0 ? "above" : "below") +
+          " the world's ground there: home.alt_m must be the ground's height under the home");
     // The route must stay above the world's ground (a world whose hills rise above the flight
-    // height would be flown through): checked every 5 m along each leg, with 2 m to spare.
+    // height would be flown through): every post the legs cross, with 2 m to spare.
     for (std::size_t i = 0; i + 1 < route.size(); ++i) {
       const Eigen::Vector3d a = route[i].position_ned_m, b = route[i + 1].position_ned_m;
       if (!a.allFinite() || !b.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": route point not finite");
-      const int steps = std::min(100000, static_cast<int>((b - a).head<2>().norm() / 5.0) + 1);
-      for (int k = 0; k <= steps; ++k) {
-        const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / steps);
-        const double ground_up_m = world_.ground_up_m(p.x(), p.y());
-        if (std::isfinite(ground_up_m) && -p.z() < ground_up_m + 2.0)
-          throw plugin::BadInput("vehicle " + v->id + ": its route passes " + geo::format_number(-p.z() - ground_up_m) +
-                                 " m above the world's ground at north " + geo::format_number(p.x()) + " m, east " +
-                                 geo::format_number(p.y()) + " m: fly higher (altitude_m) or move the home");
-      }
+      const geo::Clearance c = world_.clearance_over_ground(a, b);
+      if (c.clearance_m < kRouteClearance_m)
+        throw plugin::BadInput(
+            "vehicle " + v->id + ": its route passes " +
+            (c.clearance_m < 0 ? geo::format_number(-c.clearance_m) + " m below"
+                               : "only " + geo::format_number(c.clearance_m) + " m above") +
+            " the world's ground at north " + geo::format_number(c.post_ne_m.x()) + " m, east " +
+            geo::format_number(c.post_ne_m.y()) + " m (" + geo::format_number(kRouteClearance_m) +
+            " m needed): fly higher (altitude_m) or move the home");
     }
     sim::VehicleLimits limits;
     limits.max_speed_mps = in.max_speed_mps;
@@ -214,7 +227,7 @@ class SimPlatform {
     return SAR_OK;
   }
 
-  std::size_t truth(sar_truth_body* out, std::size_t capacity) const {
+  std::optional<std::size_t> truth(sar_truth_body* out, std::size_t capacity) const {
     const geo::LocalFrame frame(world_.origin);
     std::size_t n = 0;
     for (const auto& b : world_.bodies) {

@@ -453,7 +453,8 @@ void draw_scene(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFram
   for (std::size_t k = 0; k < m.confirmed.size(); ++k) {
     const auto& l = m.confirmed[k];
     const double x = v.x(l.east_m), y = v.y(l.north_m);
-    const bool false_positive = m.has_truth && (k >= m.confirmed_truth.size() || m.confirmed_truth[k] < 0);
+    const bool false_positive =
+        m.has_truth && (k >= m.confirmed_truth.size() || m.confirmed_truth[k] == MapMarks::kFalsePositive);
     ellipse_path(cr, x, y, l.error_ellipse_95(), v.px_per_m);
     cairo_set_source_rgba(cr, 0.15, 0.15, 0.15, 0.9);
     cairo_set_line_width(cr, 1);

@@ -20,7 +20,10 @@
 namespace sar::sim {
 namespace {
 
-constexpr double kMaxRasterPixels = 400e6;
+// A world larger than the pixel budget is painted coarser, down to 0.25 m (a 2.5 km square at
+// 100 Mpx), rather than refused: bodies are also drawn at their walker's own resolution in colour.
+constexpr double kCoarsestResolution_m = 0.25;
+constexpr double kWidestWorld_m = 5000.0;  // a side beyond this is a slip (a body typed 0.3 deg off)
 
 struct DistractorLook {
   cv::Scalar bgr;
@@ -115,13 +118,18 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
     grow(world.distractors[i].position_ne_m.x(), world.distractors[i].position_ne_m.y(),
          "distractors[" + std::to_string(i) + "]");
   min_n -= config.margin_m, max_n += config.margin_m, min_e -= config.margin_m, max_e += config.margin_m;
-  const double res = config.resolution_m;
-  const double cols_px = std::ceil((max_e - min_e) / res) + 1, rows_px = std::ceil((max_n - min_n) / res) + 1;
-  if (rows_px * cols_px > kMaxRasterPixels)
-    throw InputError("world: " + geo::format_number(rows_px) + " x " + geo::format_number(cols_px) +
-                     " raster pixels at " + geo::format_number(res) + " m (" + farthest + " lies " +
+  const double fitting_m = std::sqrt((max_e - min_e) * (max_n - min_n) / config.pixel_budget) * 1.01;
+  if (fitting_m > kCoarsestResolution_m || std::max(max_n - min_n, max_e - min_e) > kWidestWorld_m)
+    throw InputError("world: " + geo::format_number(std::round(max_n - min_n)) + " m x " +
+                     geo::format_number(std::round(max_e - min_e)) + " m to paint (" + farthest + " lies " +
                      geo::format_number(std::round(farthest_m)) +
-                     " m from the origin); make the world smaller or the resolution coarser");
+                     " m from the origin): more than the simulator paints (" +
+                     geo::format_number(config.pixel_budget / 1e6) + " Mpx at up to " +
+                     geo::format_number(kCoarsestResolution_m) + " m, a side of up to " +
+                     geo::format_number(kWidestWorld_m / 1000) + " km): make the world smaller");
+  config_.resolution_m = std::max(config.resolution_m, fitting_m);
+  const double res = config_.resolution_m;
+  const double cols_px = std::ceil((max_e - min_e) / res) + 1, rows_px = std::ceil((max_n - min_n) / res) + 1;
   const int cols = static_cast<int>(cols_px), rows = static_cast<int>(rows_px);
   north0_m_ = max_n;
   east0_m_ = min_e;

@@ -317,6 +317,87 @@ TEST(MissionRun, BrokenPluginsAreRefusedNamingTheFile) {
   EXPECT_NE(rel.output.find("relative"), std::string::npos) << rel.output;
 }
 
+// Bodies the mission did not search for count neither way: one 1.2 m beyond the area's east edge
+// (in the cameras' view, so confirmed), one inside an excluded water region.
+TEST(MissionEval, BodiesOutsideTheSearchCountNeitherWay) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-eval-unsearched");
+  json world = json::parse(text_of(m.world));
+  json beyond = lat_lon(12, 37.2), in_water = lat_lon(25, 5);
+  beyond["id"] = "beyond";
+  in_water["id"] = "in_water";
+  world["bodies"].push_back(beyond);
+  world["bodies"].push_back(in_water);
+  write(m.world, world);
+  json water = {
+      {"type", "Feature"},
+      {"properties", {{"kind", "water"}}},
+      {"geometry", {{"type", "Polygon"}, {"coordinates", ring({{22, 2}, {22, 8}, {28, 8}, {28, 2}})}}}};
+  m.doc["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {water}}}};
+  ASSERT_EQ(m.run().exit_code, 0);
+  const json e = sar::tools::evaluate_mission(m.dir / "out", 2.0);
+  EXPECT_EQ(e["bodies_truth"], 2) << e.dump(1);
+  EXPECT_EQ(e["true_positives"], 2) << e.dump(1);
+  EXPECT_EQ(e["missed"], 0);
+  int near_beyond = 0;
+  for (const auto& l : sar::db::Database::open_existing(m.dir / "out" / "merged.sqlite", {.read_only = true})
+                           .locations(sar::db::LocationStatus::confirmed))
+    near_beyond += std::hypot(l.north_m - 12, l.east_m - 37.2) < 2.0;
+  EXPECT_EQ(near_beyond, 1) << "the body beyond the edge was not confirmed: the test shows nothing";
+  EXPECT_EQ(e["bodies_not_searched_found"], near_beyond);
+  for (const auto& f : e["false_positive_locations"])
+    EXPECT_GT(std::hypot(f["north_m"].get<double>() - 12, f["east_m"].get<double>() - 37.2), 2.0) << f.dump();
+}
+
+// A world with no body is the false-alarm test: its truth (no body) is written and evaluated.
+TEST(MissionRun, AWorldWithoutBodiesCountsEveryConfirmedLocationFalse) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-no-bodies");
+  json world = json::parse(text_of(m.world));
+  world["bodies"] = json::array();
+  write(m.world, world);
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = m.report();
+  EXPECT_EQ(rep["bodies_truth"], 0) << rep.dump(1);
+  EXPECT_EQ(rep["true_positives"], 0);
+  EXPECT_EQ(rep["missed"], 0);
+  const json bodies = json::parse(text_of(m.dir / "out" / "bodies.geojson"));
+  EXPECT_EQ(rep["false_positives"].get<std::size_t>(), bodies["features"].size());
+  EXPECT_EQ(json::parse(text_of(m.dir / "out" / "truth.geojson"))["features"].size(), 0u);
+}
+
+// The simulator flies what the world allows: a wall one post wide across the area (between any two
+// points 5 m apart on a leg), and a home 20 m above the world's flat ground, are refused by vehicle.
+TEST(MissionRun, ARouteThroughAThinWallOrAHomeOffTheGroundIsRefused) {
+  SmallMission m("mission-world-ground");
+  const json flat_world = json::parse(text_of(m.world));
+  json walled = flat_world;
+  const int rows = 71, cols = 81;  // 1 m posts from north -20, east -20
+  std::vector<double> up(rows * cols, 0.0);
+  for (int r = 0; r < rows; ++r) up[static_cast<std::size_t>(r * cols + 37)] = 60.0;  // east 17
+  for (int c = 0; c < cols; ++c) up[static_cast<std::size_t>(35 * cols + c)] = 60.0;  // north 15
+  walled["terrain"] = {{"type", "grid"},
+                       {"south_west_north_m", -20},
+                       {"south_west_east_m", -20},
+                       {"spacing_m", 1},
+                       {"rows", rows},
+                       {"cols", cols},
+                       {"heights_m", up}};
+  write(m.world, walled);
+  const CommandResult wall = m.run();
+  EXPECT_EQ(wall.exit_code, 2) << wall.output;
+  EXPECT_NE(wall.output.find("vehicle uav1: its route passes 30 m below the world's ground"),
+            std::string::npos)
+      << wall.output;
+  write(m.world, flat_world);
+  m.doc["vehicles"][0]["home"]["alt_m"] = kOrigin.alt_m + 20.0;
+  const CommandResult high = m.run();
+  EXPECT_EQ(high.exit_code, 2) << high.output;
+  EXPECT_NE(high.output.find("vehicle uav1: its home is 20 m above the world's ground"), std::string::npos)
+      << high.output;
+}
+
 TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
   SmallMission m("mission-malformed");
   const json good = m.doc;

@@ -3,9 +3,10 @@
 // with bad rows lose those frames and nothing else; real DJI stills go through `sar detect`.
 #include <sar/db/database.hpp>
 #include <sar/flight/dji.hpp>
-#include <sar/geo/dem.hpp>
-#include <sar/geo/projection.hpp>
 #include <sar/geo/camera.hpp>
+#include <sar/geo/dem.hpp>
+#include <sar/geo/geodesy.hpp>
+#include <sar/geo/projection.hpp>
 #include <sar/geo/rotation.hpp>
 #include <sar/sim/pedestrians.hpp>
 
@@ -175,6 +176,38 @@ TEST(Replay, ARecordedMissionReplaysAndDetectsToTheLiveMap) {
     const auto got = confirmed(m.dir / "bad-out");
     ASSERT_EQ(live_bodies.size(), got.size());
     EXPECT_LT(worst_difference_m(live_bodies, got), 0.5);
+  }
+  {
+    SCOPED_TRACE("a truth of no body is a truth: every confirmed location is a false positive");
+    sar::test::write(m.dir / "rec" / "uav1" / "truth.geojson",
+                     json{{"type", "FeatureCollection"}, {"features", json::array()}});
+    const CommandResult r =
+        sar_run("detect " + (m.dir / "rec").string() + " --out " + (m.dir / "none").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json rep = m.report("none");
+    EXPECT_EQ(rep["bodies_truth"], 0) << rep.dump(1);
+    EXPECT_EQ(rep["true_positives"], 0);
+    EXPECT_EQ(rep["false_positives"].get<std::size_t>(), live_bodies.size());
+    EXPECT_TRUE(fs::exists(m.dir / "none" / "truth.geojson"));
+    EXPECT_EQ(sar_run("eval mission " + (m.dir / "none").string()).exit_code, 0);
+  }
+  {
+    SCOPED_TRACE("an origin 10 km off the flight: the flat ground is still level where it flew");
+    json flight = read(m.dir / "rec" / "uav1" / "flight.json");
+    flight["origin"]["lat"] = flight["origin"]["lat"].get<double>() + 0.09;
+    sar::test::write(m.dir / "rec" / "uav1" / "flight.json", flight);
+    const CommandResult r =
+        sar_run("detect " + (m.dir / "rec").string() + " --out " + (m.dir / "far").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto far = confirmed(m.dir / "far");  // on a plane at the origin the ground was 8 m off: none were
+    ASSERT_EQ(live_bodies.size(), far.size());
+    const sar::geo::LocalFrame live_frame(sar::test::kOrigin);
+    for (auto& l : far) {  // into the live run's frame
+      const Eigen::Vector3d ned = live_frame.to_ned({l.lat_deg, l.lon_deg, sar::test::kOrigin.alt_m});
+      l.north_m = ned.x();
+      l.east_m = ned.y();
+    }
+    EXPECT_LT(worst_difference_m(live_bodies, far), 0.05);
   }
   fs::remove_all(m.dir);
 }

@@ -152,6 +152,22 @@ TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
   fs::remove_all(dir);
 }
 
+// A clock of Unix seconds is a clock; a time past the year 2286 is refused as it was written.
+TEST(FlightFolder, UnixSecondsAreATimeAndAnOutOfRangeOneReadsAsWritten) {
+  const fs::path dir = folder_with_rows(
+      "flight-unix-clock", kHeader,
+      {"1766394000.04,a.png,55.7,13.4,100,0,0,0,0,-90", "1766394000.08,a.png,55.7,13.4,100,0,0,0,0,-90",
+       "10000000028.3,a.png,55.7,13.4,100,0,0,0,0,-90"});
+  const Flight f = read_flight(dir);
+  ASSERT_EQ(f.frames.size(), 3u);
+  EXPECT_TRUE(f.frames[0].problem.empty()) << f.frames[0].problem;
+  EXPECT_TRUE(f.frames[1].problem.empty()) << f.frames[1].problem;
+  EXPECT_NEAR(f.frames[1].t_s - f.frames[0].t_s, 0.04, 1e-6);
+  EXPECT_EQ(f.frames[2].problem,
+            "bad value: frames.csv line 4, column t_s: 10000000028.3 is outside [-1e+10, 1e+10]");
+  fs::remove_all(dir);
+}
+
 TEST(FlightFolder, ABadFolderIsAnErrorNamingTheFileAndKey) {
   auto message = [](const fs::path& dir) {
     try {

@@ -104,6 +104,46 @@ TEST(Terrain, MissesAreReported) {
   EXPECT_EQ(intersect_terrain(ray_from({0, 0, 10}, {0, 0, 1}), grid).status, GroundStatus::invalid_input);
 }
 
+// A flat grid of 1 m posts with one mast a post wide: no leg over the grid steps over it.
+TEST(Terrain, ALegClearsEveryPostItCrossesNotJustSamples) {
+  const int rows = 101, cols = 101;
+  std::vector<double> up(rows * cols, 0.0);
+  up[50 * cols + 57] = 100.0;  // the mast at north 50, east 57 (south-west post at 0, 0)
+  const TerrainGrid grid({0, 0}, 1.0, rows, cols, up, TerrainGrid::Holes::allowed);
+  // Along east 57.5 (between post columns), north 40 to 70, 40 m up: passes 60 m below the mast's top.
+  const Clearance through = clearance_over_posts(grid, {40, 57.5, -40}, {70, 57.5, -40});
+  EXPECT_NEAR(through.clearance_m, -60.0, 1e-9);
+  EXPECT_NEAR(through.post_ne_m.x(), 50.0, 1e-9);
+  EXPECT_NEAR(through.post_ne_m.y(), 57.0, 1e-9);
+  // Diagonal legs in every direction across the mast's cell, and a climbing leg: the lowest height over it.
+  for (const auto& [a, b] :
+       std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>{{{0, 7.3, -40}, {100, 107.3, -40}},
+                                                                {{100, 107.3, -40}, {0, 7.3, -40}},
+                                                                {{80.2, 27.1, -40}, {20.2, 87.1, -40}}})
+    EXPECT_NEAR(clearance_over_posts(grid, a, b).clearance_m, -60.0, 1e-9) << a.transpose();
+  EXPECT_NEAR(clearance_over_posts(grid, {50.5, 0.5, -10}, {50.5, 100.5, -110}).clearance_m,
+              10.0 + 55.5 - 100.0, 1e-9);
+  // Legs that start on a grid line next to the mast and head away from it never meet it, and their
+  // reverses agree: the starting cell is the one the leg heads into.
+  for (const auto& [a, b] : std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>{
+           {{49, 57.5, -40}, {40, 57.5, -40}}, {{50.5, 56, -40}, {50.5, 40, -40}}}) {
+    EXPECT_NEAR(clearance_over_posts(grid, a, b).clearance_m, 40.0, 1e-9) << a.transpose();
+    EXPECT_NEAR(clearance_over_posts(grid, b, a).clearance_m, 40.0, 1e-9) << b.transpose();
+  }
+  EXPECT_TRUE(std::isnan(clearance_over_posts(grid, {std::nan(""), 0, -40}, {1, 1, -40}).clearance_m));
+  // A leg a column away, one off the grid, one straight up over a post, one over holes only.
+  EXPECT_NEAR(clearance_over_posts(grid, {40, 59.5, -40}, {70, 59.5, -40}).clearance_m, 40.0, 1e-9);
+  EXPECT_TRUE(std::isinf(clearance_over_posts(grid, {-5, -5, -40}, {-5, 300, -40}).clearance_m));
+  EXPECT_NEAR(clearance_over_posts(grid, {50, 57, -10}, {50, 57, -120}).clearance_m, -90.0, 1e-9);
+  std::vector<double> holes(4, std::nan(""));
+  holes[0] = 0.0;
+  const TerrainGrid holed({0, 0}, 1.0, 2, 2, holes, TerrainGrid::Holes::allowed);
+  EXPECT_NEAR(clearance_over_posts(holed, {0.5, 0.5, -3}, {0.6, 0.6, -3}).clearance_m, 3.0, 1e-9);
+  // A leg crossing a 2000 x 2000 grid answers in one walk (4000 cells, not 2000^2 posts).
+  const TerrainGrid big({0, 0}, 0.01, 2000, 2000, std::vector<double>(2000 * 2000, 1.0));
+  EXPECT_NEAR(clearance_over_posts(big, {-1, -1, -5}, {30, 25, -5}).clearance_m, 4.0, 1e-9);
+}
+
 TEST(Terrain, BadGridIsRejected) {
   EXPECT_THROW(TerrainGrid({0, 0}, 1.0, 2, 2, {0, 0, 0}), InputError);
   EXPECT_THROW(TerrainGrid({0, 0}, 0.0, 2, 2, {0, 0, 0, 0}), InputError);

@@ -136,7 +136,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   const auto confirmed = map.locations(db::LocationStatus::confirmed);
   for (const auto& l : confirmed) est.push_back({std::to_string(l.id), l.north_m, l.east_m});
   std::vector<Match> matches;
-  int outside_found = 0;
+  std::vector<std::size_t> outside_estimates;  // locations of bodies not searched for: drawn as neither
   std::vector<int> renumbered(truth.size(), -1);
   {
     std::vector<TruthPoint> counted;
@@ -149,7 +149,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
       }
     for (Match m : match_bodies(truth, est, match_radius_m)) {
       if (m.truth >= 0 && !searched[static_cast<std::size_t>(m.truth)]) {
-        outside_found += m.estimate >= 0;
+        if (m.estimate >= 0) outside_estimates.push_back(static_cast<std::size_t>(m.estimate));
         continue;
       }
       if (m.truth >= 0) m.truth = renumbered[static_cast<std::size_t>(m.truth)];
@@ -212,7 +212,8 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   marks.has_truth = true;
   for (const auto& t : truth) marks.truth.push_back({t.id, t.north_m, t.east_m});
   marks.confirmed = confirmed;
-  marks.confirmed_truth.assign(confirmed.size(), -1);
+  marks.confirmed_truth.assign(confirmed.size(), report::MapMarks::kFalsePositive);
+  for (const std::size_t k : outside_estimates) marks.confirmed_truth[k] = report::MapMarks::kNotSearched;
   std::vector<std::pair<double, double>> errors_ne;
   for (const auto& m : matches) {
     if (m.estimate >= 0) marks.confirmed_truth[static_cast<std::size_t>(m.estimate)] = m.truth;
@@ -227,7 +228,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
           {"false_positives", fp},
           {"missed", missed},
           {"missed_confirmed_nearby", missed_detected},
-          {"bodies_not_searched_found", outside_found},
+          {"bodies_not_searched_found", outside_estimates.size()},
           {"geolocation", geolocation_stats(matches)},
           {"bodies", bodies},
           {"false_positive_locations", false_positives}};

@@ -140,7 +140,7 @@ sar_status next_frame(void* instance, int32_t vehicle, sar_frame* frame, char* m
 sar_status truth(void* instance, sar_truth_body*, size_t, size_t* count, char*, size_t) {
   const Platform::Other bracket(*static_cast<Platform*>(instance), "truth_bodies");
   *count = 0;
-  return SAR_OK;
+  return SAR_END;  // it knows no truth
 }
 sar_status position(void* instance, int32_t, double* north, double* east, double* down, char*, size_t) {
   const Platform::Other bracket(*static_cast<Platform*>(instance), "true_position");

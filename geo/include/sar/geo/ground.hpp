@@ -78,6 +78,11 @@ class TerrainGrid {
   [[nodiscard]] int rows() const { return rows_; }
   [[nodiscard]] int cols() const { return cols_; }
   [[nodiscard]] double spacing_m() const { return spacing_m_; }
+  /// The height of post (row, col) (NaN for a hole); both in range.
+  [[nodiscard]] double post_up_m(int row, int col) const {
+    return up_m_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols_) +
+                 static_cast<std::size_t>(col)];
+  }
   [[nodiscard]] double max_height_up_m() const { return max_up_m_; }
   [[nodiscard]] double min_height_up_m() const { return min_up_m_; }
 
@@ -88,6 +93,19 @@ class TerrainGrid {
   std::vector<double> up_m_;
   double min_up_m_, max_up_m_;
 };
+
+/// The least height of a straight leg above the terrain's posts, and where.
+struct Clearance {
+  double clearance_m = std::numeric_limits<double>::infinity();  ///< +inf: the leg never crosses the grid
+  Eigen::Vector2d post_ne_m = Eigen::Vector2d::Zero();           ///< the post that comes closest
+};
+
+/// How far the leg from `a_ned_m` to `b_ned_m` passes above the highest post of every grid cell it
+/// crosses (a post, not the surface between posts: a mast one post wide is never stepped over). The
+/// leg's lowest height within each cell is taken. Holes are skipped; a leg that is not finite is NaN.
+/// Linear in the cells crossed.
+[[nodiscard]] Clearance clearance_over_posts(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m,
+                                             const Eigen::Vector3d& b_ned_m);
 
 /// First intersection of a ray with the terrain: from where the ray comes down to the highest post
 /// inside the grid, march in steps of half a grid spacing, then bisect the bracketing step to

@@ -32,7 +32,9 @@
 extern "C" {
 #endif
 
-#define SAR_PLUGIN_ABI_VERSION 2u  /* 2: sar_frame's size and gimbal, platform info, optional hooks */
+#define SAR_PLUGIN_ABI_VERSION                                                                       \
+  3u                               /* 2: sar_frame's size and gimbal, platform info, optional hooks; \
+                                      3: truth_bodies' SAR_END (no truth) apart from a truth of no body */
 #define SAR_PLUGIN_ABI_OLDEST 1u   /* the oldest ABI a host of this header loads */
 #define SAR_PLUGIN_ENTRY_SYMBOL "sar_plugin_entry"
 
@@ -177,8 +179,9 @@ typedef struct sar_platform_api {
   /* The next frame pair of one vehicle: SAR_OK, SAR_NO_FRAME (tick skipped; *frame has the time),
    * SAR_END (landed). Different vehicles may be asked from different threads. */
   sar_status (*next_frame)(void* instance, int32_t vehicle, sar_frame* frame, char* message, size_t message_size);
-  /* Ground truth, when the platform knows it (simulation): writes up to capacity bodies. NULL in
-   * a platform without truth (a real vehicle). */
+  /* Ground truth, when the platform knows it (simulation): writes up to capacity bodies and sets
+   * *count to all it holds (0: the truth is that no body lies there). SAR_END: this run has no
+   * truth (a recording without one). NULL in a platform without truth (a real vehicle). */
   sar_status (*truth_bodies)(void* instance, sar_truth_body* bodies, size_t capacity, size_t* count, char* message,
                              size_t message_size);
   /* The vehicle's true position at its last frame (evaluation; NaN when unknown). May be NULL. */

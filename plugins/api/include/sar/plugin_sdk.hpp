@@ -11,8 +11,10 @@
 #include <cstring>
 #include <exception>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #define SAR_PLUGIN_EXPORT extern "C" __attribute__((visibility("default")))
 
@@ -147,7 +149,8 @@ const sar_detector_api* detector_table() {
 
 /// A platform class T: T(const std::string& config_json, EventSink), int add_vehicle(const
 /// sar_platform_vehicle&), sar_status next_frame(int, sar_frame&); and where it has them (else the
-/// table's entry is NULL): std::size_t truth(sar_truth_body*, std::size_t capacity), void
+/// table's entry is NULL): std::optional<std::size_t> truth(sar_truth_body*, std::size_t capacity)
+/// (nullopt: no truth for this run), void
 /// true_position(int, double[3]), bool flies_routes(), long frames_expected(int).
 template <typename T>
 const sar_platform_api* platform_table() {
@@ -160,7 +163,12 @@ const sar_platform_api* platform_table() {
     truth = [](void* instance, sar_truth_body* bodies, std::size_t capacity, std::size_t* count, char* msg,
                std::size_t n) {
       return guarded(msg, n, [&] {
-        *count = static_cast<T*>(instance)->truth(bodies, capacity);
+        static_assert(std::is_same_v<decltype(static_cast<T*>(instance)->truth(bodies, capacity)),
+                                     std::optional<std::size_t>>,
+                      "truth() returns std::optional<std::size_t>: nullopt for no truth, 0 for no body");
+        const std::optional<std::size_t> held = static_cast<T*>(instance)->truth(bodies, capacity);
+        if (!held) return SAR_END;
+        *count = *held;
         return SAR_OK;
       });
     };

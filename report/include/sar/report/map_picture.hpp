@@ -22,7 +22,9 @@ struct MapMarks {
   bool has_truth = false;
   std::vector<MapPoint> truth;            ///< true bodies (green circles)
   std::vector<db::Location> confirmed;    ///< confirmed bodies, each with its 95 % ellipse
-  std::vector<int> confirmed_truth;       ///< per confirmed: the truth it matched, -1 (a false positive)
+  std::vector<int> confirmed_truth;       ///< per confirmed: the truth it matched, or one of:
+  static constexpr int kFalsePositive = -1;
+  static constexpr int kNotSearched = -2;  ///< a body's outside the area or in an excluded region: neither
   std::vector<int> missed_truth;          ///< truths no confirmed body matched (red rings)
 };
 
