@@ -392,6 +392,13 @@ void draw_legend(cairo_t* cr, const Scene& s, const View& v) {
       cairo_arc(cr, cx, cy, 9, 0, 2 * M_PI);
       cairo_stroke(cr);
     });
+    if (!m.not_searched.empty())
+      row("body not searched for (outside, excluded)", [&](double cx, double cy) {
+        cairo_set_source_rgb(cr, 0.55, 0.55, 0.55);
+        cairo_set_line_width(cr, 2);
+        cairo_arc(cr, cx, cy, 6, 0, 2 * M_PI);
+        cairo_stroke(cr);
+      });
   }
   y += 10;
   cairo_set_source_rgb(cr, 0, 0, 0);
@@ -437,6 +444,13 @@ void draw_scene(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFram
   }
   for (const auto& t : m.truth) {
     cairo_set_source_rgb(cr, 0, 0.6, 0);
+    cairo_set_line_width(cr, 2);
+    cairo_new_sub_path(cr);
+    cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), 6, 0, 2 * M_PI);
+    cairo_stroke(cr);
+  }
+  for (const auto& t : m.not_searched) {
+    cairo_set_source_rgb(cr, 0.55, 0.55, 0.55);
     cairo_set_line_width(cr, 2);
     cairo_new_sub_path(cr);
     cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), 6, 0, 2 * M_PI);
@@ -579,6 +593,7 @@ void draw_map(const fs::path& outdir, const db::Database& map, const MapMarks& m
   for (const auto& l : s.lines)
     for (const auto& q : l.ne_m) v.grow(q.x(), q.y());
   for (const auto& t : marks.truth) v.grow(t.north_m, t.east_m);
+  for (const auto& t : marks.not_searched) v.grow(t.north_m, t.east_m);
   for (const auto& l : marks.confirmed) v.grow(l.north_m, l.east_m);
   if (v.min_n > v.max_n) return;
   const double pad_m = std::max(15.0, 0.05 * std::max(v.max_n - v.min_n, v.max_e - v.min_e));

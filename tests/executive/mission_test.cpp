@@ -347,6 +347,16 @@ TEST(MissionEval, BodiesOutsideTheSearchCountNeitherWay) {
   EXPECT_EQ(e["bodies_not_searched_found"], near_beyond);
   for (const auto& f : e["false_positive_locations"])
     EXPECT_GT(std::hypot(f["north_m"].get<double>() - 12, f["east_m"].get<double>() - 37.2), 2.0) << f.dump();
+  // The map the evaluation drew: the two in grey with their legend row, and no red cross for the
+  // location beyond the edge (red is the legend's two rows and each false positive's cross).
+  const std::string svg = text_of(m.dir / "out" / "map.svg");
+  auto count = [&](const std::string& what) {
+    std::size_t n = 0;
+    for (std::size_t at = svg.find(what); at != std::string::npos; at = svg.find(what, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count("rgb(55%,55%,55%)"), 3u);
+  EXPECT_EQ(count("rgb(90%,0%,0%)"), 2u + e["false_positives"].get<std::size_t>());
 }
 
 // A world with no body is the false-alarm test: its truth (no body) is written and evaluated.

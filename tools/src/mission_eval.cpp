@@ -137,10 +137,13 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   for (const auto& l : confirmed) est.push_back({std::to_string(l.id), l.north_m, l.east_m});
   std::vector<Match> matches;
   std::vector<std::size_t> outside_estimates;  // locations of bodies not searched for: drawn as neither
+  std::vector<report::MapPoint> not_searched;
   std::vector<int> renumbered(truth.size(), -1);
   {
     std::vector<TruthPoint> counted;
     std::vector<std::string> counted_kinds;
+    for (std::size_t i = 0; i < truth.size(); ++i)
+      if (!searched[i]) not_searched.push_back({truth[i].id, truth[i].north_m, truth[i].east_m});
     for (std::size_t i = 0; i < truth.size(); ++i)
       if (searched[i]) {
         renumbered[i] = static_cast<int>(counted.size());
@@ -214,6 +217,7 @@ nlohmann::json evaluate_mission(const fs::path& outdir, double match_radius_m) {
   marks.confirmed = confirmed;
   marks.confirmed_truth.assign(confirmed.size(), report::MapMarks::kFalsePositive);
   for (const std::size_t k : outside_estimates) marks.confirmed_truth[k] = report::MapMarks::kNotSearched;
+  marks.not_searched = not_searched;
   std::vector<std::pair<double, double>> errors_ne;
   for (const auto& m : matches) {
     if (m.estimate >= 0) marks.confirmed_truth[static_cast<std::size_t>(m.estimate)] = m.truth;

@@ -26,6 +26,7 @@ struct MapMarks {
   static constexpr int kFalsePositive = -1;
   static constexpr int kNotSearched = -2;  ///< a body's outside the area or in an excluded region: neither
   std::vector<int> missed_truth;          ///< truths no confirmed body matched (red rings)
+  std::vector<MapPoint> not_searched;     ///< true bodies outside the area or excluded (grey circles)
 };
 
 /// Writes outdir/map.png and map.svg from outdir/{search-area, excluded, scan-routes,
