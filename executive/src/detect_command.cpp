@@ -89,17 +89,24 @@ void merge_into(nlohmann::json& base, const nlohmann::json& over) {
   }
 }
 
-// The median time between consecutive usable frames of the flights (0 for video: unknown ahead).
-// Where a flight first was: its first frame with a usable pose, else a video's first telemetry.
-std::optional<geo::Geodetic> first_position(const flight::Flight& f) {
-  const auto good = std::find_if(f.frames.begin(), f.frames.end(),
-                                 [](const flight::FrameRecord& r) { return r.problem.empty(); });
-  if (good != f.frames.end()) return good->position;
-  if (f.kind == "video" && f.telemetry && !f.telemetry->samples().empty())
-    return f.telemetry->samples().front().position;
-  return std::nullopt;
+// Where a flight was: the median latitude and longitude of its usable poses (a video's telemetry),
+// so that one glitched fix cannot carry the map's origin or the flat ground kilometres away.
+std::optional<geo::Geodetic> median_position(const flight::Flight& f) {
+  std::vector<double> lat, lon;
+  for (const auto& r : f.frames)
+    if (r.problem.empty()) lat.push_back(r.position.lat_deg), lon.push_back(r.position.lon_deg);
+  if (lat.empty() && f.kind == "video" && f.telemetry)
+    for (const auto& s : f.telemetry->samples())
+      lat.push_back(s.position.lat_deg), lon.push_back(s.position.lon_deg);
+  if (lat.empty()) return std::nullopt;
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  return geo::Geodetic{median(lat), median(lon), 0.0};
 }
 
+// The median time between consecutive usable frames of the flights (0 for video: unknown ahead).
 double median_interval_s(const std::vector<flight::Flight>& flights) {
   std::vector<double> dt;
   for (const auto& f : flights) {
@@ -180,13 +187,13 @@ int run_detect(DetectOptions o) {
   OutputFolder folder(o.run.out);
   const fs::path out = folder.dir();
 
-  // The map's frame: the first flight's own origin, or its first good frame over its ground.
+  // The map's frame: the first flight's own origin, or the middle of its usable poses over its ground.
   const flight::Flight& first = flights.front();
   geo::Geodetic origin;
   if (first.origin) {
     origin = *first.origin;
   } else {
-    const auto at_or_none = first_position(first);
+    const auto at_or_none = median_position(first);
     if (!at_or_none) throw InputError(first.path.string() + ": no frame with a usable pose");
     const geo::Geodetic at = *at_or_none;
     double ground = NAN;
@@ -258,9 +265,9 @@ int run_detect(DetectOptions o) {
     if (!f.thermal_camera.camera) throw InputError(f.path.string() + ": the thermal camera is not known");
     const std::string thermal = yaml(f.thermal_camera, "thermal");
     const std::string colour = f.colour_camera && f.colour_camera->camera ? yaml(*f.colour_camera, "colour") : thermal;
-    // Home, where the flat ground lies, is under the flight's first pose: at an origin kilometres off
+    // Home, where the flat ground lies, is under the middle of the flight: at an origin kilometres off
     // the plane at the origin's height is the Earth's curvature off under the flight (8 m at 10 km).
-    const geo::Geodetic start = first_position(f).value_or(origin);
+    const geo::Geodetic start = median_position(f).value_or(origin);
     vehicles.push_back(
         {{"id", f.vehicle_id},
          {"home",

@@ -2,6 +2,7 @@
 // with telemetry) served to the executive on their own clock, frame by frame, as a live platform
 // would. No route is flown: the recorded track is what was flown. Config keys: docs/plugins.md.
 #include <sar/flight/source.hpp>
+#include <sar/geo/geodesy.hpp>
 #include <sar/geo/geojson.hpp>
 #include <sar/geo/json_node.hpp>
 #include <sar/geo/numbers.hpp>
@@ -30,6 +31,9 @@ sar_image_view view_of(const cv::Mat& m) {
   v.format = m.type() == CV_8UC1 ? SAR_PIXEL_GRAY8 : m.type() == CV_16UC1 ? SAR_PIXEL_GRAY16 : SAR_PIXEL_BGR8;
   return v;
 }
+
+// Two truth files' positions of one body this far apart are two truths.
+constexpr double kSameBody_m = 0.05;
 
 // How far from the map's origin a frame may be.
 constexpr double kMaxRange_m = 50'000.0;
@@ -151,6 +155,7 @@ class ReplayPlatform {
     std::string id;
     double lat_deg, lon_deg;
     bool dummy;
+    fs::path file;  // the truth file that first named it
   };
 
   void info(const std::string& text) const {
@@ -232,9 +237,21 @@ class ReplayPlatform {
   void read_truth(const fs::path& file) {
     has_truth_ = true;
     for (const geo::PointFeature& p : geo::read_point_features(file)) {
-      if (std::any_of(truth_.begin(), truth_.end(), [&](const TruthBody& b) { return b.id == p.id; }))
+      const auto same =
+          std::find_if(truth_.begin(), truth_.end(), [&](const TruthBody& b) { return b.id == p.id; });
+      if (same == truth_.end()) {
+        truth_.push_back({p.id, p.lat_deg, p.lon_deg, p.kind == "dummy", file});
         continue;
-      truth_.push_back({p.id, p.lat_deg, p.lon_deg, p.kind == "dummy"});
+      }
+      // Two flights' truths that disagree on a body: whichever came first would silently win.
+      const double apart_m = geo::LocalFrame({same->lat_deg, same->lon_deg, 0.0})
+                                 .to_ned({p.lat_deg, p.lon_deg, 0.0})
+                                 .head<2>()
+                                 .norm();
+      if (apart_m > kSameBody_m || same->dummy != (p.kind == "dummy"))
+        throw InputError(file.string() + ": body '" + p.id.substr(0, 40) + "' is " +
+                         geo::format_number(apart_m) + " m from (or another kind than) the same body in " +
+                         same->file.string() + ": the flights of one recording share one truth");
     }
   }
 

@@ -111,6 +111,10 @@ class SimPlatform {
     const Eigen::Vector3d home_ned_m(in.home_north_m, in.home_east_m, in.home_down_m);
     if (!home_ned_m.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": home not finite");
     const double home_above_ground_m = -home_ned_m.z() - world_.ground_up_m(home_ned_m.x(), home_ned_m.y());
+    if (std::isnan(home_above_ground_m))
+      throw plugin::BadInput("vehicle " + v->id +
+                             ": its home lies outside the world's terrain, where the ground is "
+                             "not known: extend the terrain or move the home");
     if (std::abs(home_above_ground_m) > kHomeOnGround_m)
       throw plugin::BadInput(
           "vehicle " + v->id + ": its home is " + geo::format_number(std::abs(home_above_ground_m)) + " m " +
@@ -335,6 +339,16 @@ class SimPlatform {
     if (walker_error) std::rethrow_exception(walker_error);
     if (crops_.empty()) throw InputError("sim_platform: no usable walkers in " + video->string());
     ortho_->paint_bodies(world_, crops_);
+    if (ortho_->resolution_m() > sim::OrthoConfig{}.resolution_m * 1.001) {
+      sar_event e{};
+      e.kind = SAR_EVENT_INFO;
+      plugin::write_message(e.text, sizeof e.text,
+                            "sim_platform: the world is painted at " +
+                                geo::format_number(ortho_->resolution_m()) +
+                                " m a pixel, coarser than 5 cm, to stay within " +
+                                geo::format_number(sim::OrthoConfig{}.pixel_budget / 1e6) + " Mpx");
+      sink_.emit(e);
+    }
   }
 
   plugin::EventSink sink_;

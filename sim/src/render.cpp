@@ -20,9 +20,10 @@
 namespace sar::sim {
 namespace {
 
-// A world larger than the pixel budget is painted coarser, down to 0.25 m (a 2.5 km square at
-// 100 Mpx), rather than refused: bodies are also drawn at their walker's own resolution in colour.
-constexpr double kCoarsestResolution_m = 0.25;
+// A world larger than the pixel budget is painted coarser, down to 0.12 m (a 1.2 km square at
+// 100 Mpx), rather than refused: six bodies of a 30 m area were found in 24 of 24 flights (4 seeds)
+// at 5 cm and at 0.1 m, 23 at 0.15 m, 19 at 0.24 m.
+constexpr double kCoarsestResolution_m = 0.12;
 constexpr double kWidestWorld_m = 5000.0;  // a side beyond this is a slip (a body typed 0.3 deg off)
 
 struct DistractorLook {

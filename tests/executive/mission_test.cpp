@@ -400,6 +400,15 @@ TEST(MissionRun, ARouteThroughAThinWallOrAHomeOffTheGroundIsRefused) {
   EXPECT_NE(wall.output.find("vehicle uav1: its route passes 30 m below the world's ground"),
             std::string::npos)
       << wall.output;
+  // A grid that leaves out the home (6 m south of the area): the ground it takes off from is unknown.
+  json short_grid = walled;
+  short_grid["terrain"]["south_west_north_m"] = 0;
+  short_grid["terrain"]["heights_m"] = std::vector<double>(rows * cols, 0.0);
+  write(m.world, short_grid);
+  const CommandResult off = m.run();
+  EXPECT_EQ(off.exit_code, 2) << off.output;
+  EXPECT_NE(off.output.find("vehicle uav1: its home lies outside the world's terrain"), std::string::npos)
+      << off.output;
   write(m.world, flat_world);
   m.doc["vehicles"][0]["home"]["alt_m"] = kOrigin.alt_m + 20.0;
   const CommandResult high = m.run();

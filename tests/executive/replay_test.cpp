@@ -209,6 +209,37 @@ TEST(Replay, ARecordedMissionReplaysAndDetectsToTheLiveMap) {
     }
     EXPECT_LT(worst_difference_m(live_bodies, far), 0.05);
   }
+  {
+    SCOPED_TRACE("a first fix 11 km off (a GPS glitch): the flat ground stays under the flight");
+    const fs::path csv = m.dir / "rec" / "uav1" / "frames.csv";
+    std::vector<std::string> lines;
+    {
+      std::ifstream in(csv);
+      for (std::string l; std::getline(in, l);) lines.push_back(l);
+    }
+    std::vector<std::string> cells;
+    std::stringstream row(lines.at(1));
+    for (std::string c; std::getline(row, c, ',');) cells.push_back(c);
+    cells.at(3) = std::to_string(std::stod(cells.at(3)) + 0.1);  // lat_deg
+    lines[1].clear();
+    for (std::size_t i = 0; i < cells.size(); ++i) lines[1] += (i ? "," : "") + cells[i];
+    {
+      std::ofstream out(csv);
+      for (const auto& l : lines) out << l << "\n";
+    }
+    const CommandResult r =
+        sar_run("detect " + (m.dir / "rec").string() + " --out " + (m.dir / "glitch").string() + " --quiet");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto got = confirmed(m.dir / "glitch");  // home under the first fix: the ground 9.8 m off, none found
+    ASSERT_EQ(live_bodies.size(), got.size());
+    const sar::geo::LocalFrame live_frame(sar::test::kOrigin);
+    for (auto& l : got) {
+      const Eigen::Vector3d ned = live_frame.to_ned({l.lat_deg, l.lon_deg, sar::test::kOrigin.alt_m});
+      l.north_m = ned.x();
+      l.east_m = ned.y();
+    }
+    EXPECT_LT(worst_difference_m(live_bodies, got), 0.05);
+  }
   fs::remove_all(m.dir);
 }
 
@@ -469,6 +500,35 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
   EXPECT_GT(covered_km2, 0.0001);  // east of the holes: 0.00018 (the whole view 0.00068)
   EXPECT_LT(covered_km2, 0.0005);
   for (const auto& d : {far, none, loop, low, half}) fs::remove_all(d);
+}
+
+// Two flights of one recording whose truth files place one body 111 m apart: whichever was read
+// first would silently win (a correct detection scored false, or a false one true).
+TEST(DetectHostile, FlightsWhoseTruthsDisagreeAreRefused) {
+  auto truth = [](double lat) {
+    return json{{"type", "FeatureCollection"},
+                {"features",
+                 {{{"type", "Feature"},
+                   {"properties", {{"id", "b1"}, {"kind", "person"}}},
+                   {"geometry", {{"type", "Point"}, {"coordinates", {8.0, lat}}}}}}}};
+  };
+  const fs::path one = little_flight("truth-one", {"0.0,a.png,47.8,8.0,140,0,0,0,0,-90"},
+                                     R"(, "vehicle_id": "uav1", "truth": "truth.geojson")");
+  const fs::path two = little_flight("truth-two", {"0.0,a.png,47.8001,8.0,140,0,0,0,0,-90"},
+                                     R"(, "vehicle_id": "uav2", "truth": "truth.geojson")");
+  sar::test::write(one / "truth.geojson", truth(47.8));
+  sar::test::write(two / "truth.geojson", truth(47.801));
+  const CommandResult r = sar_run("detect " + one.string() + " " + two.string() + " --out " +
+                                  (one / "out").string() + " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("body 'b1' is 111"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("share one truth"), std::string::npos) << r.output;
+  sar::test::write(two / "truth.geojson", truth(47.8));  // the same truth twice is one truth
+  const CommandResult same = sar_run("detect " + one.string() + " " + two.string() + " --out " +
+                                     (one / "same").string() + " --quiet");
+  EXPECT_EQ(same.exit_code, 0) << same.output;
+  EXPECT_EQ(read(one / "same" / "report.json")["bodies_truth"], 1);
+  for (const auto& d : {one, two}) fs::remove_all(d);
 }
 
 // A ground height above the camera (or a metre under it: a wrong datum, a mistyped --ground-alt)

@@ -169,13 +169,13 @@ TEST(Render, WorldTooLargeToPaintNamesItsFarthestObject) {
 // where they lie (a budget of 10 Mpx here; 100 Mpx, about 2 GB, in the simulator).
 TEST(Render, AWorldLargerThanThePixelBudgetIsPaintedCoarserNotRefused) {
   json w = marker_json(55.69512, 13.44415);
-  w["distractors"].push_back({{"lat", 55.6977}, {"lon", 13.4487}, {"kind", "car"}, {"temperature_c", 45}});
-  const sim::World world = sim::parse_world(w, "wide.json");  // the car 300 m north, 295 m east
+  w["distractors"].push_back({{"lat", 55.6971}, {"lon", 13.44735}, {"kind", "car"}, {"temperature_c", 45}});
+  const sim::World world = sim::parse_world(w, "wide.json");  // the car 234 m north, 210 m east
   sim::OrthoConfig config;
   config.pixel_budget = 10e6;
   const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{}, config);
-  EXPECT_GT(ortho.resolution_m(), 0.12);
-  EXPECT_LT(ortho.resolution_m(), 0.15);
+  EXPECT_GT(ortho.resolution_m(), 0.10);
+  EXPECT_LT(ortho.resolution_m(), 0.12);
   EXPECT_LE(static_cast<double>(ortho.colour().total()), 10e6);
   for (const auto& d : world.distractors) {
     const Eigen::Vector2d px = ortho.to_raster(d.position_ne_m.x(), d.position_ne_m.y());

@@ -20,7 +20,7 @@ struct OrthoConfig {
   double resolution_m = 0.05;  ///< ground size of one raster pixel (finest: a large world is painted coarser)
   double margin_m = 60.0;       ///< painted beyond the cover, bodies and distractors
   /// Most raster pixels: about 19 bytes each while painted, so 100 Mpx is about 2 GB (a 0.5 km
-  /// square at 5 cm); a larger world is painted coarser than resolution_m (up to 0.25 m).
+  /// square at 5 cm); a larger world is painted coarser than resolution_m (up to 0.12 m).
   double pixel_budget = 100e6;
   double body_length_m = 1.75;  ///< a person's (and a dummy's) length on the ground
 };
