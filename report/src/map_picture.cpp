@@ -442,28 +442,17 @@ void draw_scene(cairo_t* cr, const Scene& s, const View& v, const geo::LocalFram
     }
     cairo_stroke(cr);
   }
-  for (const auto& t : m.truth) {
-    cairo_set_source_rgb(cr, 0, 0.6, 0);
+  // Bodies as rings: true (green), not searched for (grey), missed (a wider red ring).
+  auto ring = [&](const MapPoint& t, double r, double g, double b, double radius_px) {
+    cairo_set_source_rgb(cr, r, g, b);
     cairo_set_line_width(cr, 2);
     cairo_new_sub_path(cr);
-    cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), 6, 0, 2 * M_PI);
+    cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), radius_px, 0, 2 * M_PI);
     cairo_stroke(cr);
-  }
-  for (const auto& t : m.not_searched) {
-    cairo_set_source_rgb(cr, 0.55, 0.55, 0.55);
-    cairo_set_line_width(cr, 2);
-    cairo_new_sub_path(cr);
-    cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), 6, 0, 2 * M_PI);
-    cairo_stroke(cr);
-  }
-  for (const int i : m.missed_truth) {
-    const auto& t = m.truth.at(static_cast<std::size_t>(i));
-    cairo_set_source_rgb(cr, 0.9, 0, 0);
-    cairo_set_line_width(cr, 2);
-    cairo_new_sub_path(cr);
-    cairo_arc(cr, v.x(t.east_m), v.y(t.north_m), 12, 0, 2 * M_PI);
-    cairo_stroke(cr);
-  }
+  };
+  for (const auto& t : m.truth) ring(t, 0, 0.6, 0, 6);
+  for (const auto& t : m.not_searched) ring(t, 0.55, 0.55, 0.55, 6);
+  for (const int i : m.missed_truth) ring(m.truth.at(static_cast<std::size_t>(i)), 0.9, 0, 0, 12);
   for (std::size_t k = 0; k < m.confirmed.size(); ++k) {
     const auto& l = m.confirmed[k];
     const double x = v.x(l.east_m), y = v.y(l.north_m);
