@@ -85,10 +85,79 @@ Eigen::Vector2d TerrainGrid::north_east_corner_m() const {
   return sw_ne_m_ + spacing_m_ * Eigen::Vector2d(rows_ - 1, cols_ - 1);
 }
 
+namespace {
+
+// The posts within `margin_m` of the leg, row by row: on a row's line the points that close to a
+// segment are one interval (the segment widened by a disk is convex), the union of what the two end
+// disks and the strip between them cut.
+void posts_beside(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m, const Eigen::Vector3d& b_ned_m,
+                  double margin_m, Clearance& out) {
+  const double s = terrain.spacing_m();
+  const Eigen::Vector2d sw = terrain.south_west_corner_m();
+  const Eigen::Vector2d a = a_ned_m.head<2>(), d = b_ned_m.head<2>() - a;
+  const double length_m = d.norm();
+  const int first_row =
+      std::max(0, static_cast<int>(std::ceil((std::min(a.x(), a.x() + d.x()) - margin_m - sw.x()) / s)));
+  const int last_row =
+      std::min(terrain.rows() - 1,
+               static_cast<int>(std::floor((std::max(a.x(), a.x() + d.x()) + margin_m - sw.x()) / s)));
+  auto up_at = [&](double t) {
+    return -(a_ned_m.z() + std::clamp(t, 0.0, 1.0) * (b_ned_m.z() - a_ned_m.z()));
+  };
+  for (int i = first_row; i <= last_row; ++i) {
+    const double north_m = sw.x() + s * i;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const Eigen::Vector2d& end : {a, Eigen::Vector2d(a + d)}) {  // the two end disks
+      const double dn = north_m - end.x(), half = margin_m * margin_m - dn * dn;
+      if (half < 0) continue;
+      lo = std::min(lo, end.y() - std::sqrt(half));
+      hi = std::max(hi, end.y() + std::sqrt(half));
+    }
+    if (length_m > 0) {  // the strip: |cross(u, p - a)| <= margin and 0 <= dot(u, p - a) <= length
+      const Eigen::Vector2d u = d / length_m;
+      double e_lo = -std::numeric_limits<double>::infinity(), e_hi = -e_lo;
+      // Each bound is linear in east: k * east + c within [low, high].
+      auto clip = [&](double k, double c, double low, double high) {
+        if (std::abs(k) < 1e-12) {
+          if (c < low || c > high) e_lo = 1, e_hi = 0;
+          return;
+        }
+        const double x = (low - c) / k, y = (high - c) / k;
+        e_lo = std::max(e_lo, std::min(x, y));
+        e_hi = std::min(e_hi, std::max(x, y));
+      };
+      const double dn = north_m - a.x();
+      // cross(u, p - a) = u.x * (east - a.y) - u.y * dn;  dot(u, p - a) = u.x * dn + u.y * (east - a.y)
+      clip(u.x(), -u.x() * a.y() - u.y() * dn, -margin_m, margin_m);
+      clip(u.y(), u.x() * dn - u.y() * a.y(), 0.0, length_m);
+      if (e_lo <= e_hi) lo = std::min(lo, e_lo), hi = std::max(hi, e_hi);
+    }
+    if (!(lo <= hi)) continue;
+    const int first_col = std::max(0, static_cast<int>(std::ceil((lo - sw.y()) / s)));
+    const int last_col = std::min(terrain.cols() - 1, static_cast<int>(std::floor((hi - sw.y()) / s)));
+    for (int j = first_col; j <= last_col; ++j) {
+      const double post = terrain.post_up_m(i, j);
+      if (std::isnan(post)) continue;
+      // The leg's lowest height within the margin of the post's projection on it.
+      const Eigen::Vector2d p(north_m, sw.y() + s * j);
+      const double t = length_m > 0 ? (p - a).dot(d) / (length_m * length_m) : 0.0;
+      const double reach = length_m > 0 ? margin_m / length_m : 0.0;
+      const double clearance_m = std::min(up_at(t - reach), up_at(t + reach)) - post;
+      if (clearance_m >= out.clearance_m) continue;
+      out.clearance_m = clearance_m;
+      out.post_ne_m = p;
+    }
+  }
+}
+
+}  // namespace
+
 Clearance clearance_over_posts(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m,
-                               const Eigen::Vector3d& b_ned_m) {
+                               const Eigen::Vector3d& b_ned_m, double margin_m) {
   Clearance out;
-  if (!a_ned_m.allFinite() || !b_ned_m.allFinite()) return {std::nan(""), Eigen::Vector2d::Zero()};
+  if (!a_ned_m.allFinite() || !b_ned_m.allFinite() || !std::isfinite(margin_m) || margin_m < 0)
+    return {std::nan(""), Eigen::Vector2d::Zero()};
+  if (margin_m > 0) posts_beside(terrain, a_ned_m, b_ned_m, margin_m, out);
   // Grid coordinates (row along north, column along east) and the part of the leg over the grid.
   const double s = terrain.spacing_m();
   const Eigen::Vector2d sw = terrain.south_west_corner_m();

@@ -21,6 +21,7 @@ using namespace sar;
 
 constexpr double kHomeOnGround_m = 5.0;    // a home farther off the world's ground is refused
 constexpr double kRouteClearance_m = 2.0;  // the least height a route passes above the ground's posts
+constexpr double kRouteMargin_m = 2.0;     // and sideways: posts this near the line count (drift, rotor)
 
 enum class FaultKind { NanAttitude, GpsDropout, TimeBackwards, DropFrames, CorruptFrame };
 
@@ -121,11 +122,12 @@ class SimPlatform {
           (home_above_ground_m > 0 ? "above" : "below") +
           " the world's ground there: home.alt_m must be the ground's height under the home");
     // The route must stay above the world's ground (a world whose hills rise above the flight
-    // height would be flown through): every post the legs cross, with 2 m to spare.
+    // height would be flown through): every post the legs cross or pass within 2 m of, with 2 m to
+    // spare.
     for (std::size_t i = 0; i + 1 < route.size(); ++i) {
       const Eigen::Vector3d a = route[i].position_ned_m, b = route[i + 1].position_ned_m;
       if (!a.allFinite() || !b.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": route point not finite");
-      const geo::Clearance c = world_.clearance_over_ground(a, b);
+      const geo::Clearance c = world_.clearance_over_ground(a, b, kRouteMargin_m);
       if (c.clearance_m < kRouteClearance_m)
         throw plugin::BadInput(
             "vehicle " + v->id + ": its route passes " +
@@ -133,7 +135,8 @@ class SimPlatform {
                                : "only " + geo::format_number(c.clearance_m) + " m above") +
             " the world's ground at north " + geo::format_number(c.post_ne_m.x()) + " m, east " +
             geo::format_number(c.post_ne_m.y()) + " m (" + geo::format_number(kRouteClearance_m) +
-            " m needed): fly higher (altitude_m) or move the home");
+            " m needed within " + geo::format_number(kRouteMargin_m) +
+            " m of the route): fly higher (altitude_m) or move the home");
     }
     sim::VehicleLimits limits;
     limits.max_speed_mps = in.max_speed_mps;

@@ -73,9 +73,9 @@ double World::ground_up_m(double north_m, double east_m) const {
   return terrain ? terrain->height_up_m(north_m, east_m) : ground_height_m;
 }
 
-geo::Clearance World::clearance_over_ground(const Eigen::Vector3d& a_ned_m,
-                                            const Eigen::Vector3d& b_ned_m) const {
-  if (terrain) return geo::clearance_over_posts(*terrain, a_ned_m, b_ned_m);
+geo::Clearance World::clearance_over_ground(const Eigen::Vector3d& a_ned_m, const Eigen::Vector3d& b_ned_m,
+                                            double margin_m) const {
+  if (terrain) return geo::clearance_over_posts(*terrain, a_ned_m, b_ned_m, margin_m);
   const Eigen::Vector3d& lower = a_ned_m.z() > b_ned_m.z() ? a_ned_m : b_ned_m;
   return {-lower.z() - ground_height_m, lower.head<2>()};
 }

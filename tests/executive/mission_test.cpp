@@ -400,6 +400,18 @@ TEST(MissionRun, ARouteThroughAThinWallOrAHomeOffTheGroundIsRefused) {
   EXPECT_NE(wall.output.find("vehicle uav1: its route passes 30 m below the world's ground"),
             std::string::npos)
       << wall.output;
+  // A mast 1.4 m beside the home (north -6, east 0), in no cell a leg crosses: within the 2 m margin.
+  json masted = walled;
+  std::vector<double> mast_up(rows * cols, 0.0);
+  mast_up[static_cast<std::size_t>(13 * cols + 19)] = 60.0;  // north -7, east -1
+  masted["terrain"]["heights_m"] = mast_up;
+  write(m.world, masted);
+  const CommandResult mast = m.run();
+  EXPECT_EQ(mast.exit_code, 2) << mast.output;
+  EXPECT_NE(mast.output.find(
+                "below the world's ground at north -7 m, east -1 m (2 m needed within 2 m of the route)"),
+            std::string::npos)
+      << mast.output;
   // A grid that leaves out the home (6 m south of the area): the ground it takes off from is unknown.
   json short_grid = walled;
   short_grid["terrain"]["south_west_north_m"] = 0;

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <random>
 
 namespace sar::geo {
 namespace {
@@ -142,6 +145,66 @@ TEST(Terrain, ALegClearsEveryPostItCrossesNotJustSamples) {
   // A leg crossing a 2000 x 2000 grid answers in one walk (4000 cells, not 2000^2 posts).
   const TerrainGrid big({0, 0}, 0.01, 2000, 2000, std::vector<double>(2000 * 2000, 1.0));
   EXPECT_NEAR(clearance_over_posts(big, {-1, -1, -5}, {30, 25, -5}).clearance_m, 4.0, 1e-9);
+}
+
+// A mast beside the line is no safer than one under it: with a margin, every post within it counts,
+// below the leg's lowest height within the margin of the post. Checked against every post of the
+// grid, for legs in every direction, level and climbing.
+TEST(Terrain, PostsWithinTheMarginOfALegCountToo) {
+  const int rows = 61, cols = 81;
+  std::vector<double> up(rows * cols, 0.0);
+  std::mt19937 rng(7);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  for (int k = 0; k < 40; ++k)
+    up[std::uniform_int_distribution<int>(0, rows * cols - 1)(rng)] = uniform(5.0, 60.0);
+  const TerrainGrid grid({-3, 2}, 0.5, rows, cols, up, TerrainGrid::Holes::allowed);
+  // The mast at post (20, 30) (north 7, east 17), 1.4 m beside a leg along north 5.6.
+  up.assign(rows * cols, 0.0);
+  up[20 * cols + 30] = 50.0;
+  const TerrainGrid mast({-3, 2}, 0.5, rows, cols, up, TerrainGrid::Holes::allowed);
+  EXPECT_NEAR(clearance_over_posts(mast, {5.6, 4, -40}, {5.6, 40, -40}).clearance_m, 40.0, 1e-9);
+  const Clearance beside = clearance_over_posts(mast, {5.6, 4, -40}, {5.6, 40, -40}, 2.0);
+  EXPECT_NEAR(beside.clearance_m, -10.0, 1e-9);
+  EXPECT_NEAR(beside.post_ne_m.x(), 7.0, 1e-9);
+  EXPECT_NEAR(beside.post_ne_m.y(), 17.0, 1e-9);
+  EXPECT_NEAR(clearance_over_posts(mast, {5.6, 4, -40}, {5.6, 40, -40}, 1.3).clearance_m, 40.0, 1e-9);
+  // Beyond the leg's end, within the margin of it, and a leg of no length.
+  EXPECT_NEAR(clearance_over_posts(mast, {7, 0, -40}, {7, 15.5, -40}, 2.0).clearance_m, -10.0, 1e-9);
+  EXPECT_NEAR(clearance_over_posts(mast, {7, 0, -40}, {7, 14.9, -40}, 2.0).clearance_m, 40.0, 1e-9);
+  EXPECT_NEAR(clearance_over_posts(mast, {8, 18, -40}, {8, 18, -40}, 2.0).clearance_m, -10.0, 1e-9);
+
+  auto brute = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double margin_m) {
+    double best = std::numeric_limits<double>::infinity();
+    const Eigen::Vector2d d = (b - a).head<2>();
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j) {
+        const Eigen::Vector2d p = grid.south_west_corner_m() + 0.5 * Eigen::Vector2d(i, j);
+        const double len2 = d.squaredNorm();
+        const double t = len2 > 0 ? std::clamp((p - a.head<2>()).dot(d) / len2, 0.0, 1.0) : 0.0;
+        if ((a.head<2>() + t * d - p).norm() > margin_m) continue;
+        const double reach = len2 > 0 ? margin_m / std::sqrt(len2) : 0.0;
+        const double tt = (p - a.head<2>()).dot(d) / std::max(len2, 1e-300);
+        auto up_at = [&](double s) { return -(a.z() + std::clamp(s, 0.0, 1.0) * (b.z() - a.z())); };
+        best = std::min(best, std::min(up_at(tt - reach), up_at(tt + reach)) - grid.post_up_m(i, j));
+      }
+    return best;
+  };
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector3d a(uniform(-6.0, 30.0), uniform(-1.0, 45.0), uniform(-80.0, -20.0));
+    const Eigen::Vector3d b(uniform(-6.0, 30.0), uniform(-1.0, 45.0), uniform(-80.0, -20.0));
+    const double margin_m = uniform(0.1, 4.0);
+    const double walked = clearance_over_posts(grid, a, b, margin_m).clearance_m;
+    // The margin's posts, or the cells the leg crosses (a post up to a cell's diagonal away).
+    EXPECT_LE(walked, brute(a, b, margin_m) + 1e-9)
+        << a.transpose() << " -> " << b.transpose() << " " << margin_m;
+    EXPECT_GE(walked, brute(a, b, margin_m + 0.5 * std::sqrt(2.0)) - 1e-9)
+        << a.transpose() << " -> " << b.transpose();
+  }
+  EXPECT_TRUE(std::isnan(clearance_over_posts(grid, {0, 3, -40}, {1, 4, -40}, std::nan("")).clearance_m));
+  EXPECT_TRUE(std::isnan(clearance_over_posts(grid, {0, 3, -40}, {1, 4, -40}, -1.0).clearance_m));
+  // A 2 m corridor over a 0.01 m grid crosses 30 m: its posts, not the grid's.
+  const TerrainGrid big({0, 0}, 0.01, 2000, 2000, std::vector<double>(2000 * 2000, 1.0));
+  EXPECT_NEAR(clearance_over_posts(big, {-1, -1, -5}, {30, 25, -5}, 2.0).clearance_m, 4.0, 1e-9);
 }
 
 TEST(Terrain, BadGridIsRejected) {

@@ -92,9 +92,11 @@ struct World {
   /// Height of the ground above the origin at (north, east).
   [[nodiscard]] double ground_up_m(double north_m, double east_m) const;
   /// How far the straight leg a -> b (NED) passes above the ground: over a height grid, above
-  /// the highest post of every cell it crosses; over flat ground, at its lower end.
+  /// the highest post of every cell it crosses and of every post within `margin_m` of it
+  /// (geo::clearance_over_posts); over flat ground, at its lower end.
   [[nodiscard]] geo::Clearance clearance_over_ground(const Eigen::Vector3d& a_ned_m,
-                                                     const Eigen::Vector3d& b_ned_m) const;
+                                                     const Eigen::Vector3d& b_ned_m,
+                                                     double margin_m = 0.0) const;
   /// The cover class at (north, east): the last polygon containing it, else the background.
   [[nodiscard]] CoverClass cover_at(double north_m, double east_m) const;
 };
