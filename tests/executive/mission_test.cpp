@@ -538,6 +538,35 @@ TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
   EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 5.0);
 }
 
+// Two bodies on each ground cover (grass, asphalt, gravel, sand, roof, trees; 20 m patches), one
+// helicopter on the defaults: every body warmer than its ground is found. On a roof (35 C in the
+// table of docs/world-format.md) a body of 34 C is cooler than the ground round it, and the thermal
+// stage, which looks for warmer regions (the paper's design), has nothing to find there.
+TEST(MissionRun, BodiesOnEveryCoverWarmerThanItAreFound) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const fs::path mission = fs::path(SAR_SOURCE_DIR) / "data/missions/covers.json";
+  ASSERT_FALSE(json::parse(text_of(mission)).contains("detection")) << "the defaults are what is tested";
+  const fs::path out = sar::test::scratch_dir("mission-covers") / "out";
+  const CommandResult r = sar_run("mission run " + mission.string() + " --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = json::parse(text_of(out / "report.json"));
+  ASSERT_EQ(rep["bodies"].size(), 12u);
+  int roofs = 0;
+  for (const auto& b : rep["bodies"]) {
+    const std::string id = b["id"].get<std::string>();
+    if (id.rfind("roof", 0) == 0) {
+      ++roofs;
+      EXPECT_FALSE(b["found"].get<bool>())
+          << id << ": found on a roof warmer than it; update docs/world-format.md";
+    } else {
+      EXPECT_TRUE(b["found"].get<bool>()) << id;
+    }
+  }
+  EXPECT_EQ(roofs, 2);
+  EXPECT_EQ(rep["false_positives"].get<int>(), 0);
+  EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 4.0);
+}
+
 // Every body and distractor is drawn into each frame that may see it: 100 000 of them slowed a
 // flight to nothing. A world holds at most 1000 of each, and says so.
 TEST(MissionRun, AWorldOfAHundredThousandBodiesIsRefused) {
