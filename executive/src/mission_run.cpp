@@ -11,6 +11,7 @@
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/polygon_file.hpp>
 #include <sar/planning/plan_files.hpp>
 #include <sar/report/map_picture.hpp>
@@ -216,6 +217,36 @@ Plugins load_plugins(const Mission& m, const RunOptions& o, EventHandler* platfo
   if (!p.flies_routes && o.seed)
     throw InputError("--seed: the platform '" + m.platform.name + "' replays recordings and draws nothing at random");
   return p;
+}
+
+// The colour check's Haar cascades and HOG need a body about this long in the colour image. The
+// paper's rule is 30 px (PAL, 50 deg, at most ~50 m); measured on the defaults over
+// data/missions/covers.json with PAL cameras from 25 to 80 m: 10 of 10 bodies at 33 px, 9 at 30 and
+// 27, 6 at 25, 1 at 19 (the thermal stage found them all): the fall is below 27 px.
+constexpr double kLeastConfirmedBody_px = 28.0;
+
+std::vector<std::string> resolution_warnings(const Mission& m, const Plugins& plugins) {
+  std::vector<std::string> warnings;
+  if (!plugins.flies_routes) return warnings;
+  const double body_m = db::FrameInset::kDefaultBodyLength_m;
+  for (const MissionVehicle& v : m.vehicles) {
+    const geo::Camera colour = geo::Camera::load_yaml(v.colour_camera);
+    // Along the optical axis from the scan height (a nadir view, or the PTU's tilt below the horizon).
+    const double depression_rad = std::clamp(-v.ptu.tilt_rad, 1e-3, M_PI / 2);
+    const double range_m = v.spec.altitude_m / std::sin(depression_rad);
+    const double focal_px = std::min(colour.intrinsics().fx_px, colour.intrinsics().fy_px);
+    const double body_px = body_m * focal_px / range_m;
+    if (body_px >= kLeastConfirmedBody_px) continue;
+    const double highest_m = body_m * focal_px * std::sin(depression_rad) / kLeastConfirmedBody_px;
+    warnings.push_back("vehicle " + v.spec.id + ": at " + geo::format_number(v.spec.altitude_m) +
+                       " m its colour camera shows a " + geo::format_number(body_m) + " m body " +
+                       geo::format_number(std::round(body_px)) +
+                       " px long, and the colour check confirms bodies from about " +
+                       geo::format_number(kLeastConfirmedBody_px) +
+                       " px: expect bodies missed; fly at most " + geo::format_number(std::floor(highest_m)) +
+                       " m (altitude_m) or give it a longer lens");
+  }
+  return warnings;
 }
 
 std::optional<planning::ScanPlan> plan(const Mission& m, const Plugins& plugins, const fs::path& out) {
@@ -643,6 +674,11 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
 
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
+  for (const std::string& w : resolution_warnings(m, plugins)) {
+    log.line(0, "executive", "warning: " + w);
+    if (o.quiet) std::cerr << "warning: " << w << "\n";  // not progress: said even when quiet
+    platform_events.notes.push_back(w);
+  }
   const std::optional<geo::TerrainGrid> terrain =
       m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
                 : std::nullopt;

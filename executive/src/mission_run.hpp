@@ -73,6 +73,11 @@ struct Plugins {
 [[nodiscard]] std::optional<planning::ScanPlan> plan(const Mission& mission, const Plugins& plugins,
                                                      const std::filesystem::path& out);
 
+/// Each vehicle whose colour camera shows a body, at its scan altitude and pointing, shorter than
+/// the colour check confirms (kLeastConfirmedBody_px): one warning naming it and the highest
+/// altitude that would do. Nothing for replayed flights.
+[[nodiscard]] std::vector<std::string> resolution_warnings(const Mission& mission, const Plugins& plugins);
+
 /// One VehicleRun per mission vehicle: its detector (config from the mission), its platform
 /// vehicle (route from the plan), its recording when asked.
 [[nodiscard]] std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& mission,

@@ -538,6 +538,26 @@ TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
   EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 5.0);
 }
 
+// A scan flown too high for the colour camera to show a body as long as the colour check needs
+// (about 28 px; PAL at 50 deg: at most 52 m) loses bodies silently: the operator is told before
+// take-off, on stderr even when quiet and in report.json's notes, with the altitude that would do.
+TEST(MissionRun, AScanTooHighForTheColourCheckIsWarnedOf) {
+  SmallMission m("mission-too-high");
+  const CommandResult low = m.run("low");
+  ASSERT_EQ(low.exit_code, 0) << low.output;
+  EXPECT_EQ(low.output.find("warning"), std::string::npos) << low.output;
+  EXPECT_TRUE(m.report("low")["notes"].empty()) << m.report("low")["notes"].dump();
+  m.doc["vehicles"][0]["altitude_m"] = 70.0;
+  const CommandResult high = m.run("high");
+  ASSERT_EQ(high.exit_code, 0) << high.output;
+  const std::string said =
+      "vehicle uav1: at 70 m its colour camera shows a 1.8 m body 21 px long, and the colour check confirms "
+      "bodies from about 28 px: expect bodies missed; fly at most 52 m (altitude_m) or give it a longer lens";
+  EXPECT_NE(high.output.find("warning: " + said), std::string::npos) << high.output;
+  const json notes = m.report("high")["notes"];
+  EXPECT_NE(std::find(notes.begin(), notes.end(), said), notes.end()) << notes.dump();
+}
+
 // Two bodies on each ground cover (grass, asphalt, gravel, sand, roof, trees; 20 m patches), one
 // helicopter on the defaults: every body warmer than its ground is found. On a roof (35 C in the
 // table of docs/world-format.md) a body of 34 C is cooler than the ground round it, and the thermal
