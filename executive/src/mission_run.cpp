@@ -222,29 +222,39 @@ Plugins load_plugins(const Mission& m, const RunOptions& o, EventHandler* platfo
 // The colour check's Haar cascades and HOG need a body about this long in the colour image. The
 // paper's rule is 30 px (PAL, 50 deg, at most ~50 m); measured on the defaults over
 // data/missions/covers.json with PAL cameras from 25 to 80 m: 10 of 10 bodies at 33 px, 9 at 30 and
-// 27, 6 at 25, 1 at 19 (the thermal stage found them all): the fall is below 27 px.
+// 27, 6 at 25, 1 at 19 (the thermal stage found them all). The fall is below 27 px; 28 keeps a
+// pixel of margin over those ten bodies.
 constexpr double kLeastConfirmedBody_px = 28.0;
 
 std::vector<std::string> resolution_warnings(const Mission& m, const Plugins& plugins) {
   std::vector<std::string> warnings;
-  if (!plugins.flies_routes) return warnings;
-  const double body_m = db::FrameInset::kDefaultBodyLength_m;
+  // The project's detector's colour check; another detector plugin says what it needs itself.
+  if (!plugins.flies_routes || m.detector.name != "body_detector") return warnings;
+  // The body the mission looks for (detection.body_length_m, the detector's own keys on top).
+  double body_m = db::FrameInset::kDefaultBodyLength_m;
+  for (const nlohmann::json* keys : {&m.detection, &m.detector.config})
+    if (keys->is_object() && keys->contains("body_length_m") && (*keys)["body_length_m"].is_number())
+      body_m = (*keys)["body_length_m"].get<double>();
+  constexpr double kLowestAltitude_m = 2.0;  // planning's least altitude_m
   for (const MissionVehicle& v : m.vehicles) {
     const geo::Camera colour = geo::Camera::load_yaml(v.colour_camera);
-    // Along the optical axis from the scan height (a nadir view, or the PTU's tilt below the horizon).
+    // Along the optical axis from the scan height (a nadir view, or the PTU's tilt below the
+    // horizon), a body lying across the line of sight.
     const double depression_rad = std::clamp(-v.ptu.tilt_rad, 1e-3, M_PI / 2);
     const double range_m = v.spec.altitude_m / std::sin(depression_rad);
     const double focal_px = std::min(colour.intrinsics().fx_px, colour.intrinsics().fy_px);
     const double body_px = body_m * focal_px / range_m;
     if (body_px >= kLeastConfirmedBody_px) continue;
     const double highest_m = body_m * focal_px * std::sin(depression_rad) / kLeastConfirmedBody_px;
+    const std::string remedy = highest_m >= kLowestAltitude_m
+                                   ? "fly at most " + geo::format_number(std::floor(highest_m)) +
+                                         " m (altitude_m) or give it a longer lens"
+                                   : "point the camera further down (ptu.tilt_deg) or give it a longer lens";
     warnings.push_back("vehicle " + v.spec.id + ": at " + geo::format_number(v.spec.altitude_m) +
                        " m its colour camera shows a " + geo::format_number(body_m) + " m body " +
-                       geo::format_number(std::round(body_px)) +
+                       geo::format_number(std::floor(body_px * 10) / 10) +
                        " px long, and the colour check confirms bodies from about " +
-                       geo::format_number(kLeastConfirmedBody_px) +
-                       " px: expect bodies missed; fly at most " + geo::format_number(std::floor(highest_m)) +
-                       " m (altitude_m) or give it a longer lens");
+                       geo::format_number(kLeastConfirmedBody_px) + " px: expect bodies missed; " + remedy);
   }
   return warnings;
 }

@@ -96,11 +96,13 @@ void posts_beside(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m, co
   const Eigen::Vector2d sw = terrain.south_west_corner_m();
   const Eigen::Vector2d a = a_ned_m.head<2>(), d = b_ned_m.head<2>() - a;
   const double length_m = d.norm();
+  // Indices are clipped in double before the cast: a leg far off the grid overflows nothing.
+  auto index = [](double x, int size) { return static_cast<int>(std::clamp(x, -1.0, size + 1.0)); };
   const int first_row =
-      std::max(0, static_cast<int>(std::ceil((std::min(a.x(), a.x() + d.x()) - margin_m - sw.x()) / s)));
+      std::max(0, index(std::ceil((std::min(a.x(), a.x() + d.x()) - margin_m - sw.x()) / s), terrain.rows()));
   const int last_row =
       std::min(terrain.rows() - 1,
-               static_cast<int>(std::floor((std::max(a.x(), a.x() + d.x()) + margin_m - sw.x()) / s)));
+               index(std::floor((std::max(a.x(), a.x() + d.x()) + margin_m - sw.x()) / s), terrain.rows()));
   auto up_at = [&](double t) {
     return -(a_ned_m.z() + std::clamp(t, 0.0, 1.0) * (b_ned_m.z() - a_ned_m.z()));
   };
@@ -133,15 +135,16 @@ void posts_beside(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m, co
       if (e_lo <= e_hi) lo = std::min(lo, e_lo), hi = std::max(hi, e_hi);
     }
     if (!(lo <= hi)) continue;
-    const int first_col = std::max(0, static_cast<int>(std::ceil((lo - sw.y()) / s)));
-    const int last_col = std::min(terrain.cols() - 1, static_cast<int>(std::floor((hi - sw.y()) / s)));
+    const int first_col = std::max(0, index(std::ceil((lo - sw.y()) / s), terrain.cols()));
+    const int last_col = std::min(terrain.cols() - 1, index(std::floor((hi - sw.y()) / s), terrain.cols()));
     for (int j = first_col; j <= last_col; ++j) {
       const double post = terrain.post_up_m(i, j);
       if (std::isnan(post)) continue;
       // The leg's lowest height within the margin of the post's projection on it.
       const Eigen::Vector2d p(north_m, sw.y() + s * j);
-      const double t = length_m > 0 ? (p - a).dot(d) / (length_m * length_m) : 0.0;
-      const double reach = length_m > 0 ? margin_m / length_m : 0.0;
+      const bool along = length_m > 1e-9;  // a leg of no length is a point
+      const double t = along ? (p - a).dot(d / length_m) / length_m : 0.0;
+      const double reach = along ? margin_m / length_m : 0.0;
       const double clearance_m = std::min(up_at(t - reach), up_at(t + reach)) - post;
       if (clearance_m >= out.clearance_m) continue;
       out.clearance_m = clearance_m;

@@ -128,7 +128,7 @@ class SimPlatform {
       const Eigen::Vector3d a = route[i].position_ned_m, b = route[i + 1].position_ned_m;
       if (!a.allFinite() || !b.allFinite()) throw plugin::BadInput("vehicle " + v->id + ": route point not finite");
       const geo::Clearance c = world_.clearance_over_ground(a, b, kRouteMargin_m);
-      if (c.clearance_m < kRouteClearance_m)
+      if (!(c.clearance_m >= kRouteClearance_m))  // NaN is refused too
         throw plugin::BadInput(
             "vehicle " + v->id + ": its route passes " +
             (c.clearance_m < 0 ? geo::format_number(-c.clearance_m) + " m below"

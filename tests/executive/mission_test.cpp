@@ -542,6 +542,7 @@ TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
 // (about 28 px; PAL at 50 deg: at most 52 m) loses bodies silently: the operator is told before
 // take-off, on stderr even when quiet and in report.json's notes, with the altitude that would do.
 TEST(MissionRun, AScanTooHighForTheColourCheckIsWarnedOf) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
   SmallMission m("mission-too-high");
   const CommandResult low = m.run("low");
   ASSERT_EQ(low.exit_code, 0) << low.output;
@@ -551,11 +552,30 @@ TEST(MissionRun, AScanTooHighForTheColourCheckIsWarnedOf) {
   const CommandResult high = m.run("high");
   ASSERT_EQ(high.exit_code, 0) << high.output;
   const std::string said =
-      "vehicle uav1: at 70 m its colour camera shows a 1.8 m body 21 px long, and the colour check confirms "
+      "vehicle uav1: at 70 m its colour camera shows a 1.8 m body 21.1 px long, and the colour check "
+      "confirms "
       "bodies from about 28 px: expect bodies missed; fly at most 52 m (altitude_m) or give it a longer lens";
   EXPECT_NE(high.output.find("warning: " + said), std::string::npos) << high.output;
   const json notes = m.report("high")["notes"];
   EXPECT_NE(std::find(notes.begin(), notes.end(), said), notes.end()) << notes.dump();
+  // A search for a smaller body (detection.body_length_m), and a camera tilted 30 deg below the
+  // horizon: the body is 60 m along the optical axis from 30 m up.
+  m.doc["vehicles"][0]["altitude_m"] = 40.0;
+  m.doc["detection"] = {{"body_length_m", 1.2}};
+  const CommandResult child = m.run("child");
+  ASSERT_EQ(child.exit_code, 0) << child.output;
+  EXPECT_NE(
+      child.output.find("warning: vehicle uav1: at 40 m its colour camera shows a 1.2 m body 24.7 px long"),
+      std::string::npos)
+      << child.output;
+  EXPECT_NE(child.output.find("fly at most 35 m (altitude_m)"), std::string::npos) << child.output;
+  m.doc.erase("detection");
+  m.doc["vehicles"][0]["altitude_m"] = 30.0;
+  m.doc["vehicles"][0]["ptu"] = {{"pan_deg", 0}, {"tilt_deg", -30}};
+  const CommandResult oblique = m.run("oblique");
+  ASSERT_EQ(oblique.exit_code, 0) << oblique.output;
+  EXPECT_NE(oblique.output.find("shows a 1.8 m body 24.7 px long"), std::string::npos) << oblique.output;
+  EXPECT_NE(oblique.output.find("fly at most 26 m (altitude_m)"), std::string::npos) << oblique.output;
 }
 
 // Two bodies on each ground cover (grass, asphalt, gravel, sand, roof, trees; 20 m patches), one

@@ -168,6 +168,12 @@ TEST(Terrain, PostsWithinTheMarginOfALegCountToo) {
   EXPECT_NEAR(beside.post_ne_m.x(), 7.0, 1e-9);
   EXPECT_NEAR(beside.post_ne_m.y(), 17.0, 1e-9);
   EXPECT_NEAR(clearance_over_posts(mast, {5.6, 4, -40}, {5.6, 40, -40}, 1.3).clearance_m, 40.0, 1e-9);
+  // Along north (the strip's along-the-leg bound does not depend on east), 1.4 m east of the mast.
+  EXPECT_NEAR(clearance_over_posts(mast, {0, 18.4, -40}, {20, 18.4, -40}, 2.0).clearance_m, -10.0, 1e-9);
+  EXPECT_NEAR(clearance_over_posts(mast, {0, 18.4, -40}, {20, 18.4, -40}, 1.3).clearance_m, 40.0, 1e-9);
+  // A margin far wider than the grid, a leg far off it: clipped, not overflowed.
+  EXPECT_NEAR(clearance_over_posts(mast, {5.6, 4, -40}, {5.6, 40, -40}, 1e12).clearance_m, -10.0, 1e-9);
+  EXPECT_TRUE(std::isinf(clearance_over_posts(mast, {1e15, 4, -40}, {1e15, 40, -40}, 2.0).clearance_m));
   // Beyond the leg's end, within the margin of it, and a leg of no length.
   EXPECT_NEAR(clearance_over_posts(mast, {7, 0, -40}, {7, 15.5, -40}, 2.0).clearance_m, -10.0, 1e-9);
   EXPECT_NEAR(clearance_over_posts(mast, {7, 0, -40}, {7, 14.9, -40}, 2.0).clearance_m, 40.0, 1e-9);

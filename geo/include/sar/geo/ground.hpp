@@ -103,10 +103,11 @@ struct Clearance {
 /// How far the leg from `a_ned_m` to `b_ned_m` passes above the highest post of every grid cell it
 /// crosses (a post, not the surface between posts: a mast one post wide is never stepped over). The
 /// leg's lowest height within each cell is taken. With `margin_m`, every post within that
-/// horizontal distance of the leg counts too, below the leg's lowest height within the margin of
-/// the post (a vehicle flying the leg drifts sideways; a mast beside the line is no safer than one
-/// under it). Holes are skipped; a leg that is not finite is NaN. Linear in the cells crossed and
-/// the posts within the margin.
+/// horizontal distance of the leg counts too, below the leg's lowest height within `margin_m`
+/// along the leg of the post's projection on it (a vehicle flying the leg drifts sideways; a mast
+/// beside the line is no safer than one under it). Holes are skipped; a leg that is not finite,
+/// or a margin that is NaN, infinite or negative, is NaN (callers refuse NaN). Linear in the cells
+/// crossed and the posts within the margin.
 [[nodiscard]] Clearance clearance_over_posts(const TerrainGrid& terrain, const Eigen::Vector3d& a_ned_m,
                                              const Eigen::Vector3d& b_ned_m, double margin_m = 0.0);
 
