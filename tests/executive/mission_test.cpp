@@ -517,17 +517,28 @@ TEST(Plugins, ExportOnlyTheEntrySymbol) {
   }
 }
 
+namespace {
+
+// Flies data/missions/<name>.json, which carries no detection keys (the defaults are what is
+// tested), into a scratch folder; `report` is its report.json.
+void fly_on_the_defaults(const std::string& name, json& report) {
+  const fs::path mission = fs::path(SAR_SOURCE_DIR) / ("data/missions/" + name + ".json");
+  ASSERT_FALSE(json::parse(text_of(mission)).contains("detection")) << "the defaults are what is tested";
+  const fs::path out = sar::test::scratch_dir("mission-" + name) / "out";
+  const CommandResult r = sar_run("mission run " + mission.string() + " --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  report = json::parse(text_of(out / "report.json"));
+}
+
+}  // namespace
+
 // docs/world-format.md and docs/mission-format.md written as a new user would: another place, 14
 // bodies on six covers, three helicopters, a concave area round a lake, wind 6 m/s and a GPS bias
 // of 2 m a side; no detection keys, so the documented defaults fly it.
 TEST(MissionRun, LakesideOnTheDocumentedDefaults) {
   if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
-  const fs::path mission = fs::path(SAR_SOURCE_DIR) / "data/missions/lakeside.json";
-  ASSERT_FALSE(json::parse(text_of(mission)).contains("detection")) << "the defaults are what is tested";
-  const fs::path out = sar::test::scratch_dir("mission-lakeside") / "out";
-  const CommandResult r = sar_run("mission run " + mission.string() + " --out " + out.string() + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json rep = json::parse(text_of(out / "report.json"));
+  json rep;
+  ASSERT_NO_FATAL_FAILURE(fly_on_the_defaults("lakeside", rep));
   std::cout << "lakeside:";
   for (const auto& b : rep["bodies"]) std::cout << " " << b["id"].get<std::string>() << (b["found"] ? "+" : "-");
   std::cout << "; " << rep["true_positives"] << " of 14, " << rep["false_positives"] << " false, p95 "
@@ -584,12 +595,8 @@ TEST(MissionRun, AScanTooHighForTheColourCheckIsWarnedOf) {
 // stage, which looks for warmer regions (the paper's design), has nothing to find there.
 TEST(MissionRun, BodiesOnEveryCoverWarmerThanItAreFound) {
   if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
-  const fs::path mission = fs::path(SAR_SOURCE_DIR) / "data/missions/covers.json";
-  ASSERT_FALSE(json::parse(text_of(mission)).contains("detection")) << "the defaults are what is tested";
-  const fs::path out = sar::test::scratch_dir("mission-covers") / "out";
-  const CommandResult r = sar_run("mission run " + mission.string() + " --out " + out.string() + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json rep = json::parse(text_of(out / "report.json"));
+  json rep;
+  ASSERT_NO_FATAL_FAILURE(fly_on_the_defaults("covers", rep));
   ASSERT_EQ(rep["bodies"].size(), 12u);
   int roofs = 0;
   for (const auto& b : rep["bodies"]) {
