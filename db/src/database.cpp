@@ -1029,17 +1029,34 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
     // location of this map was seen together with (two locations seen at once that far apart are
     // two bodies; seen at different times, by another vehicle or on another pass, one body).
+    // Beyond merge_radius_m a look joins one of its own verdict first: a body another vehicle
+    // confirmed 4 m off is that vehicle's confirmed body, not the warm ground it rejected 3.7 m off.
+    const Stretch mine{
+        source,
+        l.first_seen_s,
+        in_view_until_s,
+        l.t_frame_s,
+        l.t_body_s,
+        {l.id},
+        l.look_confirmed || rule.status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed};
+    const auto confirmed_look = [&](const Stretch& s) {
+      return s.look_confirmed || rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed;
+    };
     std::size_t into = merged.size();
-    double best = std::numeric_limits<double>::infinity();
+    std::pair<int, double> best{3, std::numeric_limits<double>::infinity()};  // (rank, distance)
     const double reach_m = std::max(rule.merge_radius_m, rule.revisit_merge_radius_m);
     for (std::size_t k = 0; k < merged.size(); ++k) {
       const double d = std::hypot(merged[k].north_m - l.north_m, merged[k].east_m - l.east_m);
-      if (d > reach_m || d >= best) continue;
-      if (d <= rule.merge_radius_m || std::none_of(stretches[k].begin(), stretches[k].end(), together))
-        best = d, into = k;
+      if (d > reach_m) continue;
+      int rank = 0;
+      if (d > rule.merge_radius_m) {
+        if (std::any_of(stretches[k].begin(), stretches[k].end(), together)) continue;
+        const bool agrees =
+            std::any_of(stretches[k].begin(), stretches[k].end(), confirmed_look) == confirmed_look(mine);
+        rank = agrees ? 1 : 2;
+      }
+      if (std::make_pair(rank, d) < best) best = {rank, d}, into = k;
     }
-    const Stretch mine{source, l.first_seen_s, in_view_until_s, l.t_frame_s, l.t_body_s, {l.id},
-                       l.look_confirmed || rule.status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed};
     if (into == merged.size()) {
       merged.push_back(l);
       stretches.push_back({mine});

@@ -684,6 +684,36 @@ TEST(Merge, ABodySeenAtDifferentTimesIsOneBodyTwoSeenTogetherStayTwo) {
   EXPECT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "strict.sqlite", strict), 6);
 }
 
+// The paper world's body6 on routes of the frame inset: vehicle a confirmed it and, 3.2 m off in the
+// same frames, rejected warm ground; vehicle b confirmed it 4.3 m from a's body and 3.7 m from a's
+// ground. Joining the nearest made the ground a second confirmed body; a look joins its own verdict.
+TEST(Merge, AConfirmedLookJoinsAConfirmedBodyBeforeNearerRejectedGround) {
+  const auto dir = sar::test::scratch_dir("db-merge-verdict");
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(0, 0, 384, 15.2, 15.2), 96.0, 112.0));       // the body
+    a.insert_location(seen(at(1.58, 2.80, 364, 15.5, 0.0), 97.5, 113.0));  // warm ground beside it
+    tx.commit();
+  }
+  {
+    Database b = Database::open(dir / "b.sqlite", kOrigin);
+    Database::Transaction tx(b);
+    b.insert_location(seen(at(-1.93, 3.83, 347, 13.9, 13.9), 693.0, 707.0));
+    tx.commit();
+  }
+  const auto merged = dir / "merged.sqlite";
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, merged, SaliencyRule{}), 2);
+  Database m = Database::open_existing(merged);
+  const auto confirmed = m.locations(sar::db::LocationStatus::confirmed);
+  ASSERT_EQ(confirmed.size(), 1u);
+  EXPECT_EQ(confirmed[0].n_obs, 384 + 347);
+  const auto ground = m.nearest_location(1.58, 2.80, 0.5);
+  ASSERT_TRUE(ground);
+  EXPECT_EQ(ground->status, sar::db::LocationStatus::rejected);
+  EXPECT_EQ(ground->n_obs, 364);
+}
+
 TEST(Export, GeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("db-export");
   Database db = Database::open(dir / "map.sqlite", kOrigin);
