@@ -75,14 +75,21 @@ cv::Mat texture(cv::Size size, std::mt19937& rng, double coarse_px) {
   return out;
 }
 
-std::vector<cv::Point> raster_polygon(const geo::Polygon& polygon, const Orthomosaic& o, int shift) {
-  std::vector<cv::Point> pts;
-  for (const auto& p : polygon.outer()) {
-    const Eigen::Vector2d r = o.to_raster(p.y(), p.x());
-    pts.emplace_back(static_cast<int>(std::lround(r.x() * (1 << shift))),
-                     static_cast<int>(std::lround(r.y() * (1 << shift))));
-  }
-  return pts;
+// Every ring of the polygon (outer, then its holes): cv::fillPoly leaves a hole's inside unfilled.
+std::vector<std::vector<cv::Point>> raster_polygon(const geo::Polygon& polygon, const Orthomosaic& o,
+                                                   int shift) {
+  std::vector<std::vector<cv::Point>> rings;
+  auto add = [&](const auto& ring) {
+    std::vector<cv::Point>& pts = rings.emplace_back();
+    for (const auto& p : ring) {
+      const Eigen::Vector2d r = o.to_raster(p.y(), p.x());
+      pts.emplace_back(static_cast<int>(std::lround(r.x() * (1 << shift))),
+                       static_cast<int>(std::lround(r.y() * (1 << shift))));
+    }
+  };
+  add(polygon.outer());
+  for (const auto& hole : polygon.inners()) add(hole);
+  return rings;
 }
 
 }  // namespace
@@ -165,15 +172,15 @@ Orthomosaic::Orthomosaic(const World& world, OrthoConfig config) : config_(confi
   paint(world.background, cv::Mat(), cv::Rect(0, 0, cols, rows));
   constexpr int kShift = 3;
   for (const auto& c : world.cover) {
-    const auto pts = raster_polygon(c.polygon, *this, kShift);
-    cv::Rect roi = cv::boundingRect(pts);
+    std::vector<std::vector<cv::Point>> rings = raster_polygon(c.polygon, *this, kShift);
+    cv::Rect roi = cv::boundingRect(rings.front());
     roi = cv::Rect(roi.x >> kShift, roi.y >> kShift, (roi.width >> kShift) + 2, (roi.height >> kShift) + 2) &
           cv::Rect(0, 0, cols, rows);
     if (roi.empty()) continue;
     cv::Mat mask(roi.size(), CV_8U, cv::Scalar(0));
-    std::vector<cv::Point> local;
-    for (const auto& p : pts) local.emplace_back(p.x - (roi.x << kShift), p.y - (roi.y << kShift));
-    cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{local}, cv::Scalar(255), cv::LINE_8, kShift);
+    for (auto& ring : rings)
+      for (auto& p : ring) p = {p.x - (roi.x << kShift), p.y - (roi.y << kShift)};
+    cv::fillPoly(mask, rings, cv::Scalar(255), cv::LINE_8, kShift);
     paint(c.cover, mask, roi);
   }
   // Four channels (the fourth unused): OpenCV samples 4-channel pixels in a third less time than

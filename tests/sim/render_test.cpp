@@ -165,6 +165,30 @@ TEST(Render, WorldTooLargeToPaintNamesItsFarthestObject) {
   }
 }
 
+// A cover polygon's holes are not that cover: a courtyard of grass inside a roof is grass (the roof
+// was painted over it, and four bodies on the grass lay on a roof warmer than them: 0 of 4 found).
+TEST(Render, AHoleInACoverPolygonKeepsTheGroundBelow) {
+  json w = marker_json(55.69512, 13.44415);
+  const double lat = kOrigin.lat_deg, lon = kOrigin.lon_deg;
+  auto ring = [&](double dlat, double dlon) {
+    return json::array({json::array({lon - dlon, lat - dlat}), json::array({lon + dlon, lat - dlat}),
+                        json::array({lon + dlon, lat + dlat}), json::array({lon - dlon, lat + dlat}),
+                        json::array({lon - dlon, lat - dlat})});
+  };
+  w["ground_cover"] = json::array(
+      {{{"class", "roof"},
+        {"polygon", {{"type", "Polygon"}, {"coordinates", {ring(5e-4, 8e-4), ring(2e-4, 3e-4)}}}}}});
+  const sim::World world = sim::parse_world(w, "courtyard.json");
+  const sim::Orthomosaic ortho(world, std::vector<sim::PedestrianCrop>{});
+  auto mean_c = [&](double north_m, double east_m) {
+    const Eigen::Vector2d px = ortho.to_raster(north_m, east_m);
+    const cv::Rect box(static_cast<int>(px.x()) - 20, static_cast<int>(px.y()) - 20, 41, 41);
+    return cv::mean(ortho.temperature_c()(box))[0];
+  };
+  EXPECT_NEAR(mean_c(0, 0), 22.0, 1.0) << "the courtyard is grass";
+  EXPECT_NEAR(mean_c(40, 0), 35.0, 1.0) << "the roof round it";
+}
+
 // A world larger than the pixel budget is painted coarser than 5 cm, not refused, with its objects
 // where they lie (a budget of 10 Mpx here; 100 Mpx, about 2 GB, in the simulator).
 TEST(Render, AWorldLargerThanThePixelBudgetIsPaintedCoarserNotRefused) {
