@@ -335,25 +335,47 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
   f.thermal.palette = options.palette.empty() ? "auto" : options.palette;
   f.thermal.mask = options.mask.empty() ? "auto" : options.mask == "none" ? "" : options.mask;
 
-  const double take_off_m = head.absolute_alt_m - head.relative_alt_m;
+  // The take-off ground every still states (AbsoluteAltitude - RelativeAltitude): their median, so
+  // that one still's wrong tag does not move the ground under the whole flight.
+  std::vector<std::pair<double, const DjiStill*>> stated;
+  for (const Read& r : reads)
+    if (r.thermal) stated.emplace_back(r.thermal->absolute_alt_m - r.thermal->relative_alt_m, &*r.thermal);
+  std::sort(stated.begin(), stated.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  const auto& [take_off_m, middle] = stated[(stated.size() - 1) / 2];
   if (!options.ground_alt_m && !(take_off_m >= geo::kLowestGround_m && take_off_m <= geo::kHighestGround_m))
-    throw InputError(head.file.string() + ": the take-off ground, AbsoluteAltitude " +
-                     geo::format_number(head.absolute_alt_m) + " - RelativeAltitude " +
-                     geo::format_number(head.relative_alt_m) + " = " + geo::format_number(take_off_m) +
-                     " m, is outside [" + geo::format_number(geo::kLowestGround_m) + ", " +
-                     geo::format_number(geo::kHighestGround_m) +
-                     "] m: give the ground's height (--ground-alt)");
+    throw InputError(
+        middle->file.string() + ": the take-off ground, AbsoluteAltitude " +
+        geo::format_number(middle->absolute_alt_m) + " - RelativeAltitude " +
+        geo::format_number(middle->relative_alt_m) + " = " + geo::format_number(take_off_m) +
+        " m (the median of the stills), is outside [" + geo::format_number(geo::kLowestGround_m) + ", " +
+        geo::format_number(geo::kHighestGround_m) + "] m: give the ground's height (--ground-alt)");
   f.ground_alt_m = f.datum.to_ellipsoid_m(options.ground_alt_m.value_or(take_off_m));
-  f.notes.push_back("DJI AbsoluteAltitude read as " +
-                    std::string(f.datum.kind == geo::VerticalDatum::Kind::ellipsoid ? "height above the ellipsoid"
-                                                                                    : "orthometric height") +
-                    "; the take-off ground (AbsoluteAltitude - RelativeAltitude) is the flat ground");
+  f.notes.push_back(
+      "DJI AbsoluteAltitude read as " +
+      std::string(f.datum.kind == geo::VerticalDatum::Kind::ellipsoid ? "height above the ellipsoid"
+                                                                      : "orthometric height") +
+      "; the take-off ground (AbsoluteAltitude - RelativeAltitude, the median of " +
+      std::to_string(stated.size()) + " stills: " + geo::format_number(std::round(take_off_m * 100) / 100) +
+      " m) is the flat ground");
+  constexpr double kTakeOffSpread_m = 10.0;  // a barometer drifts metres in a flight, not tens
+  std::size_t off = 0;
+  const DjiStill* first_off = nullptr;
+  for (const Read& r : reads)
+    if (r.thermal &&
+        std::abs(r.thermal->absolute_alt_m - r.thermal->relative_alt_m - take_off_m) > kTakeOffSpread_m)
+      ++off, first_off = first_off ? first_off : &*r.thermal;
+  if (off > 0)
+    f.notes.push_back(
+        std::to_string(off) + " of " + std::to_string(stated.size()) +
+        " stills state a take-off ground more than " + geo::format_number(kTakeOffSpread_m) +
+        " m from it (first " + first_off->file.filename().string() + ": " +
+        geo::format_number(std::round((first_off->absolute_alt_m - first_off->relative_alt_m) * 100) / 100) +
+        " m): a wrong AbsoluteAltitude or RelativeAltitude there");
   char start[64];
   const std::time_t t0 = static_cast<std::time_t>(std::floor(head.capture_time_s));
   std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t0));
   f.start_utc = start;
 
-  double last_t = -INFINITY;
   for (const Read& r : reads) {
     FrameRecord rec;
     rec.thermal_file = fs::absolute(r.pair.thermal);
@@ -367,15 +389,10 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
       rec.position = {s.lat_deg, s.lon_deg, f.datum.to_ellipsoid_m(s.absolute_alt_m)};
       rec.vehicle = s.flight;
       rec.gimbal = s.gimbal;
-      if (!(rec.t_s > last_t)) {
-        rec.problem = "time backwards: " + rec.source + ": captured at " + s.capture_time_text +
-                      ", not after the still before it";
-      } else {
-        last_t = rec.t_s;
-      }
     }
     f.frames.push_back(rec);
   }
+  mark_times_out_of_order(f.frames, "capture time (DateTimeOriginal)");
   return f;
 }
 

@@ -188,8 +188,8 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
   const std::optional<std::size_t> colour_col =
       table.has("colour_file") ? std::optional<std::size_t>(table.columns.at("colour_file")) : std::nullopt;
   if (f.colour_camera && !colour_col)
-    throw InputError(frames_file.string() + ": flight.json has a colour camera but there is no colour_file column");
-  double last_t = -INFINITY;
+    throw InputError(frames_file.string() +
+                     ": flight.json has a colour camera but there is no colour_file column");
   for (const auto& row : table.rows) {
     FrameRecord r;
     r.source = frames_file.filename().string() + " line " + std::to_string(row.line);
@@ -204,16 +204,45 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
       r.vehicle = s->vehicle;
       r.ptu = s->ptu;
       r.gimbal = s->gimbal;
-      if (!(r.t_s > last_t)) {
-        r.problem = "time backwards: " + r.source + ", column t_s: " + geo::format_number(r.t_s) +
-                    " s is not after the previous frame's " + geo::format_number(last_t) + " s";
-      } else {
-        last_t = r.t_s;
-      }
     }
     f.frames.push_back(std::move(r));
   }
+  mark_times_out_of_order(f.frames, "column t_s");
   return f;
+}
+
+void mark_times_out_of_order(std::vector<FrameRecord>& frames, const std::string& what) {
+  std::vector<std::size_t> usable;
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].problem.empty() && std::isfinite(frames[i].t_s)) usable.push_back(i);
+  // From the last frame back: the longest strictly rising run starting at each (patience sorting
+  // on the negated times), then the earliest run of the longest length, front to back.
+  std::vector<int> run_from(usable.size());
+  std::vector<double> tails;  // tails[k]: minus the latest start time of a rising run of k + 1 frames
+  for (std::size_t u = usable.size(); u-- > 0;) {
+    const double x = -frames[usable[u]].t_s;
+    const auto at = std::lower_bound(tails.begin(), tails.end(), x);
+    run_from[u] = static_cast<int>(at - tails.begin()) + 1;
+    if (at == tails.end())
+      tails.push_back(x);
+    else
+      *at = x;
+  }
+  int need = static_cast<int>(tails.size());
+  double kept_s = -INFINITY;
+  for (std::size_t u = 0; u < usable.size(); ++u) {
+    FrameRecord& r = frames[usable[u]];
+    if (need > 0 && run_from[u] == need && r.t_s > kept_s) {
+      kept_s = r.t_s;
+      --need;
+    } else if (!(r.t_s > kept_s)) {
+      r.problem = "time backwards: " + r.source + ", " + what + ": " + geo::format_number(r.t_s) +
+                  " s is not after the previous frame's " + geo::format_number(kept_s) + " s";
+    } else {
+      r.problem = "time out of order: " + r.source + ", " + what + ": " + geo::format_number(r.t_s) +
+                  " s is after frames that follow it (the flight's times rise without it)";
+    }
+  }
 }
 
 std::vector<fs::path> flights_in(const fs::path& dir) {

@@ -147,8 +147,8 @@ TEST(DjiFolder, AStillCutShortIsADroppedFrame) {
   fs::remove_all(dir);
 }
 
-// The flat ground is the first still's AbsoluteAltitude - RelativeAltitude: one typed or read
-// wrong is named with both tags (it was blamed on the mission's origin), unless the ground is given.
+// The flat ground is the stills' median AbsoluteAltitude - RelativeAltitude: one off the earth is
+// named with both tags (it was blamed on the mission's origin), unless the ground is given.
 TEST(DjiFolder, ATakeOffGroundOffTheEarthNamesTheStillsTags) {
   SAR_REQUIRE_SHARED_DATA("dji-h20t");
   const fs::path dir = sar::test::scratch_dir("dji-ground");
@@ -161,15 +161,39 @@ TEST(DjiFolder, ATakeOffGroundOffTheEarthNamesTheStillsTags) {
     ADD_FAILURE() << "a take-off ground at -18747.5 m read";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("DJI_20220602143532_0191_T.JPG: the take-off ground, AbsoluteAltitude 252.475 - "
-                     "RelativeAltitude 19000 = -18747.5 m, is outside [-500, 9000] m"),
-              std::string::npos)
+    EXPECT_NE(
+        m.find("DJI_20220602143532_0191_T.JPG: the take-off ground, AbsoluteAltitude 252.475 - "
+               "RelativeAltitude 19000 = -18747.5 m (the median of the stills), is outside [-500, 9000] m"),
+        std::string::npos)
         << m;
     EXPECT_NE(m.find("--ground-alt"), std::string::npos) << m;
   }
   ReadOptions given;
   given.ground_alt_m = 157.5;
   EXPECT_NEAR(*read_dji_folder(dir, given).ground_alt_m, 157.5, 1e-9);
+  fs::remove_all(dir);
+}
+
+// RelativeAltitude 700 in the first still (95 m in the rest) put the ground 605 m down under the
+// whole flight (70 times the area "covered", 158 candidates for 35), without a word. The median of
+// the stills holds, and the report names the still that disagrees.
+TEST(DjiFolder, OneStillsWrongAltitudeTagDoesNotMoveTheGround) {
+  SAR_REQUIRE_SHARED_DATA("dji-h20t");
+  const fs::path dir = sar::test::scratch_dir("dji-ground-median");
+  const fs::path survey = sar::test::shared_data_dir() / "dji-h20t";
+  (void)edited_copy(survey / "DJI_20220602143532_0191_T.JPG", dir / "DJI_20220602143532_0191_T.JPG", {},
+                    {{"RelativeAltitude", "+700.0"}});
+  for (const char* name : {"DJI_20220602143534_0192_T.JPG", "DJI_20220602143536_0193_T.JPG"})
+    fs::copy_file(survey / name, dir / name);
+  const Flight f = read_dji_folder(dir);
+  ASSERT_TRUE(f.ground_alt_m.has_value());
+  EXPECT_NEAR(*f.ground_alt_m, 252.475 - 94.992, 0.5);
+  std::string notes;
+  for (const auto& n : f.notes) notes += n + "\n";
+  EXPECT_NE(notes.find("1 of 3 stills state a take-off ground more than 10 m from it (first "
+                       "DJI_20220602143532_0191_T.JPG: -447.53 m)"),
+            std::string::npos)
+      << notes;
   fs::remove_all(dir);
 }
 

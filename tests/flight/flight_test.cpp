@@ -105,6 +105,44 @@ fs::path folder_with_rows(const std::string& name, const std::string& header_lin
 
 const std::string kHeader = "t_s,thermal_file,lat_deg,lon_deg,alt_m,roll_deg,pitch_deg,yaw_deg,pan_deg,tilt_deg";
 
+// Each frame's problem starts with its expected text ("": none).
+void expect_problems(const Flight& f, const std::vector<std::string>& expect) {
+  ASSERT_EQ(f.frames.size(), expect.size());
+  for (std::size_t i = 0; i < expect.size(); ++i) {
+    if (expect[i].empty()) {
+      EXPECT_TRUE(f.frames[i].problem.empty()) << i << ": " << f.frames[i].problem;
+    } else {
+      EXPECT_EQ(f.frames[i].problem.rfind(expect[i], 0), 0u) << i << ": " << f.frames[i].problem;
+    }
+  }
+}
+
+// One time typed three hours out (10838.32 for 38.32) made every later row "time backwards": 1122
+// of 1423 frames dropped and 3 of 12 bodies found. The glitch is the frame dropped.
+TEST(FlightFolder, OneTimeFarOutOfLineDropsItselfNotTheFramesAfterIt) {
+  const fs::path dir =
+      folder_with_rows("flight-time-spike", kHeader,
+                       {"0.0,a.png,55.7,13.4,100,0,0,0,0,-90", "0.1,a.png,55.7,13.4,100,0,0,0,0,-90",
+                        "10800.2,a.png,55.7,13.4,100,0,0,0,0,-90",  // the glitch
+                        "0.3,a.png,55.7,13.4,100,0,0,0,0,-90",
+                        "0.3,a.png,55.7,13.4,100,0,0,0,0,-90",  // repeated
+                        "0.4,a.png,55.7,13.4,100,0,0,0,0,-90",
+                        "0.35,a.png,55.7,13.4,100,0,0,0,0,-90",  // backwards
+                        "0.5,a.png,55.7,13.4,100,0,0,0,0,-90"});
+  const Flight f = read_flight(dir);
+  ASSERT_EQ(f.frames.size(), 8u);
+  const std::vector<std::string> expect = {
+      "",
+      "",
+      "time out of order: frames.csv line 4, column t_s: 10800.2 s",
+      "",
+      "time backwards: frames.csv line 6, column t_s: 0.3 s is not after the previous frame's 0.3 s",
+      "",
+      "time backwards: frames.csv line 8, column t_s: 0.35 s",
+      ""};
+  expect_problems(f, expect);
+}
+
 TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
   const fs::path dir = folder_with_rows("flight-bad-rows", kHeader,
                                         {"0.0,a.png,55.7,13.4,100,0,0,0,0,-90",      // good
@@ -127,13 +165,7 @@ TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
                                            "",
                                            "bad value: frames.csv line 9, column pitch_deg:",
                                            ""};
-  for (std::size_t i = 0; i < expect.size(); ++i) {
-    if (expect[i].empty()) {
-      EXPECT_TRUE(f.frames[i].problem.empty()) << i << ": " << f.frames[i].problem;
-    } else {
-      EXPECT_EQ(f.frames[i].problem.rfind(expect[i], 0), 0u) << i << ": " << f.frames[i].problem;
-    }
-  }
+  expect_problems(f, expect);
   FrameSource source(f);
   int used = 0, dropped = 0;
   std::string missing;

@@ -68,6 +68,13 @@ struct FrameRecord {
   std::string problem;                     ///< non-empty: unusable, and why (file, row, column)
 };
 
+/// Marks the usable frames (no problem yet) whose times do not rise with the flight's: those
+/// outside the longest run of them whose times rise strictly, the earliest run when several are as
+/// long (one time far out of line drops itself, not every frame after it). Each is "time
+/// backwards" (not after the frame kept before it) or "time out of order" (after frames that follow
+/// it), naming its source and `what` (the column or tag its time came from).
+void mark_times_out_of_order(std::vector<FrameRecord>& frames, const std::string& what);
+
 /// A flight as read: what flight.json says (or what a reader found), and its frames.
 struct Flight {
   std::filesystem::path path;     ///< the folder or the video file, absolute
