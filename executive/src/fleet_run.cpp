@@ -355,11 +355,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   // The platform plugin gives the plan's inputs and, in the simulator, the truth to evaluate.
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
-  for (const std::string& w : resolution_warnings(m, plugins)) {
-    log.line(0, "ground", "warning: " + w);
-    if (o.quiet) std::cerr << "warning: " << w << "\n";  // not progress: said even when quiet
-    platform_events.notes.push_back(w);
-  }
+  warn_of_resolution(m, plugins, log, "ground", o.quiet, platform_events.notes);
   write_mission_files(m, out, frame, basemap);
   folder.keep();
 

@@ -12,6 +12,8 @@
 #include <fstream>
 
 namespace sar::executive {
+
+namespace bg = boost::geometry;
 namespace {
 
 namespace fs = std::filesystem;
@@ -64,10 +66,11 @@ planning::ScanConfig scan_config(const Node& n) {
   if (n.has("min_observation_s"))
     throw InputError(n.at("min_observation_s") + ": the minimum observation time is saliency.min_observation_s; "
                      "the scan guarantees it");
-  n.only({"side_overlap", "observation_margin", "extend_lines", "shortest_sweeps"});
+  n.only({"side_overlap", "observation_margin", "lean_margin_deg", "extend_lines", "shortest_sweeps"});
   planning::ScanConfig c;
   c.side_overlap = n.number("side_overlap", 0, 0.9, c.side_overlap);
   c.observation_margin = n.number("observation_margin", 0, 5, c.observation_margin);
+  c.lean_margin_deg = n.number("lean_margin_deg", 0, 30, c.lean_margin_deg);
   c.extend_lines = n.boolean("extend_lines", c.extend_lines);
   c.shortest_sweeps = n.boolean("shortest_sweeps", c.shortest_sweeps);
   return c;
@@ -91,6 +94,14 @@ void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::L
 }
 
 }  // namespace
+
+double detection_number(const Mission& m, const std::string& key, double fallback) {
+  double value = fallback;
+  for (const nlohmann::json* keys : {&m.detection, &m.detector.config})
+    if (keys->is_object() && keys->contains(key) && (*keys)[key].is_number())
+      value = (*keys)[key].get<double>();
+  return value;
+}
 
 Mission parse_mission(const nlohmann::json& doc, const std::string& source, const fs::path& base_dir) {
   const Node m(doc, source + ": mission");
@@ -231,6 +242,16 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   if (out.platform.name.empty()) throw InputError(m.at("platform.plugin") + ": missing");
   out.detector = m.has("detector") ? plugin_choice(m.object("detector"), "body_detector")
                                    : PluginChoice{"body_detector", nlohmann::json::object()};
+  // The scan credits time in view where the body detector does (its keys within their ranges: the
+  // plugin refuses others by name when it is created).
+  out.scan.frame_inset_m =
+      out.detector.name == "body_detector"
+          ? db::FrameInset::inset_m(
+                std::clamp(detection_number(out, "body_length_m", db::FrameInset::kDefaultBodyLength_m), 0.2,
+                           4.0),
+                std::clamp(detection_number(out, "footprint_margin_m", db::FrameInset::kDefaultMargin_m), 0.0,
+                           50.0))
+          : 0.0;
   const auto& dirs = m.array("plugin_dirs");
   for (std::size_t i = 0; i < dirs.size(); ++i) {
     const std::string at = m.at("plugin_dirs[" + std::to_string(i) + "]");
@@ -246,6 +267,12 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     d.only({"base", "vehicles"});
     Mission::Delivery del;
     del.base = geodetic(d.object("base"), false);
+    // Refused before take-off, as a home there is: after the scan no supplies could leave it.
+    const Eigen::Vector3d base_ned = frame.to_ned(del.base);
+    if (bg::covered_by(geo::PointEN{base_ned.y(), base_ned.x()}, out.no_fly))
+      throw InputError(d.at("base") +
+                       ": lies inside an excluded region of kind no_fly (excluded_regions): no "
+                       "delivery could take off from it");
     if (d.has("vehicles")) {
       del.vehicles = planning::parse_vehicles({{"vehicles", d.json()["vehicles"]}}, source + ": mission.delivery");
     } else {

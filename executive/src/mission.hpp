@@ -64,6 +64,10 @@ struct Mission {
 /// The onboard map file of a vehicle in a run's output folder.
 [[nodiscard]] std::string onboard_map_name(const std::string& vehicle_id);
 
+/// A number of the detector's configuration: the mission's `detection` key, the detector's own
+/// `config` on top, else `fallback` (what the body detector will be given).
+[[nodiscard]] double detection_number(const Mission& mission, const std::string& key, double fallback);
+
 /// Parses a mission document; relative file names are relative to `base_dir`.
 [[nodiscard]] Mission parse_mission(const nlohmann::json& doc, const std::string& source,
                                     const std::filesystem::path& base_dir);

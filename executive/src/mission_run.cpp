@@ -231,10 +231,7 @@ std::vector<std::string> resolution_warnings(const Mission& m, const Plugins& pl
   // The project's detector's colour check; another detector plugin says what it needs itself.
   if (!plugins.flies_routes || m.detector.name != "body_detector") return warnings;
   // The body the mission looks for (detection.body_length_m, the detector's own keys on top).
-  double body_m = db::FrameInset::kDefaultBodyLength_m;
-  for (const nlohmann::json* keys : {&m.detection, &m.detector.config})
-    if (keys->is_object() && keys->contains("body_length_m") && (*keys)["body_length_m"].is_number())
-      body_m = (*keys)["body_length_m"].get<double>();
+  const double body_m = detection_number(m, "body_length_m", db::FrameInset::kDefaultBodyLength_m);
   constexpr double kLowestAltitude_m = 2.0;  // planning's least altitude_m
   for (const MissionVehicle& v : m.vehicles) {
     const geo::Camera colour = geo::Camera::load_yaml(v.colour_camera);
@@ -257,6 +254,15 @@ std::vector<std::string> resolution_warnings(const Mission& m, const Plugins& pl
                        geo::format_number(kLeastConfirmedBody_px) + " px: expect bodies missed; " + remedy);
   }
   return warnings;
+}
+
+void warn_of_resolution(const Mission& m, const Plugins& plugins, MissionLog& log, const std::string& who,
+                        bool quiet, std::vector<std::string>& notes) {
+  for (const std::string& w : resolution_warnings(m, plugins)) {
+    log.line(0, who, "warning: " + w);
+    if (quiet) std::cerr << "warning: " << w << "\n";
+    notes.push_back(w);
+  }
 }
 
 std::optional<planning::ScanPlan> plan(const Mission& m, const Plugins& plugins, const fs::path& out) {
@@ -684,11 +690,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
 
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
-  for (const std::string& w : resolution_warnings(m, plugins)) {
-    log.line(0, "executive", "warning: " + w);
-    if (o.quiet) std::cerr << "warning: " << w << "\n";  // not progress: said even when quiet
-    platform_events.notes.push_back(w);
-  }
+  warn_of_resolution(m, plugins, log, "executive", o.quiet, platform_events.notes);
   const std::optional<geo::TerrainGrid> terrain =
       m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
                 : std::nullopt;

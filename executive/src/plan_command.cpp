@@ -3,15 +3,17 @@
 #include "delivery_bodies.hpp"
 
 #include <sar/db/database.hpp>
-#include <sar/geo/json_node.hpp>
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geojson.hpp>
+#include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/polygon_file.hpp>
 #include <sar/planning/plan_files.hpp>
 
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <memory>
 
 namespace bg = boost::geometry;
@@ -52,6 +54,7 @@ geo::MultiPolygon read_no_fly(const std::string& file, const geo::LocalFrame& fr
 struct ScanOptions {
   std::string area, nofly, vehicles, camera, out;
   double overlap = 0.1, margin = 0.2, tilt_deg = -90.0, pan_deg = 0.0;
+  planning::ScanConfig scan;  ///< lean_margin_deg, frame_inset_m
   db::SaliencyRule rule;  ///< min_observation_s: the time in view the plan guarantees
   bool json = false, shortest_sweeps = false;
   PathOptions paths;
@@ -71,7 +74,7 @@ int run_scan(const ScanOptions& o) {
   }
   problem.vehicles = vehicles;
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
-  planning::ScanConfig config;
+  planning::ScanConfig config = o.scan;
   if (!(o.overlap >= 0 && o.overlap <= 0.9)) throw InputError("--overlap must be in [0, 0.9]");
   if (!(o.margin >= 0 && o.margin <= 5)) throw InputError("--margin must be in [0, 5]");
   config.side_overlap = o.overlap;
@@ -118,6 +121,7 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
   if (!doc.is_object() || !doc.contains("features") || !doc["features"].is_array())
     throw InputError(file + ": expected a GeoJSON FeatureCollection");
   std::vector<planning::DeliveryBody> out;
+  std::map<std::string, std::size_t> feature_of_id;  // trips name their bodies: one id, one body
   const auto& features = doc["features"];
   for (std::size_t i = 0; i < features.size(); ++i) {
     const std::string at = file + ": feature " + std::to_string(i);
@@ -137,6 +141,9 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
     b.id = props.contains("id")
                ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
                : "body" + std::to_string(out.size() + 1);
+    if (const auto [it, fresh] = feature_of_id.emplace(b.id, i); !fresh)
+      throw InputError(at + ": properties.id '" + b.id + "' is feature " + std::to_string(it->second) +
+                       "'s too: the trips could not tell the bodies apart");
     if (props.contains("p_body")) {
       if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 ||
           props["p_body"].get<double>() > 1)
@@ -223,6 +230,13 @@ void add_plan_commands(CLI::App& app, Action& action) {
   scan->add_option("--overlap", s->overlap, "side overlap fraction");
   add_parameter_option(scan, db::saliency_rule_parameters(), "min_observation_s", "--min-observation-s", s->rule);
   scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
+  scan->add_option("--lean-margin-deg", s->scan.lean_margin_deg,
+                   "airframe lean the area's edges stay covered under (8: a 10 m/s wind)")
+      ->check(finite_number() & CLI::Range(0.0, 30.0));
+  scan->add_option("--frame-inset-m", s->scan.frame_inset_m,
+                   "border of each thermal frame that earns no time in view (the body detector's: " +
+                       geo::format_number(db::FrameInset::inset_m()) + " m)")
+      ->check(finite_number() & CLI::Range(0.0, 50.0));
   // The mission file's ranges (docs/mission-format.md): a .plan carries the pan as the gimbal's yaw.
   scan->add_option("--ptu-tilt-deg", s->tilt_deg, "PTU tilt (-90 looks straight down)")
       ->check(finite_number() & CLI::Range(-90.0, 0.0));

@@ -12,6 +12,7 @@
 #include "decomposition.hpp"
 #include "sar/geo/error.hpp"
 #include "sar/geo/ground.hpp"
+#include "sar/geo/numbers.hpp"
 #include "sar/geo/projection.hpp"
 
 namespace bg = boost::geometry;
@@ -51,9 +52,40 @@ SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu,
   pose.position_ned_m = {0.0, 0.0, -vehicle.altitude_m};
   const geo::CameraPose camera_pose = geo::camera_pose(pose, ptu, mounting);
   const double max_range_m = 20.0 * vehicle.altitude_m;
+  const geo::Plane ground = geo::Plane::level(0.0);
+  // The part of the frame where the detector credits time in view: inset as it insets (pixels at
+  // the frame centre's sampling distance, detection::observed_footprint).
+  const Eigen::Vector2d centre_px(0.5 * (camera.width_px() - 1), 0.5 * (camera.height_px() - 1));
+  const auto sampling = geo::ground_sampling(camera, camera_pose, centre_px, ground);
+  const double inset_px = sampling ? config.frame_inset_m / sampling->mean_m_per_px() : 0.0;
+  if (!(inset_px < 0.45 * std::min(camera.width_px(), camera.height_px())))
+    throw InputError(
+        "vehicle " + vehicle.id + ": at " + geo::format_number(vehicle.altitude_m) +
+        " m the thermal frame covers about " +
+        geo::format_number(sampling ? sampling->mean_m_per_px() * camera.width_px() : 0.0) +
+        " m of ground across, too little for the detector's frame inset of " +
+        geo::format_number(config.frame_inset_m) +
+        " m a side (half a colour window and the position margin): fly higher or give a wider lens");
   const geo::Polygon footprint =
-      geo::footprint_on_plane(camera, camera_pose, geo::Plane::level(0.0), 16, max_range_m);
+      geo::footprint_on_plane(camera, camera_pose, ground, 16, max_range_m, inset_px);
   SweepModel m;
+  // How far the airframe's lean moves the view's centre on the ground (forward under pitch, sideways
+  // under roll): the outer lines and the line ends keep that much in hand.
+  if (const geo::GroundHit level = geo::locate_on_plane(camera, camera_pose, centre_px, ground)) {
+    const double lean_rad = config.lean_margin_deg * M_PI / 180.0;
+    for (const double sign : {-1.0, 1.0}) {
+      for (const bool pitch : {true, false}) {
+        geo::VehiclePose leaning = pose;
+        (pitch ? leaning.attitude.pitch_rad : leaning.attitude.roll_rad) = sign * lean_rad;
+        const geo::GroundHit hit =
+            geo::locate_on_plane(camera, geo::camera_pose(leaning, ptu, mounting), centre_px, ground);
+        const double shift_m =
+            hit ? (hit.point_ned_m - level.point_ned_m).head<2>()[pitch ? 0 : 1] : max_range_m;
+        double& margin = pitch ? m.edge_margin_along_m : m.edge_margin_across_m;
+        margin = std::max(margin, std::min(std::abs(shift_m), max_range_m));
+      }
+    }
+  }
   for (const auto& p : footprint.outer()) {
     if (std::hypot(p.x(), p.y()) > 0.99 * max_range_m)
       throw InputError("camera: with this PTU pointing the view reaches the horizon; point it further down");
@@ -99,8 +131,8 @@ SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu,
   }
   if (best_rate <= 0) throw InputError("camera: the footprint on the ground is empty");
   const double need = m.scan_speed_mps * t_obs;
-  m.extend_end_m = m.along_min_m < 0 ? std::max(0.0, need - m.along_max_m) : 0.0;
-  m.extend_start_m = m.along_max_m > 0 ? std::max(0.0, need + m.along_min_m) : 0.0;
+  m.extend_end_m = (m.along_min_m < 0 ? std::max(0.0, need - m.along_max_m) : 0.0) + m.edge_margin_along_m;
+  m.extend_start_m = (m.along_max_m > 0 ? std::max(0.0, need + m.along_min_m) : 0.0) + m.edge_margin_along_m;
   m.line_spacing_m = m.usable_width_m * (1.0 - config.side_overlap);
   return m;
 }
@@ -147,7 +179,9 @@ void strip_lines(const geo::Polygon& cell_rotated, double lo, double hi, double 
   geo::Box se;
   bg::envelope(strip, se);
   const Line line{centre, se.min_corner().x(), se.max_corner().x()};
-  const double ext = std::max(e.sweep.extend_start_m, e.sweep.extend_end_m);
+  // The lean's share of the extension is clipped where it meets a no-fly zone (clip_line); the
+  // rest is what the speed counts on, so a line that cannot fly it is split.
+  const double ext = std::max(e.sweep.extend_start_m, e.sweep.extend_end_m) - e.sweep.edge_margin_along_m;
   bool flyable = true;
   for (double dir : {1.0, -1.0}) {
     const double v = centre - dir * e.sweep.lateral_offset_m;
@@ -168,7 +202,10 @@ std::vector<Line> lines_for(const geo::Polygon& cell_rotated, double angle, cons
   geo::Box env;
   bg::envelope(cell_rotated, env);
   const double v_lo = env.min_corner().y(), v_hi = env.max_corner().y();
-  const double depth = v_hi - v_lo, width = sweep.usable_width_m;
+  // The outer lines keep the lean's shift in hand (a footprint moved downwind leaves the upwind
+  // edge unseen), but never lie beyond the area's edges.
+  const double depth = v_hi - v_lo, width = std::max(sweep.usable_width_m - 2 * sweep.edge_margin_across_m,
+                                                     0.5 * sweep.usable_width_m);
   // A footprint of millimetres (an absurd focal length, a camera at the ground) would ask for
   // millions of lines; no vehicle flies that many.
   constexpr double kMostLines = 20'000;

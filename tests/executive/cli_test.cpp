@@ -237,6 +237,11 @@ const std::string kPalCamera = std::string(SAR_SOURCE_DIR) + "/data/cameras/pal-
 
 TEST(PlanScan, WritesPlansAndPrintsMetrics) {
   const PlanInputs in = write_plan_inputs("cli_plan_scan");
+  // The area's scan with the frame inset and the lean margin takes three RMAX about an hour each,
+  // one of them a few seconds over the scenario's 3600 s: this test is of the files, not the range.
+  nlohmann::json vehicles = nlohmann::json::parse(std::ifstream(in.vehicles));
+  for (auto& v : vehicles["vehicles"]) v["endurance_s"] = 5400.0;
+  std::ofstream(in.vehicles) << vehicles.dump();
   const auto out = in.dir / "out";
   const CommandResult r = sar_run("plan scan --area " + in.area.string() + " --nofly " + in.nofly.string() +
                                   " --vehicles " + in.vehicles.string() + " --camera " + kPalCamera + " --out " +
@@ -280,6 +285,17 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
   EXPECT_TRUE(j["unreachable"].empty());
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-uav1.plan"));
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-routes.geojson"));
+  // Two bodies of one id: trips "to dup" and "to dup" send the ground team nowhere in particular.
+  nlohmann::json bodies = nlohmann::json::parse(std::ifstream(in.bodies));
+  ASSERT_GE(bodies["features"].size(), 2u);
+  for (auto& f : bodies["features"]) f["properties"]["id"] = "dup";
+  std::ofstream(in.dir / "dup.geojson") << bodies.dump();
+  const CommandResult dup =
+      sar_run("plan delivery --map " + (in.dir / "dup.geojson").string() + " --base " + base_arg +
+              " --vehicles " + in.vehicles.string() + " --out " + (in.dir / "out-dup").string());
+  EXPECT_EQ(dup.exit_code, 2) << dup.output;
+  EXPECT_NE(dup.output.find("feature 1: properties.id 'dup' is feature 0's too"), std::string::npos)
+      << dup.output;
 }
 
 namespace {

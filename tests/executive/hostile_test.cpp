@@ -188,7 +188,7 @@ TEST(DbHostile, MapsAreNeitherCountedTwiceNorOverwrittenNorInvented) {
 }  // namespace
 
 // A focal length of 10^9 px leaves a footprint of micrometres: the plan would need millions of
-// lines. It is refused at once, naming the camera, not planned for minutes.
+// lines. It is refused at once, naming the frame's ground size, not planned for minutes.
 TEST(PlanScanHostile, AFootprintOfMicrometresIsRefusedQuickly) {
   Plan p;
   std::string yaml = sar::test::read_text(kCamera);
@@ -198,7 +198,8 @@ TEST(PlanScanHostile, AFootprintOfMicrometresIsRefusedQuickly) {
   const auto t0 = std::chrono::steady_clock::now();
   const CommandResult r = p.run(polygon({{0, 0}, {0, 30}, {30, 30}, {30, 0}}), vehicles(), (p.dir / "narrow.yaml").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("scan lines"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("m of ground across, too little for the detector's frame inset"), std::string::npos)
+      << r.output;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
 }
 

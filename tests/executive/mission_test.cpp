@@ -335,7 +335,9 @@ TEST(MissionEval, BodiesOutsideTheSearchCountNeitherWay) {
       {"geometry", {{"type", "Polygon"}, {"coordinates", ring({{22, 2}, {22, 8}, {28, 8}, {28, 2}})}}}};
   m.doc["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {water}}}};
   ASSERT_EQ(m.run().exit_code, 0);
-  const json e = sar::tools::evaluate_mission(m.dir / "out", 2.0);
+  // Matched within the map's merge radius (3 m): the bodies lie 1.9 and 2.2 m from where the
+  // simulated GPS bias puts them.
+  const json e = sar::tools::evaluate_mission(m.dir / "out", 3.0);
   EXPECT_EQ(e["bodies_truth"], 2) << e.dump(1);
   EXPECT_EQ(e["true_positives"], 2) << e.dump(1);
   EXPECT_EQ(e["missed"], 0);
@@ -484,6 +486,19 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
                                                  water({{-1, 18.1}, {-1, 37}, {31, 37}, {31, 18.1}})}}}};
        },
        "excluded_regions: the excluded regions cover the whole search area"},
+      // A supply base inside a no-fly zone: the scan flew, then no delivery could leave it.
+      {[](json& d) {
+         json zone = {{"type", "Feature"},
+                      {"properties", {{"kind", "no_fly"}}},
+                      {"geometry",
+                       {{"type", "Polygon"},
+                        {"coordinates", ring({{-30, -30}, {-30, -20}, {-20, -20}, {-20, -30}})}}}};
+         d["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {zone}}}};
+         json base = lat_lon(-25, -25);
+         base["alt_m"] = kOrigin.alt_m;
+         d["delivery"] = {{"base", base}};
+       },
+       "delivery.base: lies inside an excluded region of kind no_fly"},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;
@@ -612,6 +627,21 @@ TEST(MissionRun, BodiesOnEveryCoverWarmerThanItAreFound) {
   EXPECT_EQ(roofs, 2);
   EXPECT_EQ(rep["false_positives"].get<int>(), 0);
   EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 4.0);
+}
+
+// Ten bodies 1.5 m inside the edges of a 100 m x 60 m area, wind 10 m/s from the north with 2 m/s
+// gusts: the helicopter leans about 8 deg into it and its camera's footprint moves 5.6 m downwind.
+// On the routes of the full frame the north edge went unseen (of the same layout on a 120 m x 80 m
+// area, 11 of 16 found; the three north-edge bodies never in view). The plan keeps the lean's shift
+// in hand at the outer lines and line ends, and credits only the part of the frame the detector does.
+TEST(MissionRun, BodiesOnTheEdgesOfAWindyAreaAreFound) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  json rep;
+  ASSERT_NO_FATAL_FAILURE(fly_on_the_defaults("windy-edges", rep));
+  ASSERT_EQ(rep["bodies"].size(), 10u);
+  for (const auto& b : rep["bodies"]) EXPECT_TRUE(b["found"].get<bool>()) << b["id"];
+  EXPECT_EQ(rep["false_positives"].get<int>(), 0);
+  EXPECT_LT(rep["geolocation"]["p95_m"].get<double>(), 5.0);
 }
 
 // Every body and distractor is drawn into each frame that may see it: 100 000 of them slowed a

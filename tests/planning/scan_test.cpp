@@ -59,9 +59,9 @@ TEST(ScanPlanner, PaperAreaTwoVehiclesCoveredAndBalanced) {
   const auto problem = tools::paper_scan_problem();
   const auto plan = planned(problem);
   expect_full_coverage(plan);
-  // Time-first sweep directions: 4 lines of 185 m per vehicle (ratio 1.152) fly 10 % faster
-  // than 5 lines of 145 m (ratio 1.128, the next test).
-  EXPECT_LE(plan.metrics.sweep_ratio, 1.16);
+  // Time-first sweep directions. The ratio counts what a sweep of the area's width would not need:
+  // the outer lines moved in and the line ends run on for the lean (1.152 without them, 1.277).
+  EXPECT_LE(plan.metrics.sweep_ratio, 1.29);
   ASSERT_EQ(plan.vehicles.size(), 2u);
   const double t0 = plan.vehicles[0].flight_time_s, t1 = plan.vehicles[1].flight_time_s;
   EXPECT_LE(std::max(t0, t1) / std::min(t0, t1), 1.05);
@@ -72,10 +72,15 @@ TEST(ScanPlanner, PaperAreaTwoVehiclesCoveredAndBalanced) {
     EXPECT_NEAR(route.points.back().y(), home.x(), 1e-6);
     EXPECT_LT(plan.vehicles[v].scan_start, plan.vehicles[v].scan_end);
   }
-  // The footprint of the PAL camera at 50 m: 46.6 m across, 35.0 m along.
+  // The footprint of the PAL camera at 50 m, 46.6 m across and 35.0 m along, less the border where
+  // the detector credits no time in view (3.26 m a side).
   const auto& s = plan.vehicles[0].sweep;
-  EXPECT_NEAR(s.usable_width_m, 2 * 50 * std::tan(25 * M_PI / 180), 1.5);
-  EXPECT_NEAR(s.along_max_m - s.along_min_m, 2 * 50 * std::tan(25 * M_PI / 180) * 0.75, 1.0);
+  const double inset_m = db::FrameInset::inset_m();
+  EXPECT_NEAR(s.usable_width_m, 2 * 50 * std::tan(25 * M_PI / 180) - 2 * inset_m, 1.5);
+  EXPECT_NEAR(s.along_max_m - s.along_min_m, 2 * 50 * std::tan(25 * M_PI / 180) * 0.75 - 2 * inset_m, 1.0);
+  // The lean of a 10 m/s wind (8 deg) moves a nadir view 50 m x tan(8 deg) either way.
+  EXPECT_NEAR(s.edge_margin_across_m, 50 * std::tan(8 * M_PI / 180), 0.05);
+  EXPECT_NEAR(s.edge_margin_along_m, 50 * std::tan(8 * M_PI / 180), 0.05);
   // Lines end on the edge, so the speed lets the edge stay in view for the observation time.
   EXPECT_NEAR(s.scan_speed_mps, s.along_max_m / (5.0 * 1.2), 1e-9);
 }
@@ -85,7 +90,40 @@ TEST(ScanPlanner, ShortestSweepsMeetTheSweepRatio) {
   config.shortest_sweeps = true;
   const auto plan = planned(tools::paper_scan_problem(), config);
   expect_full_coverage(plan);
-  EXPECT_LE(plan.metrics.sweep_ratio, 1.15);
+  EXPECT_LE(plan.metrics.sweep_ratio, 1.29);
+}
+
+// The airframe leans into the wind and its camera's footprint moves downwind, the same way on
+// every line: the plan keeps the area covered for the whole observation time with every footprint
+// moved by the lean margin (here: the area to cover moved the other way under the same routes).
+TEST(ScanPlanner, CoverageHoldsWithTheFootprintMovedByTheLean) {
+  auto moved_coverage = [](planning::ScanConfig config) {
+    const geo::Polygon area = polygon({{0, 0}, {160, 0}, {160, 90}, {0, 90}});
+    const auto problem = single_vehicle(area);
+    planning::ScanPlan plan = planned(problem, config);
+    const geo::MultiPolygon free_area = plan.free_area;
+    const double shift_m = 50 * std::tan(8 * M_PI / 180);  // nadir at 50 m
+    double worst = 1.0, least_s = 1e9;
+    for (const auto& [de, dn] :
+         std::vector<std::pair<double, double>>{{shift_m, 0}, {-shift_m, 0}, {0, shift_m}, {0, -shift_m}}) {
+      plan.free_area = free_area;
+      for (auto& polygon : plan.free_area)
+        for (auto& p : polygon.outer()) p = {p.x() + de, p.y() + dn};
+      planning::evaluate_coverage(plan, problem, config);
+      worst = std::min(worst, plan.metrics.coverage);
+      least_s = std::min(least_s, plan.metrics.min_observation_s);
+    }
+    return std::make_pair(worst, least_s);
+  };
+  const auto [covered, least_s] = moved_coverage({});
+  EXPECT_EQ(covered, 1.0);
+  EXPECT_GE(least_s, 5.0);
+  planning::ScanConfig level;
+  level.lean_margin_deg = 0;
+  const auto [covered_level, least_level_s] = moved_coverage(level);
+  EXPECT_TRUE(covered_level < 0.99 || least_level_s < 4.5)
+      << "without the margin the moved footprint leaves an edge unseen or seen too briefly: " << covered_level
+      << ", " << least_level_s << " s";
 }
 
 TEST(ScanPlanner, ConvexRotatedArea) {

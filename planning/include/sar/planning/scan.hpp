@@ -39,6 +39,12 @@ struct ScanConfig {
   double side_overlap = 0.1;        ///< fraction of the usable footprint width shared by neighbours, [0, 0.9]
   double min_observation_s = db::SaliencyRule{}.min_observation_s;  ///< the saliency rule's, guaranteed (> 0)
   double observation_margin = 0.2;  ///< extra fraction of observation time planned for, [0, 5]
+  /// The border of each thermal frame that earns no observation time: the body detector's half
+  /// colour window and position margin (db::FrameInset; the mission's detection keys), [0, 50].
+  double frame_inset_m = db::FrameInset::inset_m();
+  /// The airframe lean the area's edges stay covered under (the footprint moves with it): about
+  /// 8 deg holds a 10 m/s wind for the simulated helicopter, [0, 30].
+  double lean_margin_deg = 8.0;
   bool extend_lines = false;        ///< fly past the area's edge at line ends and scan faster
                                     ///< (false: end on the edge, scan at the speed the ends need)
   bool shortest_sweeps = false;     ///< per cell, the sweep direction with the shortest sweep
@@ -58,6 +64,8 @@ struct SweepModel {
   double scan_speed_mps = 0.0;
   double extend_start_m = 0.0;                ///< how far a line starts before the area edge
   double extend_end_m = 0.0;                  ///< how far a line runs past the area edge
+  double edge_margin_across_m = 0.0;          ///< how far the lean moves the footprint across the track
+  double edge_margin_along_m = 0.0;           ///< ... and along it (both in extend_*_m and the outer lines)
   std::vector<geo::PointEN> footprint_track;  ///< full footprint, x = right_m, y = forward_m
 };
 
