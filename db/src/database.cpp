@@ -1029,8 +1029,9 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
     // location of this map was seen together with (two locations seen at once that far apart are
     // two bodies; seen at different times, by another vehicle or on another pass, one body).
-    // Beyond merge_radius_m a look joins one of its own verdict first: a body another vehicle
-    // confirmed 4 m off is that vehicle's confirmed body, not the warm ground it rejected 3.7 m off.
+    // Beyond merge_radius_m a look with a verdict joins a body of the same verdict before a nearer
+    // one of the other: a body another vehicle confirmed 4 m off is that vehicle's confirmed body,
+    // not the warm ground it rejected 3.7 m off. A look too short for a verdict joins the nearest.
     const Stretch mine{
         source,
         l.first_seen_s,
@@ -1039,9 +1040,22 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
         l.t_body_s,
         {l.id},
         l.look_confirmed || rule.status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed};
-    const auto confirmed_look = [&](const Stretch& s) {
-      return s.look_confirmed || rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed;
+    // A stretch's verdict when it has one: confirmed, or rejected after the whole observation time
+    // (a candidate, seen too briefly, says nothing either way).
+    const auto verdict = [&](const Stretch& s) {
+      if (s.look_confirmed) return LocationStatus::confirmed;
+      return rule.status(s.t_frame_s, s.t_body_s);
     };
+    const auto cluster_verdict = [&](const std::vector<Stretch>& cluster) {
+      LocationStatus v = LocationStatus::candidate;
+      for (const Stretch& s : cluster) {
+        const LocationStatus sv = verdict(s);
+        if (sv == LocationStatus::confirmed) return sv;
+        if (sv == LocationStatus::rejected) v = sv;
+      }
+      return v;
+    };
+    const LocationStatus my_verdict = verdict(mine);
     std::size_t into = merged.size();
     std::pair<int, double> best{3, std::numeric_limits<double>::infinity()};  // (rank, distance)
     const double reach_m = std::max(rule.merge_radius_m, rule.revisit_merge_radius_m);
@@ -1051,9 +1065,10 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       int rank = 0;
       if (d > rule.merge_radius_m) {
         if (std::any_of(stretches[k].begin(), stretches[k].end(), together)) continue;
-        const bool agrees =
-            std::any_of(stretches[k].begin(), stretches[k].end(), confirmed_look) == confirmed_look(mine);
-        rank = agrees ? 1 : 2;
+        const LocationStatus theirs = cluster_verdict(stretches[k]);
+        const bool disagree = my_verdict != LocationStatus::candidate &&
+                              theirs != LocationStatus::candidate && my_verdict != theirs;
+        rank = disagree ? 2 : 1;
       }
       if (std::make_pair(rank, d) < best) best = {rank, d}, into = k;
     }

@@ -269,10 +269,10 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     del.base = geodetic(d.object("base"), false);
     // Refused before take-off, as a home there is: after the scan no supplies could leave it.
     const Eigen::Vector3d base_ned = frame.to_ned(del.base);
-    if (bg::covered_by(geo::PointEN{base_ned.y(), base_ned.x()}, out.no_fly))
+    if (bg::within(geo::PointEN{base_ned.y(), base_ned.x()}, out.no_fly))
       throw InputError(d.at("base") +
-                       ": lies inside an excluded region of kind no_fly (excluded_regions): no "
-                       "delivery could take off from it");
+                       ": lies inside a no-fly zone (an excluded region of kind no_fly, or the search area's "
+                       "geofence): no delivery could take off from it");
     if (d.has("vehicles")) {
       del.vehicles = planning::parse_vehicles({{"vehicles", d.json()["vehicles"]}}, source + ": mission.delivery");
     } else {

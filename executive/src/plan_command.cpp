@@ -53,10 +53,11 @@ geo::MultiPolygon read_no_fly(const std::string& file, const geo::LocalFrame& fr
 
 struct ScanOptions {
   std::string area, nofly, vehicles, camera, out;
-  double overlap = 0.1, margin = 0.2, tilt_deg = -90.0, pan_deg = 0.0;
-  planning::ScanConfig scan;  ///< lean_margin_deg, frame_inset_m
+  double tilt_deg = -90.0, pan_deg = 0.0;
+  planning::ScanConfig
+      scan;  ///< side_overlap, observation_margin, lean_margin_deg, frame_inset_m, shortest_sweeps
   db::SaliencyRule rule;  ///< min_observation_s: the time in view the plan guarantees
-  bool json = false, shortest_sweeps = false;
+  bool json = false;
   PathOptions paths;
 };
 
@@ -75,12 +76,11 @@ int run_scan(const ScanOptions& o) {
   problem.vehicles = vehicles;
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
   planning::ScanConfig config = o.scan;
-  if (!(o.overlap >= 0 && o.overlap <= 0.9)) throw InputError("--overlap must be in [0, 0.9]");
-  if (!(o.margin >= 0 && o.margin <= 5)) throw InputError("--margin must be in [0, 5]");
-  config.side_overlap = o.overlap;
+  if (!(config.side_overlap >= 0 && config.side_overlap <= 0.9))
+    throw InputError("--overlap must be in [0, 0.9]");
+  if (!(config.observation_margin >= 0 && config.observation_margin <= 5))
+    throw InputError("--margin must be in [0, 5]");
   config.min_observation_s = o.rule.min_observation_s;
-  config.observation_margin = o.margin;
-  config.shortest_sweeps = o.shortest_sweeps;
   config.paths = o.paths.config();
   planning::ScanPlan plan = planning::plan_scan(problem, config);
   planning::evaluate_coverage(plan, problem, config);
@@ -227,11 +227,11 @@ void add_plan_commands(CLI::App& app, Action& action) {
   scan->add_option("--vehicles", s->vehicles, "vehicles.json (docs/planning.md)")->required();
   scan->add_option("--camera", s->camera, "camera calibration, OpenCV YAML")->required();
   scan->add_option("--out", s->out, "output folder")->required();
-  scan->add_option("--overlap", s->overlap, "side overlap fraction");
+  scan->add_option("--overlap", s->scan.side_overlap, "side overlap fraction");
   add_parameter_option(scan, db::saliency_rule_parameters(), "min_observation_s", "--min-observation-s", s->rule);
-  scan->add_option("--margin", s->margin, "extra observation time planned for, fraction");
+  scan->add_option("--margin", s->scan.observation_margin, "extra observation time planned for, fraction");
   scan->add_option("--lean-margin-deg", s->scan.lean_margin_deg,
-                   "airframe lean the area's edges stay covered under (8: a 10 m/s wind)")
+                   "airframe lean the area's edges stay covered under (deg; the default about a 10 m/s wind)")
       ->check(finite_number() & CLI::Range(0.0, 30.0));
   scan->add_option("--frame-inset-m", s->scan.frame_inset_m,
                    "border of each thermal frame that earns no time in view (the body detector's: " +
@@ -242,7 +242,7 @@ void add_plan_commands(CLI::App& app, Action& action) {
       ->check(finite_number() & CLI::Range(-90.0, 0.0));
   scan->add_option("--ptu-pan-deg", s->pan_deg, "PTU pan (positive to the right)")
       ->check(finite_number() & CLI::Range(-180.0, 180.0));
-  scan->add_flag("--shortest-sweeps", s->shortest_sweeps,
+  scan->add_flag("--shortest-sweeps", s->scan.shortest_sweeps,
                  "per cell the shortest sweep length, not the fastest");
   scan->add_flag("--json", s->json, "print the metrics as JSON");
   s->paths.add(scan);

@@ -392,7 +392,7 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
     }
     f.frames.push_back(rec);
   }
-  mark_times_out_of_order(f.frames, "capture time (DateTimeOriginal)");
+  mark_times_out_of_order(f.frames, "capture time");
   return f;
 }
 

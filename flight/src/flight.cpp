@@ -213,8 +213,13 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
 
 void mark_times_out_of_order(std::vector<FrameRecord>& frames, const std::string& what) {
   std::vector<std::size_t> usable;
-  for (std::size_t i = 0; i < frames.size(); ++i)
-    if (frames[i].problem.empty() && std::isfinite(frames[i].t_s)) usable.push_back(i);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (!frames[i].problem.empty()) continue;
+    if (std::isfinite(frames[i].t_s))
+      usable.push_back(i);
+    else
+      frames[i].problem = "bad value: " + frames[i].source + ", " + what + ": not a finite time";
+  }
   // From the last frame back: the longest strictly rising run starting at each (patience sorting
   // on the negated times), then the earliest run of the longest length, front to back.
   std::vector<int> run_from(usable.size());

@@ -69,8 +69,15 @@ SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu,
   const geo::Polygon footprint =
       geo::footprint_on_plane(camera, camera_pose, ground, 16, max_range_m, inset_px);
   SweepModel m;
+  for (const auto& p : footprint.outer()) {
+    if (std::hypot(p.x(), p.y()) > 0.99 * max_range_m)
+      throw InputError("camera: with this PTU pointing the view reaches the horizon; point it further down");
+    m.footprint_track.push_back(p);  // yaw 0: east is right, north is forward
+  }
   // How far the airframe's lean moves the view's centre on the ground (forward under pitch, sideways
-  // under roll): the outer lines and the line ends keep that much in hand.
+  // under roll): the outer lines and the line ends keep that much in hand. (The frame's edges move
+  // up to a tenth more at 50 deg of view: a body within about half a metre of the upwind edge may
+  // still go unseen at the full lean.)
   if (const geo::GroundHit level = geo::locate_on_plane(camera, camera_pose, centre_px, ground)) {
     const double lean_rad = config.lean_margin_deg * M_PI / 180.0;
     for (const double sign : {-1.0, 1.0}) {
@@ -79,17 +86,16 @@ SweepModel sweep_model(const geo::Camera& camera, const geo::PtuAngles& ptu,
         (pitch ? leaning.attitude.pitch_rad : leaning.attitude.roll_rad) = sign * lean_rad;
         const geo::GroundHit hit =
             geo::locate_on_plane(camera, geo::camera_pose(leaning, ptu, mounting), centre_px, ground);
-        const double shift_m =
-            hit ? (hit.point_ned_m - level.point_ned_m).head<2>()[pitch ? 0 : 1] : max_range_m;
+        if (!hit || hit.range_m > max_range_m)
+          throw InputError(
+              "vehicle " + vehicle.id + ": leaned " + geo::format_number(config.lean_margin_deg) +
+              " deg (scan.lean_margin_deg), the camera at this PTU pointing looks to the horizon: "
+              "point it further down or plan for less lean");
+        const double shift_m = (hit.point_ned_m - level.point_ned_m).head<2>()[pitch ? 0 : 1];
         double& margin = pitch ? m.edge_margin_along_m : m.edge_margin_across_m;
-        margin = std::max(margin, std::min(std::abs(shift_m), max_range_m));
+        margin = std::max(margin, std::abs(shift_m));
       }
     }
-  }
-  for (const auto& p : footprint.outer()) {
-    if (std::hypot(p.x(), p.y()) > 0.99 * max_range_m)
-      throw InputError("camera: with this PTU pointing the view reaches the horizon; point it further down");
-    m.footprint_track.push_back(p);  // yaw 0: east is right, north is forward
   }
   double rmin = 1e300, rmax = -1e300;
   for (const auto& p : m.footprint_track) {

@@ -712,6 +712,20 @@ TEST(Merge, AConfirmedLookJoinsAConfirmedBodyBeforeNearerRejectedGround) {
   ASSERT_TRUE(ground);
   EXPECT_EQ(ground->status, sar::db::LocationStatus::rejected);
   EXPECT_EQ(ground->n_obs, 364);
+  // A look too short for a verdict (3 s in view) says nothing against the ground or for it: it
+  // joins the nearest, here the body 3.4 m off rather than the ground 4.5 m off.
+  {
+    Database c = Database::open(dir / "c.sqlite", kOrigin);
+    Database::Transaction tx(c);
+    c.insert_location(seen(at(3.076, -1.448, 60, 3.0, 3.0), 800.0, 803.0));
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "c.sqlite"}, dir / "short.sqlite", SaliencyRule{}), 2);
+  Database short_look = Database::open_existing(dir / "short.sqlite");
+  const auto body = short_look.nearest_location(0, 0, 2.0);
+  ASSERT_TRUE(body);
+  EXPECT_EQ(body->n_obs, 384 + 60);
+  EXPECT_EQ(short_look.nearest_location(1.58, 2.80, 0.5)->n_obs, 364);
 }
 
 TEST(Export, GeojsonKmlCsv) {

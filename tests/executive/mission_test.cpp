@@ -498,7 +498,7 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
          base["alt_m"] = kOrigin.alt_m;
          d["delivery"] = {{"base", base}};
        },
-       "delivery.base: lies inside an excluded region of kind no_fly"},
+       "delivery.base: lies inside a no-fly zone"},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

@@ -60,7 +60,8 @@ TEST(ScanPlanner, PaperAreaTwoVehiclesCoveredAndBalanced) {
   const auto plan = planned(problem);
   expect_full_coverage(plan);
   // Time-first sweep directions. The ratio counts what a sweep of the area's width would not need:
-  // the outer lines moved in and the line ends run on for the lean (1.152 without them, 1.277).
+  // the outer lines moved towards the edges and the line ends run on for the lean (1.152 without
+  // them, 1.277).
   EXPECT_LE(plan.metrics.sweep_ratio, 1.29);
   ASSERT_EQ(plan.vehicles.size(), 2u);
   const double t0 = plan.vehicles[0].flight_time_s, t1 = plan.vehicles[1].flight_time_s;
@@ -91,6 +92,23 @@ TEST(ScanPlanner, ShortestSweepsMeetTheSweepRatio) {
   const auto plan = planned(tools::paper_scan_problem(), config);
   expect_full_coverage(plan);
   EXPECT_LE(plan.metrics.sweep_ratio, 1.29);
+}
+
+// An oblique camera leaned back by the margin looks to the horizon: refused naming the key, never
+// planned with lines run on for the view's whole range.
+TEST(ScanPlanner, ALeanThatTurnsTheViewToTheHorizonIsRefused) {
+  auto problem = single_vehicle(polygon({{0, 0}, {160, 0}, {160, 90}, {0, 90}}));
+  problem.ptu = {0.0, -25 * M_PI / 180};
+  planning::ScanConfig config;
+  EXPECT_GT(planned(problem, config).vehicles[0].sweep.edge_margin_along_m, 50 * std::tan(8 * M_PI / 180));
+  config.lean_margin_deg = 30;
+  try {
+    (void)planned(problem, config);
+    ADD_FAILURE() << "planned";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("leaned 30 deg (scan.lean_margin_deg)"), std::string::npos)
+        << e.what();
+  }
 }
 
 // The airframe leans into the wind and its camera's footprint moves downwind, the same way on
