@@ -595,6 +595,33 @@ double Database::body_time_s(const std::vector<std::int64_t>& location_ids) cons
   return s.step() ? s.d(0) : 0.0;
 }
 
+Database::Classified Database::how_classified(std::int64_t a, std::int64_t b) const {
+  Statement shared(
+      db_,
+      "SELECT EXISTS (SELECT 1 FROM observations x JOIN observations y ON y.frame_id = x.frame_id "
+      "WHERE x.location_id = ? AND y.location_id = ? AND x.body = 1 AND y.body = 1)");
+  shared.bind(a).bind(b);
+  if (shared.step() && shared.i(0) != 0) return Classified::in_one_frame;
+  struct Record {
+    std::int64_t kept, observed;
+    double first_kept_s, first_body_s;
+  };
+  const auto record = [&](std::int64_t id) -> std::optional<Record> {
+    Statement s(db_,
+                "SELECT COUNT(*), (SELECT n_obs FROM locations WHERE id = ?1), MIN(t_s), "
+                "MIN(CASE WHEN body = 1 THEN t_s END) FROM observations WHERE location_id = ?1");
+    s.bind(id);
+    if (!s.step() || s.null(3)) return std::nullopt;  // never classified: nothing to compare
+    return Record{s.i(0), s.i(1), s.d(2), s.d(3)};
+  };
+  const std::optional<Record> ra = record(a), rb = record(b);
+  const auto covers = [](const Record& r, const Record& other) {
+    return r.kept >= r.observed || r.first_kept_s <= other.first_body_s;
+  };
+  return ra && rb && covers(*ra, *rb) && covers(*rb, *ra) ? Classified::on_separate_looks
+                                                          : Classified::unknown;
+}
+
 void Database::load_origin() {
   Statement s(db_, "SELECT lat_deg, lon_deg, alt_m FROM map_origin WHERE id = 1");
   if (!s.step()) throw InputError(file_.string() + ": map_origin is empty");
@@ -1026,8 +1053,24 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     const auto together = [&](const Stretch& s) {
       return s.source == source && s.first_s <= in_view_until_s && l.first_seen_s <= s.last_s;
     };
+    // Locations of this map seen over the same stretch as l are other bodies, unless one of them
+    // was classified on looks of its own and none together with l: that body again, its position
+    // moved between passes (the error of the relief or of the GPS changing with the view).
+    const auto apart = [&](const std::vector<Stretch>& cluster) {
+      bool same_body = false, seen_with = false;
+      for (const Stretch& s : cluster) {
+        if (!together(s)) continue;
+        seen_with = true;
+        for (const std::int64_t id : s.ids) {
+          const Database::Classified c = sources[source].how_classified(id, l.id);
+          if (c == Database::Classified::in_one_frame) return true;
+          same_body = same_body || c == Database::Classified::on_separate_looks;
+        }
+      }
+      return seen_with && !same_body;
+    };
     // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
-    // location of this map was seen together with (two locations seen at once that far apart are
+    // location of this map was seen apart from (two locations seen at once that far apart are
     // two bodies; seen at different times, by another vehicle or on another pass, one body).
     // Beyond merge_radius_m a look with a verdict joins a body of the same verdict before a nearer
     // one of the other: a body another vehicle confirmed 4 m off is that vehicle's confirmed body,
@@ -1064,7 +1107,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       if (d > reach_m) continue;
       int rank = 0;
       if (d > rule.merge_radius_m) {
-        if (std::any_of(stretches[k].begin(), stretches[k].end(), together)) continue;
+        if (apart(stretches[k])) continue;
         const LocationStatus theirs = cluster_verdict(stretches[k]);
         const bool disagree = my_verdict != LocationStatus::candidate &&
                               theirs != LocationStatus::candidate && my_verdict != theirs;

@@ -728,6 +728,46 @@ TEST(Merge, AConfirmedLookJoinsAConfirmedBodyBeforeNearerRejectedGround) {
   EXPECT_EQ(short_look.nearest_location(1.58, 2.80, 0.5)->n_obs, 364);
 }
 
+// The hills world's hill-top body: one vehicle confirmed it on its first pass and, from the other
+// side on its second, 3.01 m off, where a few unclassified candidates joined the first location
+// too (both in view over one stretch). Classified on looks of its own and never together: one
+// body. Two bodies classified in one frame stay two; without observations, seen together, two.
+TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
+  const auto dir = sar::test::scratch_dir("db-merge-moved");
+  const auto make = [&](const std::string& name, bool classified_together) {
+    Database a = Database::open(dir / name, kOrigin);
+    Database::Transaction tx(a);
+    const std::int64_t flight = a.add_flight("uav1", "m", 0.0);
+    const std::int64_t first = a.insert_location(seen(at(0, 0, 257, 10.28, 6.0), 70.0, 254.0));
+    const std::int64_t second = a.insert_location(seen(at(-2.97, -0.47, 200, 8.0, 6.0), 246.0, 254.0));
+    std::int64_t frame_index = 0;
+    for (int k = 0; k < 250; ++k) {  // pass 1: the first location, classified in 150 frames
+      const double t = 70.0 + 0.04 * k;
+      const std::int64_t f = a.add_frame(flight, frame_index++, t, 0.04, 1, 0);
+      a.insert_observation(first, f, t, 0, 0, k < 150, k + 1);
+    }
+    for (int k = 0; k < 200; ++k) {  // pass 2: the second, classified in 150; the first seen in 7
+      const double t = 246.0 + 0.04 * k;
+      const std::int64_t f = a.add_frame(flight, frame_index++, t, 0.04, k % 25 == 0 ? 2 : 1, 0);
+      a.insert_observation(second, f, t, -2.97, -0.47, k < 150, k + 1);
+      if (k % 25 == 0 && k < 175)
+        a.insert_observation(first, f, t, 0, 0, classified_together && k == 50, 251 + k / 25);
+    }
+    tx.commit();
+  };
+  make("moved.sqlite", false);
+  make("two.sqlite", true);
+  ASSERT_EQ(merge_maps({dir / "moved.sqlite"}, dir / "moved-merged.sqlite", SaliencyRule{}), 1);
+  const auto one = Database::open_existing(dir / "moved-merged.sqlite").locations();
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].status, sar::db::LocationStatus::confirmed);
+  EXPECT_EQ(one[0].n_obs, 457);
+  ASSERT_EQ(merge_maps({dir / "two.sqlite"}, dir / "two-merged.sqlite", SaliencyRule{}), 2);
+  EXPECT_EQ(
+      Database::open_existing(dir / "two-merged.sqlite").locations(sar::db::LocationStatus::confirmed).size(),
+      2u);
+}
+
 TEST(Export, GeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("db-export");
   Database db = Database::open(dir / "map.sqlite", kOrigin);

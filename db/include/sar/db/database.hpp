@@ -285,6 +285,12 @@ class Database {
   /// body, each frame counted once: from the observations kept, so a lower bound when some of
   /// them were pruned.
   [[nodiscard]] double body_time_s(const std::vector<std::int64_t>& location_ids) const;
+  /// How two of this map's locations were classified, from the observations kept: both in one
+  /// frame (two bodies), each on looks of its own (one body whose position moved between them),
+  /// or unknown (one was never classified, or its pruned observations could have been classified
+  /// together with the other's).
+  enum class Classified { in_one_frame, on_separate_looks, unknown };
+  [[nodiscard]] Classified how_classified(std::int64_t a, std::int64_t b) const;
 
  private:
   Database(sqlite3* handle, std::filesystem::path file);
