@@ -44,9 +44,12 @@ int run_export(const ExportOptions& o) {
   if (!o.gpx.empty()) db::write_text(o.gpx, db::to_gpx(locations, {}));
   if (!o.cot.empty()) {  // one event after another, as a TAK stream carries them; dated now
     const double now_s = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    // Every mission's map is merged.sqlite: its uid (drawn when it was made) keeps two missions'
+    // bodies apart in TAK, and the same map exported again moves its markers rather than adding.
+    const std::string prefix =
+        "sar-" + std::filesystem::path(o.db).stem().string() + "-" + map.map_uid().substr(0, 8);
     std::string events;
-    for (const auto& l : locations)
-      events += db::to_cot(l, "sar-" + std::filesystem::path(o.db).stem().string() + "-body-" + std::to_string(l.id), now_s);
+    for (const auto& l : locations) events += db::to_cot(l, prefix + "-body-" + std::to_string(l.id), now_s);
     db::write_text(o.cot, events);
   }
   std::cout << locations.size() << (o.all ? " locations" : " confirmed bodies") << " exported from " << o.db << "\n";

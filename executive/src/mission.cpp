@@ -13,7 +13,6 @@
 
 namespace sar::executive {
 
-namespace bg = boost::geometry;
 namespace {
 
 namespace fs = std::filesystem;
@@ -80,12 +79,15 @@ const std::set<std::string> kCameraKeys = {"thermal_camera", "colour_camera", "c
                                            "frame_rate_hz"};
 
 // Excluded regions into the mission: every one for the map, those of kind no_fly for the routes too.
-void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::LocalFrame& frame, Mission& out,
-                  std::vector<geo::Polygon>& excluded_shapes) {
+void add_excluded(const std::vector<geo::PolygonFeature>& features, const geo::LocalFrame& frame,
+                  Mission& out, std::vector<geo::Polygon>& excluded_shapes,
+                  std::vector<geo::PolygonFeature>& no_fly_features) {
   for (const auto& f : features) {
     excluded_shapes.insert(excluded_shapes.end(), f.shape.begin(), f.shape.end());
-    if (geo::kind_of(f) == geo::kNoFlyKind)
+    if (geo::kind_of(f) == geo::kNoFlyKind) {
       for (const auto& p : f.shape) out.no_fly.push_back(p);
+      no_fly_features.push_back(f);
+    }
     out.excluded_geojson["features"].push_back(
         {{"type", "Feature"},
          {"properties", f.properties.is_object() ? f.properties : nlohmann::json::object()},
@@ -113,6 +115,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
   const geo::LocalFrame frame(out.origin);
   out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};
   std::vector<geo::Polygon> excluded_shapes;
+  std::vector<geo::PolygonFeature> no_fly_features;  // to name the zone a home or base lies in
 
   // Search area (a platform that flies routes needs it: the plan stage says so) and excluded regions.
   if (m.has("search_area")) {
@@ -126,7 +129,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
                         {"features", {{{"type", "Feature"},
                                        {"properties", nlohmann::json::object()},
                                        {"geometry", geo::polygon_geometry(out.area, frame)}}}}};
-    add_excluded(area.excluded, frame, out, excluded_shapes);
+    add_excluded(area.excluded, frame, out, excluded_shapes, no_fly_features);
   }
   const auto& excluded = m.array("excluded_regions");
   for (std::size_t i = 0; i < excluded.size(); ++i) {
@@ -135,7 +138,7 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     const std::string text = geojson_text(excluded[i], at, base_dir, where);
     std::vector<geo::PolygonFeature> features = geo::parse_polygon_features(text, where, frame);
     std::erase_if(features, [](const geo::PolygonFeature& f) { return !geo::is_exclusion(f); });  // a plan's survey
-    add_excluded(features, frame, out, excluded_shapes);
+    add_excluded(features, frame, out, excluded_shapes, no_fly_features);
   }
   // Every candidate in an excluded region is dropped: an area they cover wholly would be flown
   // in full and could find no one, while its coverage read 100 %. Cracks narrower than a body
@@ -189,6 +192,10 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
                 geo::deg_to_rad(p.number("tilt_deg", -90, 0, -90.0))};
     }
     mv.frame_rate_hz = v.number("frame_rate_hz", 1, 100, 25.0);
+    const Eigen::Vector3d home_ned = frame.to_ned(mv.spec.home);
+    if (const geo::PolygonFeature* zone = geo::feature_holding(no_fly_features, {home_ned.y(), home_ned.x()}))
+      throw InputError(v.at("home") + ": lies inside no-fly zone " + geo::describe(*zone) +
+                       ": it could not take off");
     out.vehicles.push_back(mv);
   }
 
@@ -269,10 +276,9 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
     del.base = geodetic(d.object("base"), false);
     // Refused before take-off, as a home there is: after the scan no supplies could leave it.
     const Eigen::Vector3d base_ned = frame.to_ned(del.base);
-    if (bg::within(geo::PointEN{base_ned.y(), base_ned.x()}, out.no_fly))
-      throw InputError(d.at("base") +
-                       ": lies inside a no-fly zone (an excluded region of kind no_fly, or the search area's "
-                       "geofence): no delivery could take off from it");
+    if (const geo::PolygonFeature* zone = geo::feature_holding(no_fly_features, {base_ned.y(), base_ned.x()}))
+      throw InputError(d.at("base") + ": lies inside no-fly zone " + geo::describe(*zone) +
+                       ": no delivery could take off from it");
     if (d.has("vehicles")) {
       del.vehicles = planning::parse_vehicles({{"vehicles", d.json()["vehicles"]}}, source + ": mission.delivery");
     } else {

@@ -16,8 +16,6 @@
 #include <map>
 #include <memory>
 
-namespace bg = boost::geometry;
-
 namespace sar::executive {
 
 namespace {
@@ -44,11 +42,24 @@ struct PathOptions {
 };
 
 // No-fly zones: every polygon of the file but a plan's survey polygons and inclusion zones.
-geo::MultiPolygon read_no_fly(const std::string& file, const geo::LocalFrame& frame) {
+std::vector<geo::PolygonFeature> read_no_fly(const std::string& file, const geo::LocalFrame& frame) {
+  std::vector<geo::PolygonFeature> zones = geo::read_polygon_features(file, frame);
+  std::erase_if(zones, [](const geo::PolygonFeature& f) { return !geo::is_exclusion(f); });
+  return zones;
+}
+
+geo::MultiPolygon union_of(const std::vector<geo::PolygonFeature>& zones) {
   std::vector<geo::Polygon> all;
-  for (const auto& f : geo::read_polygon_features(file, frame))
-    if (geo::is_exclusion(f)) all.insert(all.end(), f.shape.begin(), f.shape.end());
+  for (const auto& f : zones) all.insert(all.end(), f.shape.begin(), f.shape.end());
   return geo::union_all(all);
+}
+
+// A place to take off from inside a zone is refused naming the zone (the planners see only their
+// union, and an operator with a dozen zones drawn needs to know which one to move).
+void refuse_inside(const std::vector<geo::PolygonFeature>& zones, const geo::PointEN& place,
+                   const std::string& what) {
+  if (const geo::PolygonFeature* zone = geo::feature_holding(zones, place))
+    throw InputError(what + " lies inside no-fly zone " + geo::describe(*zone));
 }
 
 struct ScanOptions {
@@ -67,11 +78,16 @@ int run_scan(const ScanOptions& o) {
   planning::ScanProblem problem(frame, geo::Camera::load_yaml(o.camera));
   geo::SearchAreaPolygons area = geo::search_area_of(geo::read_polygon_features(o.area, frame), o.area);
   problem.area = std::move(area.area);
-  problem.no_fly = std::move(area.no_fly);  // a plan's geofence exclusions
-  if (!o.nofly.empty()) {
-    geo::MultiPolygon merged;
-    bg::union_(problem.no_fly, read_no_fly(o.nofly, frame), merged);
-    problem.no_fly = std::move(merged);
+  // The area file's zones of kind no_fly (a plan's geofence exclusions) and --nofly's.
+  std::vector<geo::PolygonFeature> zones;
+  for (const auto& f : area.excluded)
+    if (geo::kind_of(f) == geo::kNoFlyKind) zones.push_back(f);
+  if (!o.nofly.empty())
+    for (auto& f : read_no_fly(o.nofly, frame)) zones.push_back(std::move(f));
+  problem.no_fly = union_of(zones);
+  for (const auto& v : vehicles) {
+    const Eigen::Vector3d home = frame.to_ned(v.home);
+    refuse_inside(zones, {home.y(), home.x()}, o.vehicles + ": vehicle " + v.id + ": its home");
   }
   problem.vehicles = vehicles;
   problem.ptu = {geo::deg_to_rad(o.pan_deg), geo::deg_to_rad(o.tilt_deg)};
@@ -171,7 +187,11 @@ int run_delivery(const DeliveryOptions& o) {
   problem.bodies = map.extension() == ".geojson" || map.extension() == ".json"
                        ? bodies_from_geojson(o.map, problem.frame)
                        : bodies_from_map(o.map, problem.frame);
-  if (!o.nofly.empty()) problem.no_fly = read_no_fly(o.nofly, problem.frame);
+  if (!o.nofly.empty()) {
+    const std::vector<geo::PolygonFeature> zones = read_no_fly(o.nofly, problem.frame);
+    refuse_inside(zones, problem.base, "--base");
+    problem.no_fly = union_of(zones);
+  }
   planning::DeliveryConfig config;
   config.paths = o.paths.config();
   const planning::DeliveryPlan plan = planning::plan_delivery(problem, config);

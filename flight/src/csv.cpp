@@ -120,28 +120,34 @@ void check_columns(const Table& t, Pointing pointing, const std::vector<std::str
 
 std::optional<State> parse_state(const Table& t, const Table::Row& row, Pointing pointing, std::string& problem) {
   const std::string where = std::filesystem::path(t.file).filename().string() + " line " + std::to_string(row.line);
+  // The first bad cell of the row is the one named: the columns are read on after it.
+  const auto fail = [&](const std::string& what) {
+    if (problem.empty()) problem = what;
+  };
   auto value = [&](const Column& c, std::optional<double> fallback = std::nullopt) -> std::optional<double> {
     const auto it = t.columns.find(c.name);
     if (it == t.columns.end()) return fallback;
     const std::string& cell = row.cells[it->second];
     if (cell.empty()) {
       if (fallback) return fallback;
-      problem = "bad value: " + where + ", column " + c.name + ": empty";
+      fail("bad value: " + where + ", column " + c.name + ": empty");
       return std::nullopt;
     }
     const std::optional<double> v = geo::parse_decimal(cell);
     if (!v) {
-      problem = "bad value: " + where + ", column " + c.name + ": '" + cell.substr(0, 40) + "' is not a number";
+      const bool blank = cell.find_first_of(" \t") != std::string::npos;
+      fail("bad value: " + where + ", column " + c.name + ": '" + cell.substr(0, 40) + "' is not a number" +
+           (blank ? " (a blank in the cell: the separator is a comma alone)" : ""));
       return std::nullopt;
     }
     if (!std::isfinite(*v)) {
-      problem = "bad value: " + where + ", column " + c.name + ": not finite";
+      fail("bad value: " + where + ", column " + c.name + ": not finite");
       return std::nullopt;
     }
     if (*v < c.lo || *v > c.hi) {
       // The cell as written: six digits of 1000000028.3 would read as the bound, inside the range.
-      problem = "bad value: " + where + ", column " + c.name + ": " + cell.substr(0, 40) + " is outside [" +
-                geo::format_number(c.lo) + ", " + geo::format_number(c.hi) + "]";
+      fail("bad value: " + where + ", column " + c.name + ": " + cell.substr(0, 40) + " is outside [" +
+           geo::format_number(c.lo) + ", " + geo::format_number(c.hi) + "]");
       return std::nullopt;
     }
     return v;

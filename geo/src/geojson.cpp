@@ -73,6 +73,7 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
   const auto& g = f["geometry"];
   const std::string type = g.value("type", "");
   PolygonFeature out;
+  out.where = where;
   out.properties =
       f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
   // A kind that is not a name (a number, a list) would silently read as no kind: the search area,
@@ -154,6 +155,19 @@ std::vector<PolygonFeature> parse_polygon_features_of(const std::string& text, c
   return out;
 }
 }  // namespace
+
+std::string describe(const PolygonFeature& feature) {
+  const auto name = feature.properties.find("name");
+  if (name == feature.properties.end() || !name->is_string() || name->get<std::string>().empty())
+    return feature.where;
+  return feature.where + " ('" + name->get<std::string>().substr(0, 80) + "')";
+}
+
+const PolygonFeature* feature_holding(const std::vector<PolygonFeature>& features, const PointEN& point) {
+  for (const PolygonFeature& f : features)
+    if (boost::geometry::within(point, f.shape)) return &f;
+  return nullptr;
+}
 
 double round_deg(double deg) { return std::round(deg * 1e7) / 1e7; }
 

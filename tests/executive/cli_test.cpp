@@ -131,7 +131,22 @@ TEST(DbExport, ConfirmedBodiesToGeojsonKmlCsv) {
   const std::string gpx = sar::test::read_text(dir / "b.gpx"), cot = sar::test::read_text(dir / "b.cot");
   EXPECT_EQ(count_of(gpx, "<wpt "), 1) << gpx;
   EXPECT_EQ(count_of(cot, "<event "), 1) << cot;
-  EXPECT_NE(cot.find("uid=\"sar-map-body-1\""), std::string::npos) << cot;
+  // Named by the map's uid too: another mission's map.sqlite (every mission's merged map has
+  // one name) holds its own body 1, and TAK would move one marker onto the other.
+  const std::string uid = sar::db::Database::open_existing(dir / "map.sqlite").map_uid().substr(0, 8);
+  EXPECT_NE(cot.find("uid=\"sar-map-" + uid + "-body-1\""), std::string::npos) << cot;
+  {
+    const auto other = dir / "other";
+    std::filesystem::create_directories(other);
+    sar::db::Database db = sar::db::Database::open(other / "map.sqlite", {55.7, 13.4, 60.0});
+    db.insert_location(sar::db::Database::open_existing(dir / "map.sqlite").locations().front());
+  }
+  r = sar_run("db export " + (dir / "other" / "map.sqlite").string() + " --cot " +
+              (dir / "other.cot").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string other_cot = sar::test::read_text(dir / "other.cot");
+  EXPECT_EQ(count_of(other_cot, "-body-1\""), 1) << other_cot;
+  EXPECT_EQ(other_cot.find("uid=\"sar-map-" + uid + "-body-1\""), std::string::npos) << other_cot;
   r = sar_run("db export " + map + " --gpx " + (dir / "same").string() + " --cot " + (dir / "." / "same").string());
   EXPECT_EQ(r.exit_code, 2);  // one file spelled two ways is still one file
   EXPECT_NE(r.output.find("already the file of --gpx"), std::string::npos) << r.output;
@@ -296,6 +311,30 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
   EXPECT_EQ(dup.exit_code, 2) << dup.output;
   EXPECT_NE(dup.output.find("feature 1: properties.id 'dup' is feature 0's too"), std::string::npos)
       << dup.output;
+  // A base inside one of the --nofly file's zones: the file, the feature and its name are said.
+  const double d = 20.0 / 111'320.0;
+  nlohmann::json zones = nlohmann::json::parse(std::ifstream(in.dir / "delivery-nofly.geojson"));
+  ASSERT_TRUE(zones.contains("features"));
+  zones["features"].push_back({{"type", "Feature"},
+                               {"properties", {{"name", "fuel depot"}}},
+                               {"geometry",
+                                {{"type", "Polygon"},
+                                 {"coordinates",
+                                  {{{base.lon_deg - 2 * d, base.lat_deg - d},
+                                    {base.lon_deg + 2 * d, base.lat_deg - d},
+                                    {base.lon_deg + 2 * d, base.lat_deg + d},
+                                    {base.lon_deg - 2 * d, base.lat_deg + d},
+                                    {base.lon_deg - 2 * d, base.lat_deg - d}}}}}}});
+  std::ofstream(in.dir / "depot.geojson") << zones.dump();
+  const CommandResult depot = sar_run("plan delivery --map " + in.bodies.string() + " --base " + base_arg +
+                                      " --nofly " + (in.dir / "depot.geojson").string() + " --vehicles " +
+                                      in.vehicles.string() + " --out " + (in.dir / "out-depot").string());
+  EXPECT_EQ(depot.exit_code, 2) << depot.output;
+  const std::string feature = "feature " + std::to_string(zones["features"].size() - 1);
+  EXPECT_NE(depot.output.find("--base lies inside no-fly zone " + (in.dir / "depot.geojson").string() + ": " +
+                              feature + " ('fuel depot')"),
+            std::string::npos)
+      << depot.output;
 }
 
 namespace {

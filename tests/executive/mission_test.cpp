@@ -486,10 +486,11 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
                                                  water({{-1, 18.1}, {-1, 37}, {31, 37}, {31, 18.1}})}}}};
        },
        "excluded_regions: the excluded regions cover the whole search area"},
-      // A supply base inside a no-fly zone: the scan flew, then no delivery could leave it.
+      // A supply base inside a no-fly zone: the scan flew, then no delivery could leave it. The
+      // zone is named: an operator with many drawn needs to know which one to move.
       {[](json& d) {
          json zone = {{"type", "Feature"},
-                      {"properties", {{"kind", "no_fly"}}},
+                      {"properties", {{"kind", "no_fly"}, {"name", "airfield"}}},
                       {"geometry",
                        {{"type", "Polygon"},
                         {"coordinates", ring({{-30, -30}, {-30, -20}, {-20, -20}, {-20, -30}})}}}};
@@ -498,7 +499,22 @@ TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
          base["alt_m"] = kOrigin.alt_m;
          d["delivery"] = {{"base", base}};
        },
-       "delivery.base: lies inside a no-fly zone"},
+       "mission.excluded_regions[0]: feature 0 ('airfield'): no delivery could take off from it"},
+      // A home in one: named too, before the planner refuses the union of them all.
+      {[](json& d) {
+         json other = {
+             {"type", "Feature"},
+             {"properties", {{"kind", "no_fly"}}},
+             {"geometry",
+              {{"type", "Polygon"}, {"coordinates", ring({{40, 40}, {40, 50}, {50, 50}, {50, 40}})}}}};
+         json zone = {
+             {"type", "Feature"},
+             {"properties", {{"kind", "no_fly"}, {"name", "helipad"}}},
+             {"geometry",
+              {{"type", "Polygon"}, {"coordinates", ring({{-10, -4}, {-10, 4}, {-2, 4}, {-2, -4}})}}}};
+         d["excluded_regions"] = {{{"type", "FeatureCollection"}, {"features", {other, zone}}}};
+       },
+       "mission.excluded_regions[0]: feature 1 ('helipad'): it could not take off"},
   };
   for (const auto& [mutate, expected] : cases) {
     m.doc = good;

@@ -256,6 +256,13 @@ TEST(FlightFolder, HostileValuesAreRefusedNotGuessed) {
                                                                    "0.1,a.png, 55.7,13.4,100,0,0,0,0,-90", good}));
   EXPECT_NE(hex.frames[0].problem.find("'0x2F' is not a number"), std::string::npos) << hex.frames[0].problem;
   EXPECT_NE(hex.frames[1].problem.find("is not a number"), std::string::npos) << hex.frames[1].problem;
+  // ", " between every cell: the first one read is named (it was the last, alt_m, as if latitude
+  // and longitude had been read), and the blank is said.
+  const Flight spaced =
+      read_flight(folder_with_rows("h1s", kHeader, {"0.0,a.png, 55.7, 13.4, 100,0,0,0,0,-90", good}));
+  EXPECT_NE(spaced.frames[0].problem.find("column lat_deg: ' 55.7' is not a number (a blank in the cell"),
+            std::string::npos)
+      << spaced.frames[0].problem;
   auto refused = [](const fs::path& dir, const std::string& what) {
     try {
       (void)read_flight(dir);

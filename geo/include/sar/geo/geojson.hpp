@@ -19,7 +19,15 @@ struct PolygonFeature {
   MultiPolygon shape;         ///< local frame, metres (x = east_m, y = north_m), valid
   nlohmann::json properties;  ///< the feature's properties (an object, possibly empty)
   nlohmann::json geometry;    ///< the geometry as read, for storing it unchanged
+  std::string where;          ///< how messages name it: "FILE: feature K"
 };
+
+/// The feature as a message names it: where it was read, and its properties.name when it has one.
+[[nodiscard]] std::string describe(const PolygonFeature& feature);
+
+/// The first of `features` whose shape holds the point (local metres), or none.
+[[nodiscard]] const PolygonFeature* feature_holding(const std::vector<PolygonFeature>& features,
+                                                    const PointEN& point);
 
 /// Parses a FeatureCollection, a single Feature or a bare Polygon/MultiPolygon geometry. Every
 /// feature is checked before any is returned: an unclosed ring, fewer than 3 distinct points,
