@@ -31,7 +31,8 @@ struct ThermalConfig {
   double body_min_c = 24.0;
   double body_max_c = 40.0;
   // 8-bit input: warmer than the local background (a white top-hat over a window of ground size
-  // background_window_m) by at least max(min_contrast_grey, contrast_sigma * robust sigma).
+  // background_window_m) by at least max(min_contrast_grey, mean + contrast_sigma * sigma) of that
+  // residual over the whole frame (warm clutter in view raises it: docs/detection-config.md).
   double background_window_m = 2.5;
   double min_contrast_grey = 10.0;
   double contrast_sigma = 3.0;
