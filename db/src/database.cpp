@@ -603,23 +603,45 @@ Database::Classified Database::how_classified(std::int64_t a, std::int64_t b) co
   shared.bind(a).bind(b);
   if (shared.step() && shared.i(0) != 0) return Classified::in_one_frame;
   struct Record {
-    std::int64_t kept, observed;
-    double first_kept_s, first_body_s;
+    std::int64_t kept, observed, unclassified, classified;
+    double first_seen_s, last_seen_s, first_kept_s, last_kept_s;
   };
-  const auto record = [&](std::int64_t id) -> std::optional<Record> {
+  const auto record = [&](std::int64_t id) {
     Statement s(db_,
-                "SELECT COUNT(*), (SELECT n_obs FROM locations WHERE id = ?1), MIN(t_s), "
-                "MIN(CASE WHEN body = 1 THEN t_s END) FROM observations WHERE location_id = ?1");
+                "SELECT COUNT(*), (SELECT n_obs FROM locations WHERE id = ?1), COALESCE(SUM(body = 0), 0), "
+                "COALESCE(SUM(body = 1), 0), (SELECT first_seen_s FROM locations WHERE id = ?1), "
+                "(SELECT last_seen_s FROM locations WHERE id = ?1), MIN(t_s), MAX(t_s) FROM observations "
+                "WHERE location_id = ?1");
     s.bind(id);
-    if (!s.step() || s.null(3)) return std::nullopt;  // never classified: nothing to compare
-    return Record{s.i(0), s.i(1), s.d(2), s.d(3)};
+    if (!s.step() || s.i(0) == 0) return Record{};
+    return Record{s.i(0), s.i(1), s.i(2), s.i(3), s.d(4), s.d(5), s.d(6), s.d(7)};
   };
-  const std::optional<Record> ra = record(a), rb = record(b);
-  const auto covers = [](const Record& r, const Record& other) {
-    return r.kept >= r.observed || r.first_kept_s <= other.first_body_s;
+  const Record ra = record(a), rb = record(b);
+  if (ra.classified == 0 || rb.classified == 0) return Classified::never_both;
+  // Only the observations kept tell: a map copy holds the classified ones alone (it cannot say
+  // the other place was in view unclassified), and a location's pruned ones may have been
+  // classified in the other's frames.
+  const auto pruned_overlaps = [](const Record& r, const Record& other) {
+    return r.kept < r.observed && r.first_seen_s < r.first_kept_s && r.first_kept_s > other.first_seen_s &&
+           r.first_seen_s <= other.last_seen_s;
   };
-  return ra && rb && covers(*ra, *rb) && covers(*rb, *ra) ? Classified::on_separate_looks
-                                                          : Classified::unknown;
+  if (ra.unclassified == 0 || rb.unclassified == 0 || pruned_overlaps(ra, rb) || pruned_overlaps(rb, ra))
+    return Classified::maybe_two;
+  // While both took observations, were both classified? Two bodies side by side are, by turns if
+  // not in one frame; one body whose position moved takes its classifications to the new place.
+  const double from_s = std::max(ra.first_kept_s, rb.first_kept_s),
+               to_s = std::min(ra.last_kept_s, rb.last_kept_s);
+  if (from_s > to_s) return Classified::on_separate_looks;
+  const auto classified_between = [&](std::int64_t id) {
+    Statement s(
+        db_,
+        "SELECT EXISTS (SELECT 1 FROM observations WHERE location_id = ? AND body = 1 AND t_s >= ? AND "
+        "t_s <= ?)");
+    s.bind(id).bind(from_s).bind(to_s);
+    return s.step() && s.i(0) != 0;
+  };
+  return classified_between(a) && classified_between(b) ? Classified::maybe_two
+                                                        : Classified::on_separate_looks;
 }
 
 void Database::load_origin() {
@@ -1023,6 +1045,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     std::size_t source;
     double first_s, last_s, t_frame_s, t_body_s;
     std::vector<std::int64_t> ids;  // the source's locations in it
+    std::vector<Eigen::Vector2d> at;  // theirs (north, east), in the merged map's frame
     bool look_confirmed;            // one of the map's own looks in it passed the rule alone
   };
   struct Source {
@@ -1054,24 +1077,35 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       return s.source == source && s.first_s <= in_view_until_s && l.first_seen_s <= s.last_s;
     };
     // Locations of this map seen over the same stretch as l are other bodies, unless one of them
-    // was classified on looks of its own and none together with l: that body again, its position
-    // moved between passes (the error of the relief or of the GPS changing with the view).
+    // was classified on looks of its own and none was classified with l (in one frame, or by
+    // turns while both were seen): that body again, its position moved between passes (the error
+    // of the relief or of the GPS changing with the view). Parts within merge_radius_m of l are
+    // l's own place, and a part never classified says nothing either way.
     const auto apart = [&](const std::vector<Stretch>& cluster) {
       bool same_body = false, seen_with = false;
       for (const Stretch& s : cluster) {
         if (!together(s)) continue;
         seen_with = true;
-        for (const std::int64_t id : s.ids) {
-          const Database::Classified c = sources[source].how_classified(id, l.id);
-          if (c == Database::Classified::in_one_frame) return true;
-          same_body = same_body || c == Database::Classified::on_separate_looks;
+        for (std::size_t k = 0; k < s.ids.size(); ++k) {
+          if ((s.at[k] - Eigen::Vector2d(l.north_m, l.east_m)).norm() <= rule.merge_radius_m) continue;
+          switch (sources[source].how_classified(s.ids[k], l.id)) {
+            case Database::Classified::in_one_frame:
+            case Database::Classified::maybe_two:
+              return true;
+            case Database::Classified::on_separate_looks:
+              same_body = true;
+              break;
+            case Database::Classified::never_both:
+              break;
+          }
         }
       }
       return seen_with && !same_body;
     };
-    // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body no
-    // location of this map was seen apart from (two locations seen at once that far apart are
-    // two bodies; seen at different times, by another vehicle or on another pass, one body).
+    // The nearest body within reach: merge_radius_m, or revisit_merge_radius_m for a body that
+    // is not apart from l (two locations seen at once that far apart are two bodies, unless
+    // their classifications say one moved; seen at different times, by another vehicle or on
+    // another pass, one body).
     // Beyond merge_radius_m a look with a verdict joins a body of the same verdict before a nearer
     // one of the other: a body another vehicle confirmed 4 m off is that vehicle's confirmed body,
     // not the warm ground it rejected 3.7 m off. A look too short for a verdict joins the nearest.
@@ -1082,6 +1116,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
         l.t_frame_s,
         l.t_body_s,
         {l.id},
+        {Eigen::Vector2d(l.north_m, l.east_m)},
         l.look_confirmed || rule.status(l.look_t_frame_s, l.look_t_body_s) == LocationStatus::confirmed};
     // A stretch's verdict when it has one: confirmed, or rejected after the whole observation time
     // (a candidate, seen too briefly, says nothing either way).
@@ -1145,6 +1180,7 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       same->t_frame_s = std::max(same->t_frame_s, mine.t_frame_s);
       same->t_body_s = std::max(same->t_body_s, mine.t_body_s);
       same->ids.push_back(l.id);
+      same->at.push_back({l.north_m, l.east_m});
       same->look_confirmed = same->look_confirmed || mine.look_confirmed;
     }
   }

@@ -731,7 +731,8 @@ TEST(Merge, AConfirmedLookJoinsAConfirmedBodyBeforeNearerRejectedGround) {
 // The hills world's hill-top body: one vehicle confirmed it on its first pass and, from the other
 // side on its second, 3.01 m off, where a few unclassified candidates joined the first location
 // too (both in view over one stretch). Classified on looks of its own and never together: one
-// body. Two bodies classified in one frame stay two; without observations, seen together, two.
+// body. Two bodies classified in one frame stay two, and so do two classified by turns over one
+// look, never in one frame (without observations, seen together: ABodySeenAtDifferentTimes...).
 TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
   const auto dir = sar::test::scratch_dir("db-merge-moved");
   const auto make = [&](const std::string& name, bool classified_together) {
@@ -766,6 +767,21 @@ TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
   EXPECT_EQ(
       Database::open_existing(dir / "two-merged.sqlite").locations(sar::db::LocationStatus::confirmed).size(),
       2u);
+  {
+    Database a = Database::open(dir / "turns.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    const std::int64_t flight = a.add_flight("uav1", "m", 0.0);
+    const std::int64_t one = a.insert_location(seen(at(0, 0, 200, 8.0, 4.0), 70.0, 78.0));
+    const std::int64_t other = a.insert_location(seen(at(4.0, 0, 200, 8.0, 4.0), 70.0, 78.0));
+    for (int k = 0; k < 200; ++k) {  // both seen in every frame, classified by turns
+      const double t = 70.0 + 0.04 * k;
+      const std::int64_t f = a.add_frame(flight, k, t, 0.04, 2, 0);
+      a.insert_observation(one, f, t, 0, 0, k % 2 == 0, k + 1);
+      a.insert_observation(other, f, t, 4.0, 0, k % 2 == 1, k + 1);
+    }
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "turns.sqlite"}, dir / "turns-merged.sqlite", SaliencyRule{}), 2);
 }
 
 TEST(Export, GeojsonKmlCsv) {

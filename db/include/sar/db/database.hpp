@@ -286,10 +286,11 @@ class Database {
   /// them were pruned.
   [[nodiscard]] double body_time_s(const std::vector<std::int64_t>& location_ids) const;
   /// How two of this map's locations were classified, from the observations kept: both in one
-  /// frame (two bodies), each on looks of its own (one body whose position moved between them),
-  /// or unknown (one was never classified, or its pruned observations could have been classified
-  /// together with the other's).
-  enum class Classified { in_one_frame, on_separate_looks, unknown };
+  /// frame (two bodies); both while both took observations, or unknowable (pruned observations
+  /// of one overlap the other's time, or a map copy that keeps only the classified ones): maybe
+  /// two; each on looks of its own (one body whose position moved between them); or one of them
+  /// never (it says nothing about the other).
+  enum class Classified { in_one_frame, maybe_two, on_separate_looks, never_both };
   [[nodiscard]] Classified how_classified(std::int64_t a, std::int64_t b) const;
 
  private:
