@@ -4,6 +4,7 @@
 #include <sar/geo/error.hpp>
 #include <sar/geo/numbers.hpp>
 
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -120,7 +121,7 @@ void check_columns(const Table& t, Pointing pointing, const std::vector<std::str
 
 std::optional<State> parse_state(const Table& t, const Table::Row& row, Pointing pointing, std::string& problem) {
   const std::string where = std::filesystem::path(t.file).filename().string() + " line " + std::to_string(row.line);
-  // The first bad cell of the row is the one named: the columns are read on after it.
+  // The first bad cell read is the one named (the position's columns read on after one fails).
   const auto fail = [&](const std::string& what) {
     if (problem.empty()) problem = what;
   };
@@ -135,9 +136,10 @@ std::optional<State> parse_state(const Table& t, const Table::Row& row, Pointing
     }
     const std::optional<double> v = geo::parse_decimal(cell);
     if (!v) {
-      const bool blank = cell.find_first_of(" \t") != std::string::npos;
+      const bool padded = std::isspace(static_cast<unsigned char>(cell.front())) ||
+                          std::isspace(static_cast<unsigned char>(cell.back()));
       fail("bad value: " + where + ", column " + c.name + ": '" + cell.substr(0, 40) + "' is not a number" +
-           (blank ? " (a blank in the cell: the separator is a comma alone)" : ""));
+           (padded ? " (a blank around it: the separator is a comma alone)" : ""));
       return std::nullopt;
     }
     if (!std::isfinite(*v)) {

@@ -393,6 +393,7 @@ Flight read_dji_folder(const fs::path& dir, const ReadOptions& options) {
     f.frames.push_back(rec);
   }
   mark_times_out_of_order(f.frames, "capture time");
+  mark_position_jumps(f.frames);
   return f;
 }
 

@@ -208,6 +208,7 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
     f.frames.push_back(std::move(r));
   }
   mark_times_out_of_order(f.frames, "column t_s");
+  mark_position_jumps(f.frames);
   return f;
 }
 
@@ -247,6 +248,51 @@ void mark_times_out_of_order(std::vector<FrameRecord>& frames, const std::string
       r.problem = "time out of order: " + r.source + ", " + what + ": " + geo::format_number(r.t_s) +
                   " s is after frames that follow it (the flight's times rise without it)";
     }
+  }
+}
+
+void mark_position_jumps(std::vector<FrameRecord>& frames) {
+  std::vector<std::size_t> usable;
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].problem.empty()) usable.push_back(i);
+  if (usable.size() < 2) return;
+  const geo::LocalFrame local(frames[usable.front()].position);
+  std::vector<Eigen::Vector3d> at(usable.size());
+  for (std::size_t u = 0; u < usable.size(); ++u) at[u] = local.to_ned(frames[usable[u]].position);
+  const auto within_reach = [&](std::size_t from, std::size_t to) {
+    const double dt_s = frames[usable[to]].t_s - frames[usable[from]].t_s;
+    return (at[to] - at[from]).norm() <= kPositionNoise_m + kFastest_mps * dt_s;
+  };
+  // The longest chain ending at each frame, from the kLookBack frames before it (a glitch of more
+  // frames than that, 80 s at 25 Hz, splits the flight, and the longer part stays).
+  constexpr std::size_t kLookBack = 2048;
+  std::vector<int> chain(usable.size(), 1);
+  std::vector<std::ptrdiff_t> before(usable.size(), -1);
+  for (std::size_t u = 1; u < usable.size(); ++u)
+    for (std::size_t v = u; v-- > 0 && u - v <= kLookBack;)
+      if (chain[v] + 1 > chain[u] && within_reach(v, u))
+        chain[u] = chain[v] + 1, before[u] = static_cast<std::ptrdiff_t>(v);
+  std::ptrdiff_t last =
+      static_cast<std::ptrdiff_t>(std::max_element(chain.begin(), chain.end()) - chain.begin());
+  std::vector<bool> on_track(usable.size(), false);
+  for (std::ptrdiff_t u = last; u >= 0; u = before[static_cast<std::size_t>(u)])
+    on_track[static_cast<std::size_t>(u)] = true;
+  std::ptrdiff_t kept = -1;
+  for (std::size_t u = 0; u < usable.size(); ++u) {
+    if (on_track[u]) {
+      kept = static_cast<std::ptrdiff_t>(u);
+      continue;
+    }
+    // Measured from the track's frame before it (or after it, at the start of the flight).
+    std::size_t ref = kept >= 0 ? static_cast<std::size_t>(kept) : u;
+    if (kept < 0)
+      while (!on_track[ref]) ++ref;
+    FrameRecord& r = frames[usable[u]];
+    r.problem = "position jump: " + r.source + ": " +
+                geo::format_number(std::round((at[u] - at[ref]).norm())) + " m from the flight's track in " +
+                geo::format_number(std::abs(r.t_s - frames[usable[ref]].t_s)) + " s (more than " +
+                geo::format_number(kPositionNoise_m) + " m and " + geo::format_number(kFastest_mps) +
+                " m/s): a receiver's glitch or a position written wrong";
   }
 }
 

@@ -143,6 +143,30 @@ TEST(FlightFolder, OneTimeFarOutOfLineDropsItselfNotTheFramesAfterIt) {
   expect_problems(f, expect);
 }
 
+// Six fixes 1000 m off in a flight at 25 Hz (the probe's frames.csv), and one at the start: each
+// drops itself, the track around them stays. A gap of a minute covering 2 km (33 m/s, a recording
+// paused on a transit) is no jump, and a flight that moves on for good keeps its longer part.
+TEST(FlightFolder, APositionJumpDropsItselfNotTheTrack) {
+  std::vector<std::string> rows;
+  std::vector<std::string> expect;
+  const auto row = [&](double t_s, double north_m, const std::string& problem) {
+    char text[128];
+    std::snprintf(text, sizeof text, "%.2f,a.png,%.9f,13.4,100,0,0,0,0,-90", t_s, 55.7 + north_m / 111'320.0);
+    rows.push_back(text);
+    expect.push_back(problem);
+  };
+  row(0.0, 5000.0, "position jump: frames.csv line 2: 4999 m from the flight's track in 0.04 s");
+  for (int k = 1; k < 40; ++k) {
+    const double t_s = 0.04 * k, north_m = 10.0 * t_s;  // 10 m/s
+    row(t_s, k >= 20 && k < 26 ? north_m + 1000.0 : north_m + (k % 2 ? 1.5 : -1.5),
+        k >= 20 && k < 26 ? "position jump: frames.csv line " + std::to_string(k + 2) + ": " : "");
+  }
+  row(61.6, 2016.0, "");  // a minute later, 2 km on
+  row(61.64, 2016.4, "");
+  const Flight f = read_flight(folder_with_rows("flight-position-jump", kHeader, rows));
+  expect_problems(f, expect);
+}
+
 TEST(FlightFolder, ABadRowIsADroppedFrameNamingLineAndColumn) {
   const fs::path dir = folder_with_rows("flight-bad-rows", kHeader,
                                         {"0.0,a.png,55.7,13.4,100,0,0,0,0,-90",      // good
@@ -260,7 +284,7 @@ TEST(FlightFolder, HostileValuesAreRefusedNotGuessed) {
   // and longitude had been read), and the blank is said.
   const Flight spaced =
       read_flight(folder_with_rows("h1s", kHeader, {"0.0,a.png, 55.7, 13.4, 100,0,0,0,0,-90", good}));
-  EXPECT_NE(spaced.frames[0].problem.find("column lat_deg: ' 55.7' is not a number (a blank in the cell"),
+  EXPECT_NE(spaced.frames[0].problem.find("column lat_deg: ' 55.7' is not a number (a blank around it"),
             std::string::npos)
       << spaced.frames[0].problem;
   auto refused = [](const fs::path& dir, const std::string& what) {

@@ -75,6 +75,15 @@ struct FrameRecord {
 /// it), naming its source and `what` (the column or tag its time came from).
 void mark_times_out_of_order(std::vector<FrameRecord>& frames, const std::string& what);
 
+/// Marks the usable frames (no problem yet, in time order) that lie off the flight's track: those
+/// outside the longest chain of frames each within reach of the one before it (kPositionNoise_m
+/// plus kFastest_mps for the time between them), so that a GPS glitch or a position typed wrong
+/// drops itself rather than placing its candidates (and its footprint) kilometres off. Each is
+/// "position jump", naming its source, how far off it lay and in how long.
+void mark_position_jumps(std::vector<FrameRecord>& frames);
+inline constexpr double kFastest_mps = 75.0;      ///< beyond any helicopter or drone of this class
+inline constexpr double kPositionNoise_m = 30.0;  ///< a receiver's noise and multipath between two fixes
+
 /// A flight as read: what flight.json says (or what a reader found), and its frames.
 struct Flight {
   std::filesystem::path path;     ///< the folder or the video file, absolute
