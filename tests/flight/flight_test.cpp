@@ -145,7 +145,7 @@ TEST(FlightFolder, OneTimeFarOutOfLineDropsItselfNotTheFramesAfterIt) {
 
 // Six fixes 1000 m off in a flight at 25 Hz (the probe's frames.csv), and one at the start: each
 // drops itself, the track around them stays. A gap of a minute covering 2 km (33 m/s, a recording
-// paused on a transit) is no jump, and a flight that moves on for good keeps its longer part.
+// paused on a transit) is no jump.
 TEST(FlightFolder, APositionJumpDropsItselfNotTheTrack) {
   std::vector<std::string> rows;
   std::vector<std::string> expect;
