@@ -1063,8 +1063,20 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     }
   // Best-observed first, so clusters grow around the strongest evidence.
   std::stable_sort(all.begin(), all.end(), [](const Source& a, const Source& b) { return a.l.n_obs > b.l.n_obs; });
-  std::vector<Location> merged;
+  std::vector<Location> merged, classified;  // each cluster, and its parts with body time
   std::vector<std::vector<Stretch>> stretches;
+  // Pooled mean and scatter of two groups of observations (Chan et al.); into an empty one, a copy.
+  const auto pool = [](Location& m, const Location& l) {
+    const double na = m.n_obs, nb = l.n_obs, n = na + nb;
+    if (nb <= 0) return;
+    const double dn = l.north_m - m.north_m, de = l.east_m - m.east_m;
+    m.m2_nn += l.m2_nn + dn * dn * na * nb / n;
+    m.m2_ee += l.m2_ee + de * de * na * nb / n;
+    m.m2_ne += l.m2_ne + dn * de * na * nb / n;
+    m.north_m += dn * nb / n;
+    m.east_m += de * nb / n;
+    m.n_obs = static_cast<int>(n);
+  };
   for (const Source& entry : all) {
     const Location& l = entry.l;
     const std::size_t source = entry.index;  // named, not bound: lambdas below capture them
@@ -1150,21 +1162,20 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       }
       if (std::make_pair(rank, d) < best) best = {rank, d}, into = k;
     }
+    // Where a body is, is where it was classified: the parts with body time, pooled apart. A part
+    // never classified (warm ground beside the body, or a look at it that never confirmed) joins
+    // the body's times but not its position (the paper world's seed 7: uav1's warm ground 4.6 m
+    // from the body uav2 confirmed dragged it from 4.5 to 6.1 m off).
     if (into == merged.size()) {
       merged.push_back(l);
       stretches.push_back({mine});
+      classified.push_back(Location{});
+      if (l.t_body_s > 0) pool(classified.back(), l);
       continue;
     }
     Location& m = merged[into];
-    // Pooled mean and scatter of two groups of observations (Chan et al.).
-    const double na = m.n_obs, nb = l.n_obs, n = na + nb;
-    const double dn = l.north_m - m.north_m, de = l.east_m - m.east_m;
-    m.m2_nn += l.m2_nn + dn * dn * na * nb / n;
-    m.m2_ee += l.m2_ee + de * de * na * nb / n;
-    m.m2_ne += l.m2_ne + dn * de * na * nb / n;
-    m.north_m += dn * nb / n;
-    m.east_m += de * nb / n;
-    m.n_obs = static_cast<int>(n);
+    pool(m, l);
+    if (l.t_body_s > 0) pool(classified[into], l);
     m.first_seen_s = std::min(m.first_seen_s, l.first_seen_s);
     m.last_seen_s = std::max(m.last_seen_s, l.last_seen_s);
     m.colour_checked = m.colour_checked || l.colour_checked;
@@ -1207,6 +1218,13 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // edge of the frame, blurred or from afar adds frames in view but no evidence against it (the
     // classifier almost never fires on ground), and the vehicle has already announced it.
     Location& m = merged[k];
+    const Location& c = classified[k];
+    if (c.n_obs > 0 && c.n_obs < m.n_obs) {
+      // The classified parts' mean, and their scatter for the ellipse (over all the observations).
+      const double scale = c.n_obs > 1 ? (m.n_obs - 1.0) / (c.n_obs - 1.0) : 0.0;
+      m.north_m = c.north_m, m.east_m = c.east_m;
+      m.m2_nn = c.m2_nn * scale, m.m2_ee = c.m2_ee * scale, m.m2_ne = c.m2_ne * scale;
+    }
     m.status = rule.status(m);
     for (const Stretch& s : stretches[k])
       if (rule.status(s.t_frame_s, s.t_body_s) == LocationStatus::confirmed) m.status = LocationStatus::confirmed;

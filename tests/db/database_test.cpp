@@ -784,6 +784,43 @@ TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
   ASSERT_EQ(merge_maps({dir / "turns.sqlite"}, dir / "turns-merged.sqlite", SaliencyRule{}), 2);
 }
 
+// The paper world's seed 7: uav2 confirmed body10 4.5 m from the truth; uav1 had rejected warm
+// ground 4.6 m from that, never classified in 21.8 s. Joined, the body's position moved 1.6 m,
+// beyond the 5 m a ground team is sent within. A part never classified joins the body's times,
+// not its position.
+TEST(Merge, APartNeverClassifiedDoesNotMoveTheBody) {
+  const auto dir = sar::test::scratch_dir("db-merge-never-classified");
+  {
+    Database a = Database::open(dir / "a.sqlite", kOrigin);
+    Database::Transaction tx(a);
+    a.insert_location(seen(at(1.34, 4.51, 193, 21.8, 0.0), 311.0, 333.0));
+    tx.commit();
+  }
+  {
+    Database b = Database::open(dir / "b.sqlite", kOrigin);
+    Database::Transaction tx(b);
+    b.insert_location(seen(at(0, 0, 367, 14.56, 13.76), 478.3, 493.2));
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "a.sqlite", dir / "b.sqlite"}, dir / "merged.sqlite", SaliencyRule{}), 1);
+  const auto body = Database::open_existing(dir / "merged.sqlite").locations();
+  ASSERT_EQ(body.size(), 1u);
+  EXPECT_EQ(body[0].status, sar::db::LocationStatus::confirmed);
+  EXPECT_EQ(body[0].n_obs, 193 + 367);
+  EXPECT_NEAR(body[0].t_frame_s, 21.8 + 14.56, 1e-9);
+  EXPECT_NEAR(body[0].north_m, 0.0, 1e-6);
+  EXPECT_NEAR(body[0].east_m, 0.0, 1e-6);
+  // A part classified now and then (a blurred look at the body) moves it as before.
+  {
+    Database c = Database::open(dir / "c.sqlite", kOrigin);
+    Database::Transaction tx(c);
+    c.insert_location(seen(at(1.34, 4.51, 193, 21.8, 2.0), 311.0, 333.0));
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "c.sqlite", dir / "b.sqlite"}, dir / "joined.sqlite", SaliencyRule{}), 1);
+  EXPECT_NEAR(Database::open_existing(dir / "joined.sqlite").locations()[0].east_m, 4.51 * 193 / 560, 1e-6);
+}
+
 TEST(Export, GeojsonKmlCsv) {
   const auto dir = sar::test::scratch_dir("db-export");
   Database db = Database::open(dir / "map.sqlite", kOrigin);
