@@ -602,37 +602,31 @@ Database::Classified Database::how_classified(std::int64_t a, std::int64_t b) co
       "WHERE x.location_id = ? AND y.location_id = ? AND x.body = 1 AND y.body = 1)");
   shared.bind(a).bind(b);
   if (shared.step() && shared.i(0) != 0) return Classified::in_one_frame;
+  // What a ground station's copy holds too (the classified observations the vehicle kept, and
+  // the location's row), so a copy is merged as the vehicle's own map would be.
   struct Record {
-    std::int64_t kept, observed, unclassified, classified;
-    double first_seen_s, last_seen_s, first_kept_s, last_kept_s;
+    double t_body_s = 0, kept_body_s = 0, first_seen_s = 0, last_seen_s = 0;
+    std::optional<double> first_body_s;                            // kept
+    bool pruned() const { return t_body_s > kept_body_s + 1e-6; }  // classified frames forgotten
+    // Where the forgotten ones lay: before the first kept.
+    double pruned_until_s() const { return first_body_s.value_or(last_seen_s); }
   };
   const auto record = [&](std::int64_t id) {
     Statement s(db_,
-                "SELECT COUNT(*), (SELECT n_obs FROM locations WHERE id = ?1), COALESCE(SUM(body = 0), 0), "
-                "COALESCE(SUM(body = 1), 0), (SELECT first_seen_s FROM locations WHERE id = ?1), "
-                "(SELECT last_seen_s FROM locations WHERE id = ?1), MIN(t_s), MAX(t_s) FROM observations "
-                "WHERE location_id = ?1");
+                "SELECT l.t_body_s, l.first_seen_s, l.last_seen_s, (SELECT COALESCE(SUM(f.dt_s), 0) FROM "
+                "observations o JOIN frames f ON f.id = o.frame_id WHERE o.location_id = ?1 AND o.body = 1), "
+                "(SELECT MIN(t_s) FROM observations WHERE location_id = ?1 AND body = 1) FROM locations l "
+                "WHERE l.id = ?1");
     s.bind(id);
-    if (!s.step() || s.i(0) == 0) return Record{};
-    return Record{s.i(0), s.i(1), s.i(2), s.i(3), s.d(4), s.d(5), s.d(6), s.d(7)};
+    Record r;
+    if (!s.step()) return r;
+    r.t_body_s = s.d(0), r.first_seen_s = s.d(1), r.last_seen_s = s.d(2), r.kept_body_s = s.d(3);
+    if (!s.null(4)) r.first_body_s = s.d(4);
+    return r;
   };
   const Record ra = record(a), rb = record(b);
-  if (ra.classified == 0 || rb.classified == 0) return Classified::never_both;
-  // Only the observations kept tell: a map copy holds the classified ones alone (it cannot say
-  // the other place was in view unclassified), and a location's pruned ones may have been
-  // classified in the other's frames.
-  const auto pruned_overlaps = [](const Record& r, const Record& other) {
-    return r.kept < r.observed && r.first_seen_s < r.first_kept_s && r.first_kept_s > other.first_seen_s &&
-           r.first_seen_s <= other.last_seen_s;
-  };
-  if (ra.unclassified == 0 || rb.unclassified == 0 || pruned_overlaps(ra, rb) || pruned_overlaps(rb, ra))
-    return Classified::maybe_two;
-  // While both took observations, were both classified? Two bodies side by side are, by turns if
-  // not in one frame; one body whose position moved takes its classifications to the new place.
-  const double from_s = std::max(ra.first_kept_s, rb.first_kept_s),
-               to_s = std::min(ra.last_kept_s, rb.last_kept_s);
-  if (from_s > to_s) return Classified::on_separate_looks;
-  const auto classified_between = [&](std::int64_t id) {
+  if (!(ra.t_body_s > 0) || !(rb.t_body_s > 0)) return Classified::never_both;
+  const auto classified_between = [&](std::int64_t id, double from_s, double to_s) {
     Statement s(
         db_,
         "SELECT EXISTS (SELECT 1 FROM observations WHERE location_id = ? AND body = 1 AND t_s >= ? AND "
@@ -640,8 +634,26 @@ Database::Classified Database::how_classified(std::int64_t a, std::int64_t b) co
     s.bind(id).bind(from_s).bind(to_s);
     return s.step() && s.i(0) != 0;
   };
-  return classified_between(a) && classified_between(b) ? Classified::maybe_two
-                                                        : Classified::on_separate_looks;
+  // Forgotten classifications may have been the other's frames: when they lay where the other
+  // was classified (kept, or forgotten too), nothing tells.
+  const auto forgotten_with = [&](const Record& r, const Record& other, std::int64_t other_id) {
+    if (!r.pruned()) return false;
+    if (classified_between(other_id, r.first_seen_s, r.pruned_until_s())) return true;
+    return other.pruned() && other.first_seen_s <= r.pruned_until_s() &&
+           r.first_seen_s <= other.pruned_until_s();
+  };
+  if (forgotten_with(ra, rb, b) || forgotten_with(rb, ra, a)) return Classified::maybe_two;
+  // While both were seen, were both classified? Two bodies side by side are, by turns if not in
+  // one frame; one body whose position moved takes its classifications to the new place.
+  const double from_s = std::max(ra.first_seen_s, rb.first_seen_s),
+               to_s = std::min(ra.last_seen_s, rb.last_seen_s);
+  if (from_s > to_s) return Classified::on_separate_looks;
+  const auto classified_while = [&](const Record& r, std::int64_t id) {
+    return classified_between(id, from_s, to_s) ||
+           (r.pruned() && r.first_seen_s <= to_s && from_s <= r.pruned_until_s());
+  };
+  return classified_while(ra, a) && classified_while(rb, b) ? Classified::maybe_two
+                                                            : Classified::on_separate_looks;
 }
 
 void Database::load_origin() {
@@ -1063,7 +1075,12 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     }
   // Best-observed first, so clusters grow around the strongest evidence.
   std::stable_sort(all.begin(), all.end(), [](const Source& a, const Source& b) { return a.l.n_obs > b.l.n_obs; });
-  std::vector<Location> merged, classified;  // each cluster, and its parts with body time
+  // Each cluster; its parts with body time; and of those, the ones whose own verdict is not
+  // rejected (a stray classification on warm ground beside a body is not where the body is).
+  std::vector<Location> merged, classified, trusted;
+  const auto where_classified = [&](std::size_t k) -> const Location& {
+    return trusted[k].n_obs > 0 ? trusted[k] : classified[k].n_obs > 0 ? classified[k] : merged[k];
+  };
   std::vector<std::vector<Stretch>> stretches;
   // Pooled mean and scatter of two groups of observations (Chan et al.); into an empty one, a copy.
   const auto pool = [](Location& m, const Location& l) {
@@ -1097,9 +1114,9 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
       bool same_body = false, seen_with = false;
       for (const Stretch& s : cluster) {
         if (!together(s)) continue;
-        seen_with = true;
         for (std::size_t k = 0; k < s.ids.size(); ++k) {
           if ((s.at[k] - Eigen::Vector2d(l.north_m, l.east_m)).norm() <= rule.merge_radius_m) continue;
+          seen_with = true;
           switch (sources[source].how_classified(s.ids[k], l.id)) {
             case Database::Classified::in_one_frame:
             case Database::Classified::maybe_two:
@@ -1150,7 +1167,8 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     std::pair<int, double> best{3, std::numeric_limits<double>::infinity()};  // (rank, distance)
     const double reach_m = std::max(rule.merge_radius_m, rule.revisit_merge_radius_m);
     for (std::size_t k = 0; k < merged.size(); ++k) {
-      const double d = std::hypot(merged[k].north_m - l.north_m, merged[k].east_m - l.east_m);
+      const Location& centre = where_classified(k);
+      const double d = std::hypot(centre.north_m - l.north_m, centre.east_m - l.east_m);
       if (d > reach_m) continue;
       int rank = 0;
       if (d > rule.merge_radius_m) {
@@ -1166,16 +1184,20 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // never classified (warm ground beside the body, or a look at it that never confirmed) joins
     // the body's times but not its position (the paper world's seed 7: uav1's warm ground 4.6 m
     // from the body uav2 confirmed dragged it from 4.5 to 6.1 m off).
-    if (into == merged.size()) {
+    const bool fresh = into == merged.size();
+    if (fresh) {
       merged.push_back(l);
       stretches.push_back({mine});
-      classified.push_back(Location{});
-      if (l.t_body_s > 0) pool(classified.back(), l);
-      continue;
+      classified.push_back({});
+      trusted.push_back({});
+      into = merged.size() - 1;
+    } else {
+      pool(merged[into], l);
     }
-    Location& m = merged[into];
-    pool(m, l);
     if (l.t_body_s > 0) pool(classified[into], l);
+    if (l.t_body_s > 0 && rule.status(l) != LocationStatus::rejected) pool(trusted[into], l);
+    if (fresh) continue;
+    Location& m = merged[into];
     m.first_seen_s = std::min(m.first_seen_s, l.first_seen_s);
     m.last_seen_s = std::max(m.last_seen_s, l.last_seen_s);
     m.colour_checked = m.colour_checked || l.colour_checked;
@@ -1218,12 +1240,15 @@ int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::file
     // edge of the frame, blurred or from afar adds frames in view but no evidence against it (the
     // classifier almost never fires on ground), and the vehicle has already announced it.
     Location& m = merged[k];
-    const Location& c = classified[k];
-    if (c.n_obs > 0 && c.n_obs < m.n_obs) {
-      // The classified parts' mean, and their scatter for the ellipse (over all the observations).
-      const double scale = c.n_obs > 1 ? (m.n_obs - 1.0) / (c.n_obs - 1.0) : 0.0;
+    const Location& c = where_classified(k);
+    if (c.n_obs < m.n_obs) {
+      // Where it was classified; the ellipse the scatter of those parts (rescaled to the count of
+      // every observation, which the location keeps), or of all when they are one observation.
       m.north_m = c.north_m, m.east_m = c.east_m;
-      m.m2_nn = c.m2_nn * scale, m.m2_ee = c.m2_ee * scale, m.m2_ne = c.m2_ne * scale;
+      if (c.n_obs > 1) {
+        const double scale = (m.n_obs - 1.0) / (c.n_obs - 1.0);
+        m.m2_nn = c.m2_nn * scale, m.m2_ee = c.m2_ee * scale, m.m2_ne = c.m2_ne * scale;
+      }
     }
     m.status = rule.status(m);
     for (const Stretch& s : stretches[k])

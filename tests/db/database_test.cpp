@@ -735,19 +735,20 @@ TEST(Merge, AConfirmedLookJoinsAConfirmedBodyBeforeNearerRejectedGround) {
 // look, never in one frame (without observations, seen together: ABodySeenAtDifferentTimes...).
 TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
   const auto dir = sar::test::scratch_dir("db-merge-moved");
-  const auto make = [&](const std::string& name, bool classified_together) {
+  const auto make = [&](const std::string& name, bool classified_together, int second_frames = 200) {
     Database a = Database::open(dir / name, kOrigin);
     Database::Transaction tx(a);
     const std::int64_t flight = a.add_flight("uav1", "m", 0.0);
     const std::int64_t first = a.insert_location(seen(at(0, 0, 257, 10.28, 6.0), 70.0, 254.0));
-    const std::int64_t second = a.insert_location(seen(at(-2.97, -0.47, 200, 8.0, 6.0), 246.0, 254.0));
+    const std::int64_t second = a.insert_location(seen(
+        at(-2.97, -0.47, second_frames, 0.04 * second_frames, 6.0), 246.0, 246.0 + 0.04 * second_frames));
     std::int64_t frame_index = 0;
     for (int k = 0; k < 250; ++k) {  // pass 1: the first location, classified in 150 frames
       const double t = 70.0 + 0.04 * k;
       const std::int64_t f = a.add_frame(flight, frame_index++, t, 0.04, 1, 0);
       a.insert_observation(first, f, t, 0, 0, k < 150, k + 1);
     }
-    for (int k = 0; k < 200; ++k) {  // pass 2: the second, classified in 150; the first seen in 7
+    for (int k = 0; k < second_frames; ++k) {  // pass 2: the second, classified in 150; the first seen in 7
       const double t = 246.0 + 0.04 * k;
       const std::int64_t f = a.add_frame(flight, frame_index++, t, 0.04, k % 25 == 0 ? 2 : 1, 0);
       a.insert_observation(second, f, t, -2.97, -0.47, k < 150, k + 1);
@@ -758,11 +759,13 @@ TEST(Merge, ABodyThatMovedBetweenPassesIsOneTwoClassifiedInOneFrameAreTwo) {
   };
   make("moved.sqlite", false);
   make("two.sqlite", true);
+  make("longer.sqlite", false, 300);  // the second's first classified frames pruned too
   ASSERT_EQ(merge_maps({dir / "moved.sqlite"}, dir / "moved-merged.sqlite", SaliencyRule{}), 1);
   const auto one = Database::open_existing(dir / "moved-merged.sqlite").locations();
   ASSERT_EQ(one.size(), 1u);
   EXPECT_EQ(one[0].status, sar::db::LocationStatus::confirmed);
   EXPECT_EQ(one[0].n_obs, 457);
+  ASSERT_EQ(merge_maps({dir / "longer.sqlite"}, dir / "longer-merged.sqlite", SaliencyRule{}), 1);
   ASSERT_EQ(merge_maps({dir / "two.sqlite"}, dir / "two-merged.sqlite", SaliencyRule{}), 2);
   EXPECT_EQ(
       Database::open_existing(dir / "two-merged.sqlite").locations(sar::db::LocationStatus::confirmed).size(),
@@ -810,15 +813,24 @@ TEST(Merge, APartNeverClassifiedDoesNotMoveTheBody) {
   EXPECT_NEAR(body[0].t_frame_s, 21.8 + 14.56, 1e-9);
   EXPECT_NEAR(body[0].north_m, 0.0, 1e-6);
   EXPECT_NEAR(body[0].east_m, 0.0, 1e-6);
-  // A part classified now and then (a blurred look at the body) moves it as before.
+  // Classified now and then but rejected (a stray classification of warm ground) does not move
+  // it either; a look that was not rejected (a short one, 4 s) does, by its observations.
   {
     Database c = Database::open(dir / "c.sqlite", kOrigin);
     Database::Transaction tx(c);
     c.insert_location(seen(at(1.34, 4.51, 193, 21.8, 2.0), 311.0, 333.0));
     tx.commit();
   }
-  ASSERT_EQ(merge_maps({dir / "c.sqlite", dir / "b.sqlite"}, dir / "joined.sqlite", SaliencyRule{}), 1);
-  EXPECT_NEAR(Database::open_existing(dir / "joined.sqlite").locations()[0].east_m, 4.51 * 193 / 560, 1e-6);
+  ASSERT_EQ(merge_maps({dir / "c.sqlite", dir / "b.sqlite"}, dir / "stray.sqlite", SaliencyRule{}), 1);
+  EXPECT_NEAR(Database::open_existing(dir / "stray.sqlite").locations()[0].east_m, 0.0, 1e-6);
+  {
+    Database e = Database::open(dir / "e.sqlite", kOrigin);
+    Database::Transaction tx(e);
+    e.insert_location(seen(at(1.34, 4.51, 100, 4.0, 3.0), 311.0, 315.0));
+    tx.commit();
+  }
+  ASSERT_EQ(merge_maps({dir / "e.sqlite", dir / "b.sqlite"}, dir / "short.sqlite", SaliencyRule{}), 1);
+  EXPECT_NEAR(Database::open_existing(dir / "short.sqlite").locations()[0].east_m, 4.51 * 100 / 467, 1e-6);
 }
 
 TEST(Export, GeojsonKmlCsv) {

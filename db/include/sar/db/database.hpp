@@ -285,11 +285,11 @@ class Database {
   /// body, each frame counted once: from the observations kept, so a lower bound when some of
   /// them were pruned.
   [[nodiscard]] double body_time_s(const std::vector<std::int64_t>& location_ids) const;
-  /// How two of this map's locations were classified, from the observations kept: both in one
-  /// frame (two bodies); both while both took observations, or unknowable (pruned observations
-  /// of one overlap the other's time, or a map copy that keeps only the classified ones): maybe
-  /// two; each on looks of its own (one body whose position moved between them); or one of them
-  /// never (it says nothing about the other).
+  /// How two of this map's locations were classified, from their rows and the classified
+  /// observations kept (what a ground station's copy holds too): both in one frame (two bodies);
+  /// both while both were seen, or unknowable (classified frames pruned where the other was
+  /// classified): maybe two; each on looks of its own (one body whose position moved between
+  /// them); or one of them never (it says nothing about the other).
   enum class Classified { in_one_frame, maybe_two, on_separate_looks, never_both };
   [[nodiscard]] Classified how_classified(std::int64_t a, std::int64_t b) const;
 
@@ -314,11 +314,14 @@ class Database {
 /// Merges several vehicles' maps into `output` (created with the first input's origin): locations
 /// within rule.merge_radius_m are one body, and a location joins a body from as far as
 /// rule.revisit_merge_radius_m when no location of its own map in that body was seen at the same
-/// time (the GPS bias differs between vehicles and drifts between passes); t_frame and t_body summed over the maps and over separate
+/// time, or when those that were were classified on looks of their own (Database::how_classified;
+/// the GPS bias differs between vehicles and drifts between passes); beyond merge_radius_m a look
+/// joins a body of its own verdict first. t_frame and t_body summed over the maps and over separate
 /// stretches of time, but two locations of one map in view over the same stretch (a body the
-/// online merge split in two) count their shared frames once (the longer times stand); positions
-/// and covariances combined by observation count, status re-derived; colour-checked when any of
-/// the merged locations was. Excluded regions are copied.
+/// online merge split in two) count their shared frames once (the longer times stand); the
+/// position and scatter are those of the parts classified and not rejected (else of the parts
+/// classified, else of all), combined by observation count; status re-derived; colour-checked
+/// when any of the merged locations was. Excluded regions are copied.
 /// @return locations written.
 int merge_maps(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& output,
                const SaliencyRule& rule);
