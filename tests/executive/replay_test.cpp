@@ -400,14 +400,15 @@ fs::path little_flight(const std::string& name, const std::vector<std::string>& 
 // usable frame, numbers that are not numbers on the command line, paths that cannot be walked,
 // a camera under the elevation model.
 TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
-  // Frames of two places (a still of another survey): the far one dropped, no giant map.
+  // Frames of two places (a still of another survey): the far one dropped, no giant map (the
+  // reader drops it as off the flight's track, 9000 km in 0.5 s).
   const fs::path far = little_flight("hostile-far", {"0.0,a.png,47.8,8.0,140,0,0,0,0,-90",
                                                      "0.5,a.png,47.8,8.0,140,0,0,0,0,-90",
                                                      "1.0,a.png,22.5,114.0,140,0,0,0,0,-90"});
   CommandResult r = sar_run("detect " + far.string() + " --out " + (far / "out").string() + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json rep = read(far / "out" / "report.json");
-  EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no frame: other place", 0), 1) << rep.dump(1);
+  EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no frame: position jump", 0), 1) << rep.dump(1);
   EXPECT_EQ(rep["frames_processed"], 2);
   // The same recording given twice would be two vehicles adding up one view: refused.
   r = sar_run("detect " + far.string() + " " + (far / ".").string() + " --out " + (far / "twice").string() +
