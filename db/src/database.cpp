@@ -612,11 +612,12 @@ Database::Classified Database::how_classified(std::int64_t a, std::int64_t b) co
     double pruned_until_s() const { return first_body_s.value_or(last_seen_s); }
   };
   const auto record = [&](std::int64_t id) {
-    Statement s(db_,
-                "SELECT l.t_body_s, l.first_seen_s, l.last_seen_s, (SELECT COALESCE(SUM(f.dt_s), 0) FROM "
-                "observations o JOIN frames f ON f.id = o.frame_id WHERE o.location_id = ?1 AND o.body = 1), "
-                "(SELECT MIN(t_s) FROM observations WHERE location_id = ?1 AND body = 1) FROM locations l "
-                "WHERE l.id = ?1");
+    Statement s(
+        db_,
+        "SELECT l.t_body_s, l.first_seen_s, l.last_seen_s, (SELECT COALESCE(SUM(dt_s), 0) FROM frames "
+        "WHERE id IN (SELECT frame_id FROM observations WHERE location_id = ?1 AND body = 1)), "
+        "(SELECT MIN(t_s) FROM observations WHERE location_id = ?1 AND body = 1) FROM locations l "
+        "WHERE l.id = ?1");
     s.bind(id);
     Record r;
     if (!s.step()) return r;
