@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <fstream>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 
 namespace sar::detection {
@@ -181,6 +182,27 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
   append_patch(pixel_patch(image, r, kPixelPatchPx), background, contrast, out);
   append_profile(image, r, background, contrast, out);  // last: the tests find it at the row's end
   return row;
+}
+
+std::vector<bool> beside_stronger(const std::vector<const ThermalRegion*>& regions,
+                                  const std::vector<double>& scores) {
+  if (regions.size() != scores.size()) throw std::logic_error("beside_stronger: one score per region");
+  std::vector<std::size_t> order(regions.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return scores[a] > scores[b]; });
+  std::vector<bool> second(regions.size(), false);
+  std::vector<std::size_t> kept;
+  for (const std::size_t i : order) {
+    const ThermalRegion& r = *regions[i];
+    second[i] = std::any_of(kept.begin(), kept.end(), [&](std::size_t k) {
+      const ThermalRegion& s = *regions[k];
+      const double gsd_m_per_px = 0.5 * (r.gsd_m_per_px + s.gsd_m_per_px);
+      return (r.centre_px - s.centre_px).norm() * gsd_m_per_px < kSameBodyRadius_m;
+    });
+    if (!second[i]) kept.push_back(i);
+  }
+  return second;
 }
 
 namespace {

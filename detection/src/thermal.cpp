@@ -36,6 +36,10 @@ const std::vector<Parameter<ThermalConfig>>& thermal_parameters() {
       {"min_major_m", "m", 0.0, 10.0, "least major axis on the ground", &C::min_major_m},
       {"max_major_m", "m", 0.0, 50.0, "largest major axis on the ground", &C::max_major_m},
       {"max_minor_m", "m", 0.0, 50.0, "largest minor axis on the ground", &C::max_minor_m},
+      {"max_bodies_in_line", "1", 1, 4,
+       "a region too long for one body but as narrow as one is cut into up to this many candidates along its "
+       "length (people lying head to foot; 1: never)",
+       nullptr, &C::max_bodies_in_line},
       {"standing_height_m", "m", 0.0, 3.0, "standing body height for oblique views (0 = lying only)",
        &C::standing_height_m},
       {"blur_px", "px", 0.0, 10.0, "optics blur and halo added to each axis", &C::blur_px},
@@ -71,6 +75,8 @@ const char* to_string(RejectReason reason) {
     case RejectReason::no_ground: return "no_ground";
     case RejectReason::not_isolated: return "not_isolated";
     case RejectReason::not_person_like: return "not_person_like";
+    case RejectReason::same_body:
+      return "same_body";
   }
   return "?";
 }
@@ -130,30 +136,58 @@ ThermalRegion region_from_mask(const cv::Mat& mask_roi, const cv::Rect& roi, dou
 
 }  // namespace
 
-void ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, const View& view) const {
+namespace {
+
+// A region cut into `pieces` equal lengths of its major axis, each with the whole's width and warmth.
+std::vector<ThermalRegion> cut_along_major(const ThermalRegion& whole, int pieces) {
+  const Eigen::Vector2d along(std::cos(whole.orientation_rad), std::sin(whole.orientation_rad));
+  const double length_px = whole.major_px / pieces;
+  // Half the bounding box of each piece's ellipse.
+  const double half_w = 0.5 * (std::abs(along.x()) * length_px + std::abs(along.y()) * whole.minor_px);
+  const double half_h = 0.5 * (std::abs(along.y()) * length_px + std::abs(along.x()) * whole.minor_px);
+  std::vector<ThermalRegion> out;
+  for (int k = 0; k < pieces; ++k) {
+    ThermalRegion piece = whole;
+    piece.centre_px = whole.centre_px + (k - 0.5 * (pieces - 1)) * length_px * along;
+    piece.major_px = length_px;
+    piece.area_px = std::max(1, static_cast<int>(std::lround(double(whole.area_px) / pieces)));
+    const cv::Rect box(cv::Point(static_cast<int>(std::floor(piece.centre_px.x() - half_w)),
+                                 static_cast<int>(std::floor(piece.centre_px.y() - half_h))),
+                       cv::Point(static_cast<int>(std::ceil(piece.centre_px.x() + half_w)) + 1,
+                                 static_cast<int>(std::ceil(piece.centre_px.y() + half_h)) + 1));
+    piece.bbox_px = box & whole.bbox_px;
+    piece.rejected = RejectReason::none;
+    out.push_back(piece);
+  }
+  return out;
+}
+
+}  // namespace
+
+int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, const View& view) const {
   const cv::Rect& box = r.bbox_px;
   const bool touches = box.x == 0 || box.y == 0 || box.x + box.width == image.width || box.y + box.height == image.height;
   const Eigen::Vector2d major_dir(std::cos(r.orientation_rad), std::sin(r.orientation_rad));
   const Eigen::Vector2d minor_dir(-major_dir.y(), major_dir.x());
   if (r.area_px < config_.min_area_px) {
     r.rejected = RejectReason::too_small_px;
-    return;
+    return 1;
   }
   if (config_.reject_border && touches) {
     r.rejected = RejectReason::border;
-    return;
+    return 1;
   }
   if (r.truncated) {
     r.rejected = RejectReason::too_big_m;
-    return;
+    return 1;
   }
   if (r.minor_px / r.major_px < config_.min_axis_ratio) {
     r.rejected = RejectReason::elongated;
-    return;
+    return 1;
   }
   if (r.ring_warm_fraction > config_.max_ring_warm_fraction) {
     r.rejected = RejectReason::not_isolated;
-    return;
+    return 1;
   }
   const auto gsd = view.gsd_m_per_px(r.centre_px);
   const auto major = view.ground_distance_m(r.centre_px - 0.5 * r.major_px * major_dir,
@@ -162,7 +196,7 @@ void ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, c
                                             r.centre_px + 0.5 * r.minor_px * minor_dir);
   if (!gsd || !major || !minor) {
     r.rejected = RejectReason::no_ground;
-    return;
+    return 1;
   }
   r.gsd_m_per_px = *gsd;
   r.major_m = *major;
@@ -179,7 +213,12 @@ void ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, c
     r.rejected = RejectReason::too_small_m;
   } else if (r.area_m2 > max_area_m2 || r.major_m > max_major_m || r.minor_m > max_minor_m) {
     r.rejected = RejectReason::too_big_m;
+    // As narrow as a body but too long for one: two people lying head to foot, say.
+    const int pieces = static_cast<int>(std::ceil(r.major_m / max_major_m));
+    if (r.minor_m <= max_minor_m && pieces <= config_.max_bodies_in_line && r.area_m2 <= pieces * max_area_m2)
+      return pieces;
   }
+  return 1;
 }
 
 std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& image, const View& view,
@@ -341,10 +380,18 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
     }
   }
   // The model scores the regions the filters kept, all in one call.
+  const std::size_t found = result.regions.size();
+  for (std::size_t i = 0; i < found; ++i) {
+    const int pieces = classify_region(result.regions[i], thermal.size(), view);
+    if (pieces < 2) continue;
+    for (ThermalRegion& piece : cut_along_major(result.regions[i], pieces)) {
+      classify_region(piece, thermal.size(), view);
+      result.regions.push_back(std::move(piece));
+    }
+  }
   std::vector<ThermalRegion*> to_score;
   cv::Mat features;
   for (ThermalRegion& r : result.regions) {
-    classify_region(r, thermal.size(), view);
     if (model_ && r.rejected == RejectReason::none) {
       to_score.push_back(&r);
       features.push_back(region_features(thermal, r, view, result));
@@ -352,11 +399,15 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
   }
   if (!to_score.empty()) {
     const std::vector<double> scores = model_->scores(features);
+    const std::vector<bool> second = beside_stronger({to_score.begin(), to_score.end()}, scores);
     for (std::size_t i = 0; i < to_score.size(); ++i) {
       ThermalRegion& r = *to_score[i];
       r.model_scored = true;
       r.model_score = scores[i];
-      if (r.model_score < model_->threshold(config_.night)) r.rejected = RejectReason::not_person_like;
+      if (r.model_score < model_->threshold(config_.night))
+        r.rejected = RejectReason::not_person_like;
+      else if (second[i])
+        r.rejected = RejectReason::same_body;
     }
   }
   std::stable_partition(result.regions.begin(), result.regions.end(),

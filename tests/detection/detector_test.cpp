@@ -153,10 +153,11 @@ TEST(ThermalOnHitUav, RecallAndFalseCandidatesAtTheCurrentLevel) {
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, {});
   EXPECT_EQ(r.all.images, 462);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.752 (day 0.698, night 0.786) at 25.4 false candidates per image.
-  EXPECT_GE(r.all.recall(), 0.73);
-  EXPECT_GE(r.night.recall(), 0.76);
-  EXPECT_LE(r.all.false_per_image(), 28.0);
+  // Measured: recall 0.779 (day 0.704, night 0.826) at 27.9 false candidates per image (0.752 at
+  // 25.4 before regions too long for one body were cut into pieces: people side by side in a line).
+  EXPECT_GE(r.all.recall(), 0.76);
+  EXPECT_GE(r.night.recall(), 0.80);
+  EXPECT_LE(r.all.false_per_image(), 30.0);
 }
 
 // The shipped region model behind the looser filters it was trained with (data/models). On the
@@ -169,16 +170,17 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.ubj"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.970 (day 0.956, night 0.979) at 1.84 false candidates per image (2.35 by
-  // day, 1.43 by night): every person the filters found, on the images it was trained on.
+  // Measured: recall 0.970 (day 0.956, night 0.979) at 2.07 false candidates per image (2.49 by
+  // day, 1.75 by night): every person the filters found, on the images it was trained on.
   // The threshold was set for 3 false/img on held-out flights, where one serves both lights: the
-  // night images are judged at it too.
+  // night images are judged at it too. (With a weaker region beside a stronger one dropped as the
+  // same body the threshold is lower: 1.84 false/img at the one before.)
   EXPECT_GE(r.all.recall(), 0.965);
   EXPECT_GE(r.day.recall(), 0.95);
   EXPECT_GE(r.night.recall(), 0.975);
-  EXPECT_LE(r.all.false_per_image(), 2.1);
-  EXPECT_LE(r.day.false_per_image(), 2.6);
-  EXPECT_LE(r.night.false_per_image(), 1.7);
+  EXPECT_LE(r.all.false_per_image(), 2.3);
+  EXPECT_LE(r.day.false_per_image(), 2.8);
+  EXPECT_LE(r.night.false_per_image(), 1.95);
 }
 
 // Generalisation: a small model trained on half the flights, judged on the other half, must cut

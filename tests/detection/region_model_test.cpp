@@ -206,6 +206,29 @@ TEST(RegionFeatures, ARegionAtTheFramesEdgeSaysSo) {
   }
 }
 
+// A weaker region within kSameBodyRadius_m of a stronger kept one is the same body; one beside
+// only a dropped one is not (a chain of weaker regions does not eat the frame), and the ground
+// distance uses the regions' own ground sampling distance.
+TEST(RegionModel, AWeakerRegionBesideAStrongerOneIsTheSameBody) {
+  auto at = [](double x_px, double y_px, double gsd_m_per_px) {
+    ThermalRegion r;
+    r.centre_px = {x_px, y_px};
+    r.gsd_m_per_px = gsd_m_per_px;
+    return r;
+  };
+  const ThermalRegion strong = at(100, 100, 0.1), beside = at(103, 100, 0.1), chained = at(107, 100, 0.1),
+                      apart = at(100, 110, 0.1), coarse = at(200, 104, 0.2),
+                      coarse_strong = at(200, 100, 0.2);
+  const std::vector<const ThermalRegion*> regions = {&beside, &strong, &chained,
+                                                     &apart,  &coarse, &coarse_strong};
+  const std::vector<bool> second = beside_stronger(regions, {1.0, 2.0, 0.5, 1.5, 0.1, 0.2});
+  // 0.3 m from the strongest; 0.4 m from a dropped one only; 1 m off; 4 px, but 0.8 m at 0.2 m/px.
+  EXPECT_EQ(second, (std::vector<bool>{true, false, false, false, false, false}));
+  const ThermalRegion fine = at(200, 104, 0.1), fine_strong = at(200, 100, 0.1);
+  EXPECT_EQ(beside_stronger({&fine, &fine_strong}, {0.1, 0.2}), (std::vector<bool>{true, false}));
+  EXPECT_THROW((void)beside_stronger(regions, {1.0}), std::logic_error);
+}
+
 TEST(RegionModel, SavedModelScoresAlikeAndBadFilesNameThemselves) {
   ThermalDetector filters(loose(), ThermalEncoding::gray8);
   filters.set_frame_statistics(true);  // training features, as a detector with a model computes them

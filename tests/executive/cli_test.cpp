@@ -514,7 +514,8 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     ASSERT_TRUE(std::getline(in, line));
     EXPECT_EQ(
         line,
-        "image,night,altitude_m,camera_angle_deg,image_persons,fold,x_px,y_px,persons,dont_care,other,score");
+        "image,night,altitude_m,camera_angle_deg,image_persons,fold,x_px,y_px,persons,dont_care,other,score,"
+        "same_body");
     const double day_threshold = j["threshold"].get<double>(), night_threshold = j["threshold_night"].get<double>();
     EXPECT_LT(night_threshold, day_threshold);
     struct Row {
@@ -525,6 +526,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       bool dont_care = false;
       std::string other;            // the non-Person box it lies in, or "background"
       std::optional<double> score;  // none: the filters rejected it
+      bool same_body = false;       // a stronger scored region of its image lies within 0.5 m
     };
     std::vector<Row> rows;
     std::map<std::string, int> fold_of_image;
@@ -533,9 +535,8 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       std::vector<std::string> f;
       std::stringstream cells(line);
       for (std::string cell; std::getline(cells, cell, ',');) f.push_back(cell);
-      if (line.back() == ',') f.emplace_back();  // a region the filters rejected: no score
-      ASSERT_EQ(f.size(), 12u) << line;
-      Row row{f[0], f[1] == "1", std::stoi(f[5]), {}, f[9] == "1", f[10], std::nullopt};
+      ASSERT_EQ(f.size(), 13u) << line;
+      Row row{f[0], f[1] == "1", std::stoi(f[5]), {}, f[9] == "1", f[10], std::nullopt, f[12] == "1"};
       // The centre lies in HIT-UAV's 640 x 512 frame.
       const double x_px = std::stod(f[6]), y_px = std::stod(f[7]);
       EXPECT_TRUE(x_px >= 0 && x_px < 640 && y_px >= 0 && y_px < 512) << line;
@@ -546,6 +547,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
       rows.push_back(std::move(row));
     }
     EXPECT_TRUE(folds_agree) << "an image's regions are in one fold";
+    EXPECT_TRUE(std::none_of(rows.begin(), rows.end(), [](const Row& r) { return r.same_body && !r.score; }));
     EXPECT_GT(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return r.score.has_value(); }), 100);
     // The CSV's figures when a region of fold f by day or night is kept at threshold(f, night),
     // over the folds `use` holds.
@@ -557,7 +559,7 @@ TEST(TrainThermal, HeldOutScoresGiveBackTheFiguresAndFoldsHoldFlightsOrImages) {
     auto replay = [&](const std::function<double(int, bool)>& threshold, const std::function<bool(int)>& use) {
       Figures out;
       for (const Row& r : rows) {
-        if (!use(r.fold) || !r.score || *r.score < threshold(r.fold, r.night)) continue;
+        if (!use(r.fold) || !r.score || *r.score < threshold(r.fold, r.night) || r.same_body) continue;
         for (const auto& p : r.persons) {
           out.found.insert(p);
           if (r.night) out.night_found.insert(p);

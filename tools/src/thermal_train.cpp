@@ -85,15 +85,33 @@ std::string csv_cell(const std::string& text) {
   return quoted + '"';
 }
 
+// Per region: a stronger scored region of its image lies within kSameBodyRadius_m, as the
+// detector judges a frame (detection::beside_stronger), over the held-out scores.
+std::vector<bool> same_body_twice(const LabelledRegions& set, const std::vector<double>& score) {
+  std::vector<std::vector<std::size_t>> of_image(set.images.size());
+  for (std::size_t k = 0; k < set.regions.size(); ++k)
+    if (set.feature_row[k] >= 0) of_image[static_cast<std::size_t>(set.regions[k].image)].push_back(k);
+  std::vector<bool> second(set.regions.size(), false);
+  for (const auto& regions : of_image) {
+    std::vector<const detection::ThermalRegion*> scored;
+    std::vector<double> scores;
+    for (const std::size_t k : regions) scored.push_back(&set.regions[k].region), scores.push_back(score[k]);
+    const std::vector<bool> twice = detection::beside_stronger(scored, scores);
+    for (std::size_t i = 0; i < regions.size(); ++i) second[regions[i]] = twice[i];
+  }
+  return second;
+}
+
 // One row per region: which image and flight, where in it (the centre, pixels), which persons or
 // other box it lies in, and its held-out score (empty when the filters rejected it), for studying
 // thresholds and looking at the errors without refitting.
 void write_scores(const std::string& file, const LabelledRegions& set, const std::vector<double>& score,
+                  const std::vector<bool>& same_body,
                   const std::function<int(const LabelledRegions::Region&)>& fold) {
   std::ofstream out(file);
   if (!out) throw InputError(file + ": cannot write the held-out scores");
   out << "image,night,altitude_m,camera_angle_deg,image_persons,fold,x_px,y_px,persons,dont_care,other,"
-         "score\n"
+         "score,same_body\n"
       << std::setprecision(17);  // scores round-trip: a score at the threshold stays at it
   for (std::size_t k = 0; k < set.regions.size(); ++k) {
     const auto& g = set.regions[k];
@@ -104,7 +122,7 @@ void write_scores(const std::string& file, const LabelledRegions& set, const std
     for (std::size_t i = 0; i < g.persons.size(); ++i) out << (i ? ";" : "") << g.persons[i];
     out << ',' << g.dont_care << ',' << csv_cell(g.other) << ',';
     if (set.feature_row[k] >= 0) out << score[k];
-    out << '\n';
+    out << ',' << same_body[k] << '\n';
   }
   if (!out) throw InputError(file + ": writing the held-out scores failed");
 }
@@ -212,6 +230,8 @@ int run(const TrainThermalOptions& o) {
   for (auto& t : pool) t.join();
   for (const auto& e : failures)
     if (e) std::rethrow_exception(e);
+  const std::vector<bool> second =
+      o.folds ? same_body_twice(set, score) : std::vector<bool>(set.regions.size(), false);
   auto night_of = [&](const LabelledRegions::Region& g) { return set.images[static_cast<std::size_t>(g.image)].name.night; };
   // The held-out figures over the images `include` holds (all when empty) when a region of fold f,
   // by day or night, is kept at threshold(f, night).
@@ -221,8 +241,8 @@ int run(const TrainThermalOptions& o) {
         [&](std::size_t k) {
           const auto& g = set.regions[k];
           if (set.feature_row[k] < 0) return g.region.rejected;
-          return score[k] >= threshold(fold(g), night_of(g)) ? detection::RejectReason::none
-                                                              : detection::RejectReason::not_person_like;
+          if (score[k] < threshold(fold(g), night_of(g))) return detection::RejectReason::not_person_like;
+          return second[k] ? detection::RejectReason::same_body : detection::RejectReason::none;
         },
         include);
   };
@@ -322,7 +342,7 @@ int run(const TrainThermalOptions& o) {
 
   const detection::RegionModel& model = *final_model;
   model.save(o.out);
-  if (!o.scores_out.empty()) write_scores(o.scores_out, set, score, fold);
+  if (!o.scores_out.empty()) write_scores(o.scores_out, set, score, second, fold);
 
   nlohmann::json j;
   j["model"] = o.out;

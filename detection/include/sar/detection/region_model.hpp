@@ -26,6 +26,17 @@ namespace sar::detection {
 /// Length of region_features' row.
 [[nodiscard]] int region_feature_count();
 
+/// A person can be two warm regions (head and body, body and a warm patch beside it): of two
+/// scored regions of one frame closer than this on the ground, the weaker is the same body. On
+/// held-out HIT-UAV flights dropping it lifted the recall at 3 false/img by 0.006 (0.3 m: 0.005,
+/// 0.8 m: 0.002, 1 m: -0.009; docs/detection-config.md).
+inline constexpr double kSameBodyRadius_m = 0.5;
+/// Greedy non-maximum suppression over one frame's scored regions, strongest first: true for each
+/// region within kSameBodyRadius_m of a stronger one that was itself kept (distances in pixels
+/// times the two regions' mean ground sampling distance).
+[[nodiscard]] std::vector<bool> beside_stronger(const std::vector<const ThermalRegion*>& regions,
+                                                const std::vector<double>& scores);
+
 /// Gradient-boosted trees (XGBoost), with the decision threshold chosen at training.
 /// Immutable once trained or loaded: copies share the trees, and score() and scores() are const
 /// and safe to call from many threads.

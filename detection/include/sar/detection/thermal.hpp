@@ -45,6 +45,9 @@ struct ThermalConfig {
   double min_major_m = 0.3;
   double max_major_m = 2.6;
   double max_minor_m = 1.3;
+  // People lying head to foot are one warm strip too long for a body but as narrow as one: it is
+  // cut along its length into up to this many pieces, each a candidate (1: never cut).
+  int max_bodies_in_line = 2;
   // A standing person seen obliquely covers height / tan(depression) more ground along the view;
   // the upper bounds on the major axis and area grow by that (0 = only lying bodies).
   double standing_height_m = 1.9;
@@ -63,15 +66,16 @@ struct ThermalConfig {
 
 /// Why a region did not become a candidate.
 enum class RejectReason {
-  none,       ///< kept
+  none,  ///< kept
   too_small_px,
   border,     ///< touches the image border (may belong to a bigger warm object)
   elongated,  ///< minor/major below min_axis_ratio
   too_small_m,
   too_big_m,
-  no_ground,  ///< its pixels do not meet the ground (sky), so no metric size
-  not_isolated,  ///< warm surroundings: an edge of a warm roof or road, not a body on cooler ground
+  no_ground,        ///< its pixels do not meet the ground (sky), so no metric size
+  not_isolated,     ///< warm surroundings: an edge of a warm roof or road, not a body on cooler ground
   not_person_like,  ///< passed the filters, but the region model scored it below its threshold
+  same_body,        ///< the region model kept a stronger region within kSameBodyRadius_m (region_model.hpp)
 };
 [[nodiscard]] const char* to_string(RejectReason reason);
 
@@ -121,7 +125,8 @@ class ThermalDetector {
 
  private:
   std::vector<ThermalRegion> peak_regions_gray8(const cv::Mat& image, const View& view, double& seed) const;
-  void classify_region(ThermalRegion& region, const cv::Size& image, const View& view) const;
+  /// Sets region.rejected; returns the pieces a region too long for one body may be cut into (1: none).
+  int classify_region(ThermalRegion& region, const cv::Size& image, const View& view) const;
   int background_window_px(const View& view) const;
   ThermalConfig config_;
   ThermalEncoding encoding_;
