@@ -355,7 +355,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   // The platform plugin gives the plan's inputs and, in the simulator, the truth to evaluate.
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
-  warn_of_resolution(m, plugins, log, "ground", o.quiet, platform_events.notes);
+  warn_before_flight(m, plugins, log, "ground", o.quiet, platform_events.notes);
   write_mission_files(m, out, frame, basemap);
   folder.keep();
 

@@ -256,9 +256,34 @@ std::vector<std::string> resolution_warnings(const Mission& m, const Plugins& pl
   return warnings;
 }
 
-void warn_of_resolution(const Mission& m, const Plugins& plugins, MissionLog& log, const std::string& who,
+// Vehicles flying routes from homes this close take off, climb and land at one spot at one moment
+// (the executive starts them together and keeps no gap between them).
+constexpr double kOwnHomeSpacing_m = 10.0;
+
+std::vector<std::string> shared_home_warnings(const Mission& m, const Plugins& plugins) {
+  std::vector<std::string> warnings;
+  if (!plugins.flies_routes) return warnings;
+  const geo::LocalFrame frame(m.origin);
+  for (std::size_t i = 0; i < m.vehicles.size(); ++i)
+    for (std::size_t j = i + 1; j < m.vehicles.size(); ++j) {
+      const Eigen::Vector3d a = frame.to_ned(m.vehicles[i].spec.home),
+                            b = frame.to_ned(m.vehicles[j].spec.home);
+      const double apart_m = (a - b).head<2>().norm();
+      if (apart_m >= kOwnHomeSpacing_m) continue;
+      warnings.push_back("vehicles " + m.vehicles[i].spec.id + " and " + m.vehicles[j].spec.id + ": homes " +
+                         geo::format_number(std::round(apart_m * 10) / 10) +
+                         " m apart: they take off, climb and land there at the same moment; give each a home "
+                         "at least " +
+                         geo::format_number(kOwnHomeSpacing_m) + " m from the others");
+    }
+  return warnings;
+}
+
+void warn_before_flight(const Mission& m, const Plugins& plugins, MissionLog& log, const std::string& who,
                         bool quiet, std::vector<std::string>& notes) {
-  for (const std::string& w : resolution_warnings(m, plugins)) {
+  std::vector<std::string> warnings = resolution_warnings(m, plugins);
+  for (std::string& w : shared_home_warnings(m, plugins)) warnings.push_back(std::move(w));
+  for (const std::string& w : warnings) {
     log.line(0, who, "warning: " + w);
     if (quiet) std::cerr << "warning: " << w << "\n";
     notes.push_back(w);
@@ -634,7 +659,7 @@ int finish_run(const Mission& m, const RunOptions& o, const fs::path& out, Plugi
   for (const auto& [k, v] : report_extra.items()) report[k] = v;
   write_json(out / "report.json", report);
   log.line(sim_time, "executive", "mission complete: report.json written");
-  log.flush();
+  log.put_in_time_order();
 
   if (o.json) {
     std::cout << report.dump(2) << "\n";
@@ -690,7 +715,7 @@ int run_mission(const Mission& m, const RunOptions& o, OutputFolder& folder) {
 
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
-  warn_of_resolution(m, plugins, log, "executive", o.quiet, platform_events.notes);
+  warn_before_flight(m, plugins, log, "executive", o.quiet, platform_events.notes);
   const std::optional<geo::TerrainGrid> terrain =
       m.terrain ? std::optional<geo::TerrainGrid>(geo::load_dem(m.terrain->file, frame, m.terrain->datum, m.terrain->spacing_m))
                 : std::nullopt;

@@ -78,9 +78,12 @@ struct Plugins {
 /// altitude that would do. Nothing for replayed flights.
 [[nodiscard]] std::vector<std::string> resolution_warnings(const Mission& mission, const Plugins& plugins);
 
+/// Vehicles flying routes whose homes lie closer than 10 m to each other: each pair, with the distance.
+[[nodiscard]] std::vector<std::string> shared_home_warnings(const Mission& mission, const Plugins& plugins);
+
 /// Says each of those warnings before take-off: in the log as `who`, on stderr when the run is
 /// quiet (a warning is not progress), and in `notes` (report.json's).
-void warn_of_resolution(const Mission& mission, const Plugins& plugins, MissionLog& log,
+void warn_before_flight(const Mission& mission, const Plugins& plugins, MissionLog& log,
                         const std::string& who, bool quiet, std::vector<std::string>& notes);
 
 /// One VehicleRun per mission vehicle: its detector (config from the mission), its platform

@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -60,7 +61,8 @@ geo::CameraPose pose_of(const sar_frame& f, const geo::CameraMounting& mount) {
 
 }  // namespace
 
-MissionLog::MissionLog(const std::filesystem::path& file, bool quiet, bool tty) : out_(file), quiet_(quiet), tty_(tty) {
+MissionLog::MissionLog(const std::filesystem::path& file, bool quiet, bool tty)
+    : file_(file), out_(file), quiet_(quiet), tty_(tty) {
   if (!out_) throw RuntimeFault(file.string() + ": cannot write");
 }
 
@@ -69,12 +71,29 @@ void MissionLog::line(double t_s, const std::string& who, const std::string& tex
   char head[64];
   std::snprintf(head, sizeof head, "[t=%8.2f s] ", t_s);
   out_ << head << who << ": " << text << "\n";
+  lines_.emplace_back(t_s, head + who + ": " + text + "\n");
   if (show && !quiet_) std::cerr << (tty_ ? "\r\033[K" : "") << head << who << ": " << text << "\n";
 }
 
 void MissionLog::flush() {
   std::lock_guard lock(mutex_);
   out_.flush();
+}
+
+void MissionLog::put_in_time_order() {
+  std::lock_guard lock(mutex_);
+  out_.flush();
+  std::stable_sort(lines_.begin(), lines_.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  const std::filesystem::path sorted = file_.string() + ".sorting";
+  {
+    std::ofstream out(sorted);
+    for (const auto& l : lines_) out << l.second;
+    if (!out.flush()) throw RuntimeFault(sorted.string() + ": cannot write");
+  }
+  std::filesystem::rename(sorted, file_);  // the log as it came stays until this replaces it whole
+  out_.close();
+  out_.open(file_, std::ios::app);
 }
 
 const char* to_string(Phase p) {

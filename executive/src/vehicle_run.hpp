@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sar::executive {
@@ -27,8 +28,14 @@ class MissionLog {
   MissionLog(const std::filesystem::path& file, bool quiet, bool tty);
   void line(double t_s, const std::string& who, const std::string& text, bool show = true);
   void flush();
+  /// Rewrites the file with its lines in time order (stable), once the run is over: simulated
+  /// vehicles fly in threads of their own, each at its own pace, so lines arrive out of time order.
+  /// Until then the file holds every line as it came, so a killed run leaves its log.
+  void put_in_time_order();
 
  private:
+  std::filesystem::path file_;
+  std::vector<std::pair<double, std::string>> lines_;
   std::ofstream out_;
   bool quiet_, tty_;
   std::mutex mutex_;

@@ -138,6 +138,13 @@ class SimPlatform {
             " m needed within " + geo::format_number(kRouteMargin_m) +
             " m of the route): fly higher (altitude_m) or move the home");
     }
+    // The simulated rotor holds any track in any wind (the wind only tilts it): beyond the vehicle's
+    // top speed a real one could not even hold its position, and the run would read as a search.
+    if (world_.wind.speed_mps > in.max_speed_mps)
+      throw plugin::BadInput(
+          "vehicle " + v->id + ": the world's wind (" + geo::format_number(world_.wind.speed_mps) +
+          " m/s) is beyond its max_speed_mps (" + geo::format_number(in.max_speed_mps) +
+          " m/s): it could not hold its track; give it a faster vehicle or the world less wind");
     sim::VehicleLimits limits;
     limits.max_speed_mps = in.max_speed_mps;
     limits.max_accel_mps2 = in.max_accel_mps2;

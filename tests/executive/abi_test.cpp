@@ -10,6 +10,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <fstream>
 
 namespace {
@@ -66,6 +67,17 @@ TEST(PluginHost, KeepsThePlatformThreadingContract) {
   const CommandResult r = m.run();
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(m.report()["frames_processed"], 3 * 60);
+  // Three vehicles copied with one home take off there together: the operator is told, per pair.
+  const std::string shared =
+      "vehicles uav1 and uav3: homes 0 m apart: they take off, climb and land there at the same moment";
+  EXPECT_NE(r.output.find("warning: " + shared), std::string::npos) << r.output;
+  const json notes = m.report()["notes"];
+  EXPECT_EQ(std::count_if(notes.begin(), notes.end(),
+                          [](const json& n) {
+                            return n.get<std::string>().find(": homes 0 m apart") != std::string::npos;
+                          }),
+            3)
+      << notes.dump();
   std::ifstream in(seen);
   const json c = json::parse(in);
   EXPECT_TRUE(c["violations"].empty()) << c.dump();

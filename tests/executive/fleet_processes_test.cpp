@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -129,6 +130,18 @@ TEST(Processes, FindWhatTheSingleProcessRunFinds) {
     EXPECT_EQ(report["fleet"]["vehicles"][id]["times_lost"], 0) << id;
   }
   EXPECT_EQ(report["fleet"]["samples_refused"], 0);
+  // The single process flies each vehicle in a thread at its own pace; its log ends in time order.
+  std::ifstream log(s.dir / "single" / "mission.log");
+  double last_s = -1;
+  std::set<std::string> who;
+  for (std::string line; std::getline(log, line);) {
+    ASSERT_EQ(line.rfind("[t=", 0), 0u) << line;
+    const double t_s = std::stod(line.substr(3));
+    EXPECT_GE(t_s, last_s) << line;
+    last_s = t_s;
+    who.insert(line.substr(line.find("] ") + 2, 4));
+  }
+  EXPECT_TRUE(who.count("uav1") && who.count("uav2"));
   // Each vehicle flew in its own process, with its own onboard map; DDS stayed on loopback.
   EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav1" / "saliency-uav1.sqlite"));
   EXPECT_TRUE(fs::exists(s.dir / "fleet" / "vehicles" / "uav2" / "saliency-uav2.sqlite"));

@@ -429,6 +429,18 @@ TEST(MissionRun, ARouteThroughAThinWallOrAHomeOffTheGroundIsRefused) {
   EXPECT_EQ(high.exit_code, 2) << high.output;
   EXPECT_NE(high.output.find("vehicle uav1: its home is 20 m above the world's ground"), std::string::npos)
       << high.output;
+  // A wind beyond the vehicle's top speed: a real one could not hold its track, the simulated one would.
+  m.doc["vehicles"][0]["home"]["alt_m"] = kOrigin.alt_m;
+  m.doc["vehicles"][0]["max_speed_mps"] = 10.0;
+  json gale = flat_world;
+  gale["wind"] = {{"speed_mps", 12.5}};
+  write(m.world, gale);
+  const CommandResult blown = m.run();
+  EXPECT_EQ(blown.exit_code, 2) << blown.output;
+  EXPECT_NE(
+      blown.output.find("vehicle uav1: the world's wind (12.5 m/s) is beyond its max_speed_mps (10 m/s)"),
+      std::string::npos)
+      << blown.output;
 }
 
 TEST(MissionRun, MalformedMissionsExitWith2NamingTheKeyAndWriteNothing) {
