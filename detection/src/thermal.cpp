@@ -157,6 +157,10 @@ std::vector<ThermalRegion> cut_along_major(const ThermalRegion& whole, int piece
                                  static_cast<int>(std::ceil(piece.centre_px.y() + half_h)) + 1));
     piece.bbox_px = box & whole.bbox_px;
     piece.rejected = RejectReason::none;
+    // A skewed region (a body with a warm tail) can put an end piece's centre past its pixels.
+    if (piece.bbox_px.empty() || !whole.bbox_px.contains(cv::Point(static_cast<int>(piece.centre_px.x()),
+                                                                   static_cast<int>(piece.centre_px.y()))))
+      continue;
     out.push_back(piece);
   }
   return out;
@@ -181,7 +185,10 @@ int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, co
     r.rejected = RejectReason::too_big_m;
     return 1;
   }
-  if (r.minor_px / r.major_px < config_.min_axis_ratio) {
+  // Bodies lying head to foot are thin as a whole and not in pieces: such a strip goes on to the
+  // size check, which cuts it, or rejects it as elongated after all.
+  const bool elongated = r.minor_px / r.major_px < config_.min_axis_ratio;
+  if (elongated && r.minor_px * config_.max_bodies_in_line / r.major_px < config_.min_axis_ratio) {
     r.rejected = RejectReason::elongated;
     return 1;
   }
@@ -213,10 +220,16 @@ int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, co
     r.rejected = RejectReason::too_small_m;
   } else if (r.area_m2 > max_area_m2 || r.major_m > max_major_m || r.minor_m > max_minor_m) {
     r.rejected = RejectReason::too_big_m;
-    // As narrow as a body but too long for one: two people lying head to foot, say.
+    // As narrow as a body but too long for one: two people lying head to foot, say. As wide as the
+    // longest body's least width too, or a warm pipe would be cut into bodies.
     const int pieces = static_cast<int>(std::ceil(r.major_m / max_major_m));
-    if (r.minor_m <= max_minor_m && pieces <= config_.max_bodies_in_line && r.area_m2 <= pieces * max_area_m2)
+    const bool body_wide = r.minor_m >= config_.min_axis_ratio * max_major_m && r.minor_m <= max_minor_m;
+    if (body_wide && pieces <= config_.max_bodies_in_line && r.area_m2 <= pieces * max_area_m2 &&
+        r.minor_px * pieces / r.major_px >= config_.min_axis_ratio)
       return pieces;
+    if (elongated) r.rejected = RejectReason::elongated;
+  } else if (elongated) {
+    r.rejected = RejectReason::elongated;  // body-sized, but a line
   }
   return 1;
 }

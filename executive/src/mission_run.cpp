@@ -522,7 +522,7 @@ void send_confirmations(CotSender& sender, const Mission& m, const fs::path& out
   }
 }
 
-nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
+nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log, double end_s) {
   if (!m.delivery) return nullptr;
   const geo::LocalFrame frame(m.origin);
   planning::DeliveryProblem dp;
@@ -537,7 +537,7 @@ nlohmann::json deliver(const Mission& m, const fs::path& out, MissionLog& log) {
     planning::write_delivery_files(out, del, dp);
     return planning::to_json(del, dp);
   } catch (const InputError& e) {
-    log.line(0, "executive", std::string("delivery not planned: ") + e.what());
+    log.line(end_s, "executive", std::string("delivery not planned: ") + e.what());
     return {{"error", e.what()}};
   }
 }
@@ -582,7 +582,9 @@ int finish_run(const Mission& m, const RunOptions& o, const fs::path& out, Plugi
   const auto wall0 = clock.wall0;
   const auto fly0 = clock.fly0;
   const double fly_wall_s = clock.fly_wall_s;
-  const nlohmann::json delivery = deliver(m, out, log);
+  double landed_s = 0;  // the delivery is planned once every vehicle is down
+  for (const auto& r : runs) landed_s = std::max(landed_s, r->sim_t_s.load());
+  const nlohmann::json delivery = deliver(m, out, log, landed_s);
   write_gpx(out);
   const Covered covered = covered_ground(runs);
   write_json(out / "track.geojson", track_geojson(runs, covered, frame));

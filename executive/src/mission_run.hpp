@@ -105,8 +105,10 @@ double fly(std::vector<std::unique_ptr<VehicleRun>>& vehicles, PlatformInstance&
 /// Merges the maps into merged.sqlite (db::merge_maps) and writes the bodies' files.
 void merge(const std::vector<std::filesystem::path>& maps, const Mission& mission, const std::filesystem::path& out);
 
-/// Plans the supply deliveries from merged.sqlite (null when the mission has no delivery base).
-[[nodiscard]] nlohmann::json deliver(const Mission& mission, const std::filesystem::path& out, MissionLog& log);
+/// Plans the supply deliveries from merged.sqlite (null when the mission has no delivery base);
+/// a refusal is logged at end_s, when every vehicle is down.
+[[nodiscard]] nlohmann::json deliver(const Mission& mission, const std::filesystem::path& out,
+                                     MissionLog& log, double end_s);
 
 /// Against the platform's truth when it has one (truth.geojson; the figures and errors.png through
 /// `options.evaluate_truth`); the map picture always. @return the evaluation's keys (empty without).

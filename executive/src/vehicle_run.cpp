@@ -86,14 +86,24 @@ void MissionLog::put_in_time_order() {
   std::stable_sort(lines_.begin(), lines_.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   const std::filesystem::path sorted = file_.string() + ".sorting";
+  std::error_code error;
   {
     std::ofstream out(sorted);
     for (const auto& l : lines_) out << l.second;
-    if (!out.flush()) throw RuntimeFault(sorted.string() + ": cannot write");
+    out.flush();
+    if (!out) error = std::make_error_code(std::errc::io_error);
   }
-  std::filesystem::rename(sorted, file_);  // the log as it came stays until this replaces it whole
+  // The log as it came stays until the sorted one replaces it whole; a failure keeps it.
+  if (!error) std::filesystem::rename(sorted, file_, error);
+  if (error) {
+    std::filesystem::remove(sorted, error);
+    std::cerr << "warning: " << file_.string()
+              << ": left in the order its lines came (could not rewrite it)\n";
+    return;
+  }
   out_.close();
   out_.open(file_, std::ios::app);
+  if (!out_) std::cerr << "warning: " << file_.string() << ": cannot write to it again\n";
 }
 
 const char* to_string(Phase p) {
