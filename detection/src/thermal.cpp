@@ -185,10 +185,9 @@ int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, co
     r.rejected = RejectReason::too_big_m;
     return 1;
   }
-  // Bodies lying head to foot are thin as a whole and not in pieces: such a strip goes on to the
-  // size check, which cuts it, or rejects it as elongated after all.
-  const bool elongated = r.minor_px / r.major_px < config_.min_axis_ratio;
-  if (elongated && r.minor_px * config_.max_bodies_in_line / r.major_px < config_.min_axis_ratio) {
+  // (Bodies touching head to foot are this thin as a whole; deferring the check to cut them let
+  // burned-in text strokes through as bodies, docs/detection-config.md.)
+  if (r.minor_px / r.major_px < config_.min_axis_ratio) {
     r.rejected = RejectReason::elongated;
     return 1;
   }
@@ -227,9 +226,6 @@ int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, co
     if (body_wide && pieces <= config_.max_bodies_in_line && r.area_m2 <= pieces * max_area_m2 &&
         r.minor_px * pieces / r.major_px >= config_.min_axis_ratio)
       return pieces;
-    if (elongated) r.rejected = RejectReason::elongated;
-  } else if (elongated) {
-    r.rejected = RejectReason::elongated;  // body-sized, but a line
   }
   return 1;
 }

@@ -153,11 +153,10 @@ TEST(ThermalOnHitUav, RecallAndFalseCandidatesAtTheCurrentLevel) {
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, {});
   EXPECT_EQ(r.all.images, 462);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.772 (day 0.703, night 0.815) at 27.9 false candidates per image (0.752 at
-  // 25.4 before regions too long for one body were cut into pieces: people side by side in a line).
-  EXPECT_GE(r.all.recall(), 0.76);
-  EXPECT_GE(r.night.recall(), 0.80);
-  EXPECT_LE(r.all.false_per_image(), 30.0);
+  // Measured: recall 0.752 (day 0.698, night 0.786) at 25.4 false candidates per image.
+  EXPECT_GE(r.all.recall(), 0.73);
+  EXPECT_GE(r.night.recall(), 0.76);
+  EXPECT_LE(r.all.false_per_image(), 28.0);
 }
 
 // The shipped region model behind the looser filters it was trained with (data/models). On the

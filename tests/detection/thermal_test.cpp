@@ -106,44 +106,38 @@ TEST(Thermal, TheBodyIsTheSameWhetherFewOrManyRowsHoldWarmPixels) {
   EXPECT_EQ(few.regions.size(), many.regions.size());  // the specks seeded nothing
 }
 
-// Two people lying head to foot under the camera, overlapping (centres 1.2 m apart) or touching
-// (1.8 m: thin as a whole, not in pieces), are one warm strip too long for a body but as narrow as
-// one: it is cut into two candidates, each near a body. max_bodies_in_line 1 cuts nothing; a
-// strip as wide as a body but three bodies long is cut only when three are allowed; a warm pipe
-// (0.2 m wide) is not cut at all.
-TEST(Thermal, TwoBodiesHeadToFootAreTwoCandidates) {
+// Two people lying head to foot under the camera, centres 1.2 m apart, are one warm strip too long
+// for a body but as narrow as one: with max_bodies_in_line 2 it is cut into two candidates, each
+// near a body; by default (1) nothing is cut. A strip as wide as a body but three bodies long is
+// cut only when three are allowed; a warm pipe (0.2 m wide) is not cut at all.
+TEST(Thermal, TwoBodiesHeadToFootAreTwoCandidatesWhenCutsAreAllowed) {
   const View view = nadir_view(40);
-  for (const double apart_m : {1.2, 1.8}) {
-    const std::vector<GroundEllipse> pair = {{-apart_m / 2, 0.5, 1.8, 0.5, 0.0},
-                                             {apart_m / 2, 0.5, 1.8, 0.5, 0.0}};
-    for (const ThermalEncoding encoding : {ThermalEncoding::gray8, ThermalEncoding::radiometric16}) {
-      SCOPED_TRACE(std::to_string(apart_m) +
-                   (encoding == ThermalEncoding::gray8 ? " m, 8-bit" : " m, radiometric"));
-      const cv::Mat ck = sar::test::render_thermal_ck(view, pair);
-      const cv::Mat frame = encoding == ThermalEncoding::gray8 ? sar::test::to_gray8(ck, 2.0) : ck;
-      const ThermalResult r = ThermalDetector({}, encoding).detect(frame, view);
-      ASSERT_EQ(r.kept, 2);
-      std::vector<double> north_m;
-      for (int i = 0; i < r.kept; ++i) {
-        const auto at = view.locate(r.regions[static_cast<std::size_t>(i)].centre_px);
-        ASSERT_TRUE(at);
-        EXPECT_NEAR(at.point_ned_m.y(), 0.5, 0.1);
-        north_m.push_back(at.point_ned_m.x());
-      }
-      std::sort(north_m.begin(), north_m.end());
-      EXPECT_NEAR(north_m[0], -apart_m / 2, 0.3);
-      EXPECT_NEAR(north_m[1], apart_m / 2, 0.3);
-      EXPECT_TRUE(std::any_of(r.regions.begin(), r.regions.end(), [](const ThermalRegion& g) {
-        return (g.rejected == RejectReason::too_big_m || g.rejected == RejectReason::elongated) &&
-               g.major_m > 2.8;
-      }));  // the whole strip stays rejected beside its pieces
-      ThermalConfig never;
-      never.max_bodies_in_line = 1;
-      EXPECT_EQ(ThermalDetector(never, encoding).detect(frame, view).kept, 0);
+  ThermalConfig two;
+  two.max_bodies_in_line = 2;
+  const std::vector<GroundEllipse> pair = {{-0.6, 0.5, 1.8, 0.5, 0.0}, {0.6, 0.5, 1.8, 0.5, 0.0}};
+  for (const ThermalEncoding encoding : {ThermalEncoding::gray8, ThermalEncoding::radiometric16}) {
+    SCOPED_TRACE(encoding == ThermalEncoding::gray8 ? "8-bit" : "radiometric");
+    const cv::Mat ck = sar::test::render_thermal_ck(view, pair);
+    const cv::Mat frame = encoding == ThermalEncoding::gray8 ? sar::test::to_gray8(ck, 2.0) : ck;
+    const ThermalResult r = ThermalDetector(two, encoding).detect(frame, view);
+    ASSERT_EQ(r.kept, 2);
+    std::vector<double> north_m;
+    for (int i = 0; i < r.kept; ++i) {
+      const auto at = view.locate(r.regions[static_cast<std::size_t>(i)].centre_px);
+      ASSERT_TRUE(at);
+      EXPECT_NEAR(at.point_ned_m.y(), 0.5, 0.1);
+      north_m.push_back(at.point_ned_m.x());
     }
+    std::sort(north_m.begin(), north_m.end());
+    EXPECT_NEAR(north_m[0], -0.6, 0.3);
+    EXPECT_NEAR(north_m[1], 0.6, 0.3);
+    EXPECT_TRUE(std::any_of(r.regions.begin(), r.regions.end(), [](const ThermalRegion& g) {
+      return g.rejected == RejectReason::too_big_m && g.major_m > 2.8;
+    }));  // the whole strip stays rejected beside its pieces
+    EXPECT_EQ(ThermalDetector({}, encoding).detect(frame, view).kept, 0);
   }
-  const cv::Mat strip = sar::test::render_thermal_ck(view, {{0, 0, 6.0, 0.8, 0.0}});
-  EXPECT_EQ(ThermalDetector({}, ThermalEncoding::radiometric16).detect(strip, view).kept, 0);
+  const cv::Mat strip = sar::test::render_thermal_ck(view, {{0, 0, 6.0, 1.2, 0.0}});
+  EXPECT_EQ(ThermalDetector(two, ThermalEncoding::radiometric16).detect(strip, view).kept, 0);
   ThermalConfig three;
   three.max_bodies_in_line = 3;
   EXPECT_EQ(ThermalDetector(three, ThermalEncoding::radiometric16).detect(strip, view).kept, 3);

@@ -45,9 +45,10 @@ struct ThermalConfig {
   double min_major_m = 0.3;
   double max_major_m = 2.6;
   double max_minor_m = 1.3;
-  // People lying head to foot are one warm strip too long for a body but as narrow as one: it is
-  // cut along its length into up to this many pieces, each a candidate (1: never cut).
-  int max_bodies_in_line = 2;
+  // People lying head to foot are one warm strip too long for a body but as narrow as one: it may
+  // be cut along its length into up to this many pieces, each a candidate. 1 (never cut) by
+  // default: on a real still the cut made bodies of burned-in text (docs/detection-config.md).
+  int max_bodies_in_line = 1;
   // A standing person seen obliquely covers height / tan(depression) more ground along the view;
   // the upper bounds on the major axis and area grow by that (0 = only lying bodies).
   double standing_height_m = 1.9;
