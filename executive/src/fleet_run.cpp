@@ -629,7 +629,7 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
   if (fo.partition.empty()) fo.partition = partition_of(m.name) + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000);
   // A domain of its own too: secured runs side by side on one machine would otherwise try each
   // other's handshakes (and log every failure).
-  if (fo.domain_id < 0) fo.domain_id = 1 + static_cast<int>(rd() % 232);
+  if (fo.domain_id < 0) fo.domain_id = 1 + static_cast<int>(rd() % fleet::kMaxSecureDomainId);
   fs::create_directories(out / "vehicles");
   if (fo.dds_config.empty()) {
     fo.dds_config = (out / "vehicles" / "cyclonedds.xml").string();
@@ -673,11 +673,13 @@ int run_processes(const Mission& m, const RunOptions& o, const FleetOptions& f) 
 void add_fleet_options(CLI::App* cmd, FleetOptions& f) {
   const CLI::Validator decimal(
       [](std::string& v) {
-        return std::regex_match(v, std::regex("0|[1-9][0-9]{0,2}")) ? std::string() : "a decimal number, 0 to 232";
+        return std::regex_match(v, std::regex("0|[1-9][0-9]{0,2}"))
+                   ? std::string()
+                   : "a decimal number, 0 to " + std::to_string(fleet::kMaxDomainId);
       },
       "DECIMAL");
   cmd->add_option("--domain", f.domain_id, "DDS domain id (default 0; --processes: one of the run's own)")
-      ->check(decimal & CLI::Range(0, 232));
+      ->check(decimal & CLI::Range(0, fleet::kMaxDomainId));
   cmd->add_option("--partition", f.partition, "DDS partition of this mission (default: sar-<mission name>)");
   cmd->add_option("--keys", f.keys_dir,
                   "DDS Security: the folder scripts/fleet-keys wrote (certificates, signed permissions and governance)");

@@ -132,7 +132,13 @@ struct Participant::Handles {
 };
 
 Participant::Participant(const Settings& s) : handles_(std::make_unique<Handles>()) {
-  if (s.domain_id < 0 || s.domain_id > 232) throw InputError("--domain " + std::to_string(s.domain_id) + ": DDS domain ids are 0 to 232");
+  if (s.domain_id < 0 || s.domain_id > kMaxDomainId)
+    throw InputError("--domain " + std::to_string(s.domain_id) + ": DDS domain ids are 0 to " +
+                     std::to_string(kMaxDomainId));
+  if (!s.keys_dir.empty() && s.domain_id > kMaxSecureDomainId)
+    throw InputError("--domain " + std::to_string(s.domain_id) +
+                     " with --keys: Cyclone DDS Security takes domain ids 0 to " +
+                     std::to_string(kMaxSecureDomainId) + " only");
   if (s.partition.empty() || s.partition.size() > 200 || s.partition.find_first_of("*?[]\\") != std::string::npos)
     throw InputError("--partition '" + s.partition.substr(0, 60) + "': 1 to 200 characters, none of * ? [ ] \\");
   Handles& h = *handles_;

@@ -268,9 +268,11 @@ int exit_code(pid_t pid) {
 
 TEST(Security, OnlyTheFleetsOwnCertificatesGetIn) {
   const auto dir = test::scratch_dir("fleet-security");
-  const fleet::Settings base = settings("security");
-  fleet::make_test_keys(dir / "keys", 0, base.partition, {"uav1", "uav2"});
-  fleet::make_test_keys(dir / "other-ca", 0, base.partition, {"uav1"});
+  // The highest domain the governance takes: a drawn domain may be it.
+  fleet::Settings base = settings("security");
+  base.domain_id = fleet::kMaxSecureDomainId;
+  fleet::make_test_keys(dir / "keys", base.domain_id, base.partition, {"uav1", "uav2"});
+  fleet::make_test_keys(dir / "other-ca", base.domain_id, base.partition, {"uav1"});
   const auto as = [&](const std::filesystem::path& keys, const std::string& who) {
     fleet::Settings s = base;
     s.keys_dir = keys.string();
@@ -323,6 +325,15 @@ TEST(Security, OnlyTheFleetsOwnCertificatesGetIn) {
   EXPECT_EQ(exit_code(without_certificate), 0);
   EXPECT_EQ(exit_code(other_ca), 0);
   EXPECT_EQ(exit_code(as_another), 0);
+  // Keys for a domain the governance cannot name: refused before Cyclone tries.
+  fleet::Settings high = as(dir / "keys", "uav1");
+  high.domain_id = fleet::kMaxSecureDomainId + 1;
+  try {
+    fleet::Participant p(high);
+    ADD_FAILURE() << "a secured participant on domain 231";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("takes domain ids 0 to 230"), std::string::npos) << e.what();
+  }
   // Keys that are not there: refused, the folder named.
   EXPECT_THROW(fleet::Participant{as(dir / "nowhere", "uav1")}, InputError);
   std::filesystem::remove_all(dir);
@@ -333,6 +344,8 @@ TEST(Security, TheKeyScriptRefusesWhatItCannotCertify) {
   EXPECT_THROW(fleet::make_test_keys(dir / "a", 0, "sar", {"uav 1"}), InputError);
   EXPECT_THROW(fleet::make_test_keys(dir / "b", 0, "sar/*", {"uav1"}), InputError);
   EXPECT_THROW(fleet::make_test_keys(dir / "c", 0, "sar", {"ground"}), InputError);
+  // DDS goes to domain 232, but Cyclone DDS Security's governance parser takes no id above 230.
+  EXPECT_THROW(fleet::make_test_keys(dir / "e", fleet::kMaxSecureDomainId + 1, "sar", {"uav1"}), InputError);
   fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"});
   EXPECT_THROW(fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"}), InputError);  // never over old keys
   for (const char* f : {"ca.pem", "governance.p7s", "ground.pem", "ground.key", "ground-permissions.p7s", "uav1.pem",

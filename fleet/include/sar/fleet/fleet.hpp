@@ -17,6 +17,11 @@
 
 namespace sar::fleet {
 
+/// DDS domain ids: 0 to 232 (the RTPS port mapping); Cyclone DDS Security's governance parser
+/// accepts only 0 to 230, so a secured participant must keep to those.
+inline constexpr int kMaxDomainId = 232;
+inline constexpr int kMaxSecureDomainId = 230;
+
 /// Where a fleet's traffic goes. Every run on one machine (tests, benchmarks, `--processes`) uses
 /// loopback_config(); the field uses a configuration file of its own (docs/fleet.md).
 struct Settings {
