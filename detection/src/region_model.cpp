@@ -41,15 +41,71 @@ cv::Point2f centre_of(const ThermalRegion& r) {
   return {static_cast<float>(r.centre_px.x()), static_cast<float>(r.centre_px.y())};
 }
 
-// The ground around the region, side_m on a side, as out_px x out_px floats, as the camera saw it.
-// (Turning it so the major axis is vertical made the held-out figures slightly worse.)
-cv::Mat ground_patch(const cv::Mat& image, const ThermalRegion& r, double side_m, int out_px) {
-  const double side_px = std::max(2.0, side_m / std::max(r.gsd_m_per_px, 1e-3));
-  const int n = static_cast<int>(std::ceil(std::min(side_px, 400.0)));
-  cv::Mat patch, small;
-  cv::getRectSubPix(image, cv::Size(n, n), centre_of(r), patch, CV_32F);
-  cv::resize(patch, small, cv::Size(out_px, out_px), 0, 0, n > out_px ? cv::INTER_AREA : cv::INTER_LINEAR);
-  return small;
+// The integral over [0, x) x [0, y) of the frame as a function constant on each pixel (x, y in
+// pixel edges: pixel (r, c) spans [c, c + 1) x [r, r + 1)), from its running sums: bilinear
+// between the sums at the pixel's corners, exactly. Beyond the frame the edge pixels go on
+// (what getRectSubPix's replicated border gave before).
+double integral_at(const cv::Mat& image, const cv::Mat& sums, double x, double y) {
+  const int w = image.cols, h = image.rows;
+  auto inside = [&](double cx, double cy) {
+    const int c = std::min(static_cast<int>(cx), w - 1), r = std::min(static_cast<int>(cy), h - 1);
+    const double fx = cx - c, fy = cy - r;
+    const double* top = sums.ptr<double>(r);
+    const double* bottom = sums.ptr<double>(r + 1);
+    return (1 - fy) * ((1 - fx) * top[c] + fx * top[c + 1]) +
+           fy * ((1 - fx) * bottom[c] + fx * bottom[c + 1]);
+  };
+  const double cx = std::clamp(x, 0.0, static_cast<double>(w)),
+               cy = std::clamp(y, 0.0, static_cast<double>(h));
+  double g = inside(cx, cy);
+  const double dx = x - cx, dy = y - cy;
+  if (dx == 0 && dy == 0) return g;
+  const int edge_c = x < 0 ? 0 : w - 1, edge_r = y < 0 ? 0 : h - 1;
+  if (dx != 0) g += dx * (inside(edge_c + 1, cy) - inside(edge_c, cy));  // the edge column's sum up to cy
+  if (dy != 0) g += dy * (inside(cx, edge_r + 1) - inside(cx, edge_r));  // the edge row's up to cx
+  if (dx != 0 && dy != 0) g += dx * dy * image.at<uchar>(edge_r, edge_c);
+  return g;
+}
+
+// The ground around the region, side_m on a side, as out_px x out_px floats: each cell the mean
+// of the pixels under it, read from the frame's running sums (the cost is the cells', not the
+// pixels': hundreds of regions per real frame). A cell smaller than a pixel is the mean over a
+// pixel-sized box at its centre, which is the bilinear interpolation there: never blockier than
+// the pixels. (Turning the patch so the major axis is vertical made the held-out figures slightly
+// worse: it is as the camera saw it.)
+cv::Mat ground_patch(const cv::Mat& image, const cv::Mat& sums, const ThermalRegion& r, double side_m,
+                     int out_px) {
+  const double side_px = std::clamp(side_m / std::max(r.gsd_m_per_px, 1e-3), 2.0, 400.0);
+  const double cell_px = side_px / out_px, box_px = std::max(cell_px, 1.0);
+  // Pixel centres are at integer coordinates, pixel edges at half-integers: +0.5 to edge coordinates.
+  const double first_centre_x = r.centre_px.x() + 0.5 - 0.5 * side_px + 0.5 * cell_px;
+  const double first_centre_y = r.centre_px.y() + 0.5 - 0.5 * side_px + 0.5 * cell_px;
+  cv::Mat patch(out_px, out_px, CV_32F);
+  const double box_area = box_px * box_px;
+  if (box_px == cell_px) {  // the cells tile the patch: each corner is shared by four cells
+    const int n = out_px + 1;
+    const double x0 = first_centre_x - 0.5 * cell_px, y0 = first_centre_y - 0.5 * cell_px;
+    std::vector<double> corner(static_cast<std::size_t>(n * n));
+    for (int l = 0; l < n; ++l)
+      for (int k = 0; k < n; ++k)
+        corner[l * n + k] = integral_at(image, sums, x0 + k * cell_px, y0 + l * cell_px);
+    for (int l = 0; l < out_px; ++l)
+      for (int k = 0; k < out_px; ++k) {
+        const double* a = &corner[l * n + k];
+        patch.at<float>(l, k) = static_cast<float>((a[n + 1] - a[n] - a[1] + a[0]) / box_area);
+      }
+    return patch;
+  }
+  for (int l = 0; l < out_px; ++l)
+    for (int k = 0; k < out_px; ++k) {
+      const double x = first_centre_x + k * cell_px - 0.5 * box_px,
+                   y = first_centre_y + l * cell_px - 0.5 * box_px;
+      const double sum = integral_at(image, sums, x + box_px, y + box_px) -
+                         integral_at(image, sums, x, y + box_px) - integral_at(image, sums, x + box_px, y) +
+                         integral_at(image, sums, x, y);
+      patch.at<float>(l, k) = static_cast<float>(sum / box_area);
+    }
+  return patch;
 }
 
 // The n x n pixels round the region's centre, as floats, not resampled.
@@ -106,9 +162,10 @@ const std::vector<signed char>& profile_rings() {
 // around it, and how fast it cools outwards, are differences of features, so they are spelled out:
 // on held-out HIT-UAV flights this cut the false candidates at a higher recall by about 30 %
 // (docs/detection-config.md).
-void append_profile(const cv::Mat& image, const ThermalRegion& r, double background, double contrast, float*& out) {
+void append_profile(const cv::Mat& image, const cv::Mat& sums, const ThermalRegion& r, double background,
+                    double contrast, float*& out) {
   const double side_m = 2.0 * kRingOuterM[kRingCount - 1];
-  const cv::Mat patch = ground_patch(image, r, side_m, kProfilePx);
+  const cv::Mat patch = ground_patch(image, sums, r, side_m, kProfilePx);
   double sum[kRingCount] = {}, sum_sq[kRingCount] = {}, n[kRingCount] = {}, top[kRingCount];
   std::fill(std::begin(top), std::end(top), -2.0);  // the clamp's floor: below any sample
   const std::vector<signed char>& rings = profile_rings();
@@ -140,12 +197,23 @@ int region_feature_count() {
          kPixelPatchPx * kPixelPatchPx + kProfileCount;
 }
 
+RegionFeatures::RegionFeatures(const cv::Mat& image) : image_(image) {
+  if (image.type() != CV_8UC1 || image.empty())
+    throw InputError("region features: the frame is not 8-bit, one channel");
+  cv::integral(image, sums_, CV_64F);
+}
+
 cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View& view, const ThermalResult& frame) {
+  return RegionFeatures(image).row(r, view, frame);
+}
+
+cv::Mat RegionFeatures::row(const ThermalRegion& r, const View& view, const ThermalResult& frame) const {
+  const cv::Mat& image = image_;
   cv::Mat row(1, region_feature_count(), CV_32F);
   float* out = row.ptr<float>();
   const double depression_deg =
       std::asin(std::clamp(view.ray_down_component(r.centre_px), -1.0, 1.0)) * 180.0 / M_PI;
-  const cv::Mat wide = ground_patch(image, r, kWideSideM, kWidePx);
+  const cv::Mat wide = ground_patch(image, sums_, r, kWideSideM, kWidePx);
   const double background = border_median(wide);
   const double contrast = std::max(r.peak_contrast, 1.0);
   const double seed_contrast = frame.threshold;
@@ -177,10 +245,10 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
                                         std::clamp(edge_px, 0, kEdgeReachPx) * r.gsd_m_per_px};
   for (const double s : scalars) *out++ = static_cast<float>(s);
   append_patch(wide, background, contrast, out);
-  append_patch(ground_patch(image, r, kNarrowSideM, kNarrowPx), background, contrast, out);
-  append_patch(ground_patch(image, r, kFineSideM, kFinePx), background, contrast, out);
+  append_patch(ground_patch(image, sums_, r, kNarrowSideM, kNarrowPx), background, contrast, out);
+  append_patch(ground_patch(image, sums_, r, kFineSideM, kFinePx), background, contrast, out);
   append_patch(pixel_patch(image, r, kPixelPatchPx), background, contrast, out);
-  append_profile(image, r, background, contrast, out);  // last: the tests find it at the row's end
+  append_profile(image, sums_, r, background, contrast, out);  // last: the tests find it at the row's end
   return row;
 }
 

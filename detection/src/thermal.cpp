@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace sar::detection {
@@ -289,9 +290,16 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
     cv::findNonZero(strong, band_seeds);
     for (const cv::Point& p : band_seeds) seeds.emplace_back(p.x, p.y + rows.start);
   }
-  std::sort(seeds.begin(), seeds.end(), [&](const cv::Point& a, const cv::Point& b) {
-    return smooth.at<uchar>(a) > smooth.at<uchar>(b);
-  });
+  // Strongest first, equals in reading order (the order they were listed in): a counting sort of
+  // the 8-bit strengths (a comparison sort of a cluttered frame's seeds took 5 % of the stage).
+  {
+    std::array<std::size_t, 257> first{};
+    for (const cv::Point& p : seeds) ++first[256 - smooth.at<uchar>(p)];
+    for (std::size_t v = 1; v < first.size(); ++v) first[v] += first[v - 1];
+    std::vector<cv::Point> by_strength(seeds.size());
+    for (const cv::Point& p : seeds) by_strength[first[255 - smooth.at<uchar>(p)]++] = p;
+    seeds.swap(by_strength);
+  }
 
   // Each region: the pixels connected to the peak and warmer than grow_fraction of its contrast,
   // within a window a few body sizes wide (a warm road does not become one huge region).
@@ -399,12 +407,13 @@ ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) 
     }
   }
   std::vector<ThermalRegion*> to_score;
+  for (ThermalRegion& r : result.regions)
+    if (model_ && r.rejected == RejectReason::none) to_score.push_back(&r);
   cv::Mat features;
-  for (ThermalRegion& r : result.regions) {
-    if (model_ && r.rejected == RejectReason::none) {
-      to_score.push_back(&r);
-      features.push_back(region_features(thermal, r, view, result));
-    }
+  if (!to_score.empty()) {
+    const RegionFeatures features_of(thermal);
+    features.reserve(to_score.size());
+    for (const ThermalRegion* r : to_score) features.push_back(features_of.row(*r, view, result));
   }
   if (!to_score.empty()) {
     const std::vector<double> scores = model_->scores(features);

@@ -169,11 +169,10 @@ TEST(ThermalOnHitUav, ShippedRegionModelBehindItsFilters) {
   options.model = std::make_shared<const RegionModel>(RegionModel::load(kModels / "hit-uav-person.ubj"));
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, options);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.970 (day 0.956, night 0.979) at 2.07 false candidates per image (2.49 by
-  // day, 1.75 by night): every person the filters found, on the images it was trained on.
+  // Measured: recall 0.971 (day 0.958, night 0.979) at 1.93 false candidates per image (2.26 by
+  // day, 1.67 by night): every person the filters found, on the images it was trained on.
   // The threshold was set for 3 false/img on held-out flights, where one serves both lights: the
-  // night images are judged at it too. (With a weaker region beside a stronger one dropped as the
-  // same body the threshold is lower: 1.84 false/img at the one before.)
+  // night images are judged at it too.
   EXPECT_GE(r.all.recall(), 0.965);
   EXPECT_GE(r.day.recall(), 0.95);
   EXPECT_GE(r.night.recall(), 0.975);

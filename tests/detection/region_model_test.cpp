@@ -150,6 +150,67 @@ TEST(RegionFeatures, TheProfileTellsAWarmCoreFromAWarmRimAndTheHottestFromANeigh
   EXPECT_LT(centre_over_second_ring(rim), 0.0);    // cold at the centre, warm 0.5 m out
 }
 
+// The patches are area means of the pixels under each cell, read from the frame's running sums:
+// on stripes one pixel wide (0 and 200 grey) every cell wider than a few pixels is about 100,
+// exactly so when it spans whole pairs, where a point sample would be 0 or 200; past the frame's
+// edge the edge pixels go on. The wide patch (8 x 8 cells over 4 m) follows the 18 scalars.
+TEST(RegionFeatures, PatchesAreAreaMeansAndTheEdgePixelsGoOnPastTheFrame) {
+  cv::Mat stripes(256, 320, CV_8U);
+  for (int x = 0; x < stripes.cols; ++x) stripes.col(x).setTo(x % 2 ? 200 : 0);
+  ThermalResult frame;
+  frame.threshold = 10;
+  geo::VehiclePose v;
+  v.position_ned_m = {0, 0, -30};
+  const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
+  auto wide_patch = [&](const cv::Mat& image, double x_px, double gsd_m_per_px) {
+    ThermalRegion r;
+    r.centre_px = {x_px, 128};
+    r.gsd_m_per_px = gsd_m_per_px;
+    r.peak_contrast = 50;
+    r.bbox_px = cv::Rect(static_cast<int>(x_px) - 2, 126, 5, 5);
+    const RegionFeatures features(image);
+    const cv::Mat row = features.row(r, view, frame);
+    EXPECT_EQ(cv::norm(row, region_features(image, r, view, frame), cv::NORM_INF), 0.0);  // one frame or many
+    // Back to grey levels: (grey - background) / contrast, the background the patch's border median.
+    return row.colRange(18, 18 + 64).clone();
+  };
+  // 0.05 m/px: cells of 0.5 m are 10 px, five pairs each; the background is 100, every cell 0.
+  EXPECT_LT(cv::norm(wide_patch(stripes, 160.5, 0.05), cv::NORM_INF), 1e-5);
+  // 0.0731 m/px: cells of 6.84 px hold 3.42 pairs. A part-pair off the whole ones moves a cell's
+  // mean, and the background's, by at most 100 grey px / 6.84 px; a point sample would be 2 off.
+  EXPECT_LT(cv::norm(wide_patch(stripes, 160.3, 0.0731), cv::NORM_INF), 2 * 100.0 / 6.84 / 50.0);
+  // Cells smaller than a pixel (1 m/px: 0.5 px cells) are bilinear, not blocky: on a ramp of one
+  // grey per pixel the cells of a row climb half a grey each (in units of a contrast of 1).
+  cv::Mat ramp(256, 320, CV_8U);
+  for (int x = 0; x < ramp.cols; ++x) ramp.col(x).setTo(std::min(x, 255));
+  const cv::Mat fine = [&] {
+    ThermalRegion r;
+    r.centre_px = {100.3, 128};
+    r.gsd_m_per_px = 1.0;
+    r.peak_contrast = 1;
+    r.bbox_px = cv::Rect(99, 127, 3, 3);
+    return RegionFeatures(ramp).row(r, view, frame).colRange(18, 18 + 64).clone();
+  }();
+  for (int l = 0; l < 8; ++l)
+    for (int k = 1; k < 8; ++k)
+      EXPECT_NEAR(fine.at<float>(0, l * 8 + k) - fine.at<float>(0, l * 8 + k - 1), 0.5, 1e-5)
+          << l << "," << k;
+  // A frame bright (200) on its left half, dark on its right. At the left edge the cells past the
+  // frame are as bright as its edge column, like the rest: all at the background. (Dark past the
+  // edge, as zeros would be, the outer cells would be -2, the clamp's floor.)
+  cv::Mat halves(256, 320, CV_8U, cv::Scalar(0));
+  halves.colRange(0, 160).setTo(200);
+  const cv::Mat at_edge = wide_patch(halves, 1.0, 0.05);  // 4 m = 80 px: 39 px past the frame
+  for (int l = 0; l < 8; ++l)
+    for (int k = 0; k < 8; ++k) EXPECT_FLOAT_EQ(at_edge.at<float>(0, l * 8 + k), 0.0f) << l << "," << k;
+  // Centred on the boundary: four columns of cells bright, four dark, none astride; the border's
+  // median is bright (14 of 28 each, the upper middle taken), so the dark ones are -4, clamped -2.
+  const cv::Mat across = wide_patch(halves, 159.5, 0.05);
+  for (int l = 0; l < 8; ++l)
+    for (int k = 0; k < 8; ++k)
+      EXPECT_FLOAT_EQ(across.at<float>(0, l * 8 + k), k < 4 ? 0.0f : -2.0f) << l << "," << k;
+}
+
 // A region cut by the frame's edge reaches the model (the model's filters keep border regions),
 // which is told so: the scalars end with "touches the border" and the distance to it in metres,
 // up to 32 px (region_model.cpp).

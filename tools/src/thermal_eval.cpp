@@ -15,6 +15,7 @@
 #include <fstream>
 #include <iostream>
 #include <iterator>
+#include <optional>
 #include <regex>
 
 namespace sar::tools {
@@ -287,6 +288,7 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
     record.persons = static_cast<int>(persons.size());
     const int index = static_cast<int>(set.images.size());
     set.images.push_back(record);
+    std::optional<detection::RegionFeatures> features_of;  // made only if a row is wanted
     for (const detection::ThermalRegion& r : found.regions) {
       LabelledRegions::Region out{index, r, {}, false, "background"};
       for (std::size_t k = 0; k < persons.size(); ++k)
@@ -299,7 +301,10 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
       // Features of what passed the filters (a model's verdict or not): what a model sees.
       const bool filtered_in = r.rejected == detection::RejectReason::none || r.model_scored;
       set.feature_row.push_back(options.features && filtered_in ? static_cast<int>(rows.size()) : -1);
-      if (options.features && filtered_in) rows.push_back(detection::region_features(image, r, view, found));
+      if (options.features && filtered_in) {
+        if (!features_of) features_of.emplace(image);
+        rows.push_back(features_of->row(r, view, found));
+      }
       set.regions.push_back(std::move(out));
     }
   }

@@ -17,10 +17,21 @@
 
 namespace sar::detection {
 
-/// The features of one region: one row of CV_32F. Depends only on the image, the region and the
-/// view, so a model trained at one altitude and field of view applies at others.
-/// @param image the 8-bit thermal frame the region came from
-/// @param frame what the thermal stage measured on the whole frame (seed threshold, statistics)
+/// The features of the regions of one frame: one row of CV_32F each. A row depends only on the
+/// image, the region and the view, so a model trained at one altitude and field of view applies
+/// at others. The frame's running sums are made once, here: every patch of every region is read
+/// from them (a real frame has hundreds of regions to score).
+class RegionFeatures {
+ public:
+  /// @param image the 8-bit thermal frame the regions came from (kept by reference: cv::Mat)
+  explicit RegionFeatures(const cv::Mat& image);
+  /// @param frame what the thermal stage measured on the whole frame (seed threshold, statistics)
+  [[nodiscard]] cv::Mat row(const ThermalRegion& region, const View& view, const ThermalResult& frame) const;
+
+ private:
+  cv::Mat image_, sums_;
+};
+/// One region's row (RegionFeatures of its frame made for it alone).
 [[nodiscard]] cv::Mat region_features(const cv::Mat& image, const ThermalRegion& region, const View& view,
                                       const ThermalResult& frame);
 /// Length of region_features' row.
