@@ -75,7 +75,9 @@ double integral_at(const cv::Mat& image, const cv::Mat& sums, double x, double y
 // worse: it is as the camera saw it.)
 cv::Mat ground_patch(const cv::Mat& image, const cv::Mat& sums, const ThermalRegion& r, double side_m,
                      int out_px) {
-  const double side_px = std::clamp(side_m / std::max(r.gsd_m_per_px, 1e-3), 2.0, 400.0);
+  // A GSD that is not a number gives the largest side, not an undefined cast further down.
+  const double gsd_m_per_px = r.gsd_m_per_px > 1e-3 ? r.gsd_m_per_px : 1e-3;
+  const double side_px = std::clamp(side_m / gsd_m_per_px, 2.0, 400.0);
   const double cell_px = side_px / out_px, box_px = std::max(cell_px, 1.0);
   // Pixel centres are at integer coordinates, pixel edges at half-integers: +0.5 to edge coordinates.
   const double first_centre_x = r.centre_px.x() + 0.5 - 0.5 * side_px + 0.5 * cell_px;
@@ -208,6 +210,7 @@ cv::Mat region_features(const cv::Mat& image, const ThermalRegion& r, const View
 }
 
 cv::Mat RegionFeatures::row(const ThermalRegion& r, const View& view, const ThermalResult& frame) const {
+  if (!r.centre_px.allFinite()) throw InputError("region features: the region's centre is not a number");
   const cv::Mat& image = image_;
   cv::Mat row(1, region_feature_count(), CV_32F);
   float* out = row.ptr<float>();
