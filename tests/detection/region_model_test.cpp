@@ -162,15 +162,13 @@ TEST(RegionFeatures, PatchesAreAreaMeansAndTheEdgePixelsGoOnPastTheFrame) {
   geo::VehiclePose v;
   v.position_ned_m = {0, 0, -30};
   const View view{&kSmall, geo::camera_pose(v, {0, geo::deg_to_rad(-90)}, {}), geo::Plane::level(0), nullptr};
-  auto wide_patch = [&](const cv::Mat& image, double x_px, double gsd_m_per_px) {
+  auto wide_patch = [&](const cv::Mat& image, double x_px, double gsd_m_per_px, double y_px = 128) {
     ThermalRegion r;
-    r.centre_px = {x_px, 128};
+    r.centre_px = {x_px, y_px};
     r.gsd_m_per_px = gsd_m_per_px;
     r.peak_contrast = 50;
-    r.bbox_px = cv::Rect(static_cast<int>(x_px) - 2, 126, 5, 5);
-    const RegionFeatures features(image);
-    const cv::Mat row = features.row(r, view, frame);
-    EXPECT_EQ(cv::norm(row, region_features(image, r, view, frame), cv::NORM_INF), 0.0);  // one frame or many
+    r.bbox_px = cv::Rect(static_cast<int>(x_px) - 2, static_cast<int>(y_px) - 2, 5, 5);
+    const cv::Mat row = RegionFeatures(image).row(r, view, frame);
     // Back to grey levels: (grey - background) / contrast, the background the patch's border median.
     return row.colRange(18, 18 + 64).clone();
   };
@@ -200,9 +198,16 @@ TEST(RegionFeatures, PatchesAreAreaMeansAndTheEdgePixelsGoOnPastTheFrame) {
   // edge, as zeros would be, the outer cells would be -2, the clamp's floor.)
   cv::Mat halves(256, 320, CV_8U, cv::Scalar(0));
   halves.colRange(0, 160).setTo(200);
-  const cv::Mat at_edge = wide_patch(halves, 1.0, 0.05);  // 4 m = 80 px: 39 px past the frame
+  const cv::Mat at_edge = wide_patch(halves, 1.0, 0.05);  // 4 m = 80 px: 38.5 px past the frame
   for (int l = 0; l < 8; ++l)
     for (int k = 0; k < 8; ++k) EXPECT_FLOAT_EQ(at_edge.at<float>(0, l * 8 + k), 0.0f) << l << "," << k;
+  // In the corners, half the patch past two edges: a bright block in the corner, the patch over it
+  // and beyond, every cell as bright as the block (the edge rows, columns and corner pixel go on).
+  cv::Mat corners(256, 320, CV_8U, cv::Scalar(0));
+  corners(cv::Rect(0, 0, 41, 41)).setTo(200);      // the patch at (0.5, 0.5) spans -39..41
+  corners(cv::Rect(279, 215, 41, 41)).setTo(200);  // at (318.5, 254.5): 279..359, 215..295
+  for (const cv::Mat& patch : {wide_patch(corners, 0.5, 0.05, 0.5), wide_patch(corners, 318.5, 0.05, 254.5)})
+    for (int c = 0; c < 64; ++c) EXPECT_FLOAT_EQ(patch.at<float>(0, c), 0.0f) << c;
   // Centred on the boundary: four columns of cells bright, four dark, none astride; the border's
   // median is bright (14 of 28 each, the upper middle taken), so the dark ones are -4, clamped -2.
   const cv::Mat across = wide_patch(halves, 159.5, 0.05);

@@ -345,7 +345,12 @@ TEST(Security, TheKeyScriptRefusesWhatItCannotCertify) {
   EXPECT_THROW(fleet::make_test_keys(dir / "b", 0, "sar/*", {"uav1"}), InputError);
   EXPECT_THROW(fleet::make_test_keys(dir / "c", 0, "sar", {"ground"}), InputError);
   // DDS goes to domain 232, but Cyclone DDS Security's governance parser takes no id above 230.
-  EXPECT_THROW(fleet::make_test_keys(dir / "e", fleet::kMaxSecureDomainId + 1, "sar", {"uav1"}), InputError);
+  try {
+    fleet::make_test_keys(dir / "e", fleet::kMaxSecureDomainId + 1, "sar", {"uav1"});
+    ADD_FAILURE() << "keys for domain 231";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("DOMAIN_ID must be 0..230"), std::string::npos) << e.what();
+  }
   fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"});
   EXPECT_THROW(fleet::make_test_keys(dir / "d", 0, "sar", {"uav1"}), InputError);  // never over old keys
   for (const char* f : {"ca.pem", "governance.p7s", "ground.pem", "ground.key", "ground-permissions.p7s", "uav1.pem",
