@@ -67,6 +67,42 @@ double integral_at(const cv::Mat& image, const cv::Mat& sums, double x, double y
   return g;
 }
 
+// integral_at over the grid xs x ys (row-major, ys outer), the same numbers: when the grid lies in
+// the frame, each column's and row's pixel and fraction are found once, not per point (this was a
+// fifth of the thermal stage's time with a model, under perf).
+void grid_integrals(const cv::Mat& image, const cv::Mat& sums, const std::vector<double>& xs,
+                    const std::vector<double>& ys, std::vector<double>& out) {
+  const int w = image.cols, h = image.rows;
+  out.resize(xs.size() * ys.size());
+  const auto [x_lo, x_hi] = std::minmax_element(xs.begin(), xs.end());
+  const auto [y_lo, y_hi] = std::minmax_element(ys.begin(), ys.end());
+  if (!(*x_lo >= 0 && *x_hi <= w && *y_lo >= 0 && *y_hi <= h)) {
+    for (std::size_t l = 0; l < ys.size(); ++l)
+      for (std::size_t k = 0; k < xs.size(); ++k)
+        out[l * xs.size() + k] = integral_at(image, sums, xs[k], ys[l]);
+    return;
+  }
+  thread_local std::vector<int> column;
+  thread_local std::vector<double> fx;
+  column.resize(xs.size()), fx.resize(xs.size());
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    column[k] = std::min(static_cast<int>(xs[k]), w - 1);
+    fx[k] = xs[k] - column[k];
+  }
+  for (std::size_t l = 0; l < ys.size(); ++l) {
+    const int r = std::min(static_cast<int>(ys[l]), h - 1);
+    const double fy = ys[l] - r;
+    const double* top = sums.ptr<double>(r);
+    const double* bottom = sums.ptr<double>(r + 1);
+    double* row = &out[l * xs.size()];
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      const int c = column[k];
+      row[k] = (1 - fy) * ((1 - fx[k]) * top[c] + fx[k] * top[c + 1]) +
+               fy * ((1 - fx[k]) * bottom[c] + fx[k] * bottom[c + 1]);
+    }
+  }
+}
+
 // The ground around the region, side_m on a side, as out_px x out_px floats: each cell the mean
 // of the pixels under it, read from the frame's running sums (the cost is the cells', not the
 // pixels': hundreds of regions per real frame). A cell smaller than a pixel is the mean over a
@@ -84,13 +120,13 @@ cv::Mat ground_patch(const cv::Mat& image, const cv::Mat& sums, const ThermalReg
   const double first_centre_y = r.centre_px.y() + 0.5 - 0.5 * side_px + 0.5 * cell_px;
   cv::Mat patch(out_px, out_px, CV_32F);
   const double box_area = box_px * box_px;
+  thread_local std::vector<double> xs, ys, corner;
   if (box_px == cell_px) {  // the cells tile the patch: each corner is shared by four cells
     const int n = out_px + 1;
     const double x0 = first_centre_x - 0.5 * cell_px, y0 = first_centre_y - 0.5 * cell_px;
-    std::vector<double> corner(static_cast<std::size_t>(n * n));
-    for (int l = 0; l < n; ++l)
-      for (int k = 0; k < n; ++k)
-        corner[l * n + k] = integral_at(image, sums, x0 + k * cell_px, y0 + l * cell_px);
+    xs.resize(n), ys.resize(n);
+    for (int k = 0; k < n; ++k) xs[k] = x0 + k * cell_px, ys[k] = y0 + k * cell_px;
+    grid_integrals(image, sums, xs, ys, corner);
     for (int l = 0; l < out_px; ++l)
       for (int k = 0; k < out_px; ++k) {
         const double* a = &corner[l * n + k];
@@ -98,13 +134,21 @@ cv::Mat ground_patch(const cv::Mat& image, const cv::Mat& sums, const ThermalReg
       }
     return patch;
   }
+  // Cells smaller than a pixel: each a box of its own, its corners on two interleaved grids (the
+  // box's low and high edges), as one grid of 2 x out_px coordinates a side.
+  const int n = 2 * out_px;
+  xs.resize(n), ys.resize(n);
+  for (int k = 0; k < out_px; ++k) {
+    const double x = first_centre_x + k * cell_px - 0.5 * box_px,
+                 y = first_centre_y + k * cell_px - 0.5 * box_px;
+    xs[2 * k] = x, xs[2 * k + 1] = x + box_px, ys[2 * k] = y, ys[2 * k + 1] = y + box_px;
+  }
+  grid_integrals(image, sums, xs, ys, corner);
   for (int l = 0; l < out_px; ++l)
     for (int k = 0; k < out_px; ++k) {
-      const double x = first_centre_x + k * cell_px - 0.5 * box_px,
-                   y = first_centre_y + l * cell_px - 0.5 * box_px;
-      const double sum = integral_at(image, sums, x + box_px, y + box_px) -
-                         integral_at(image, sums, x, y + box_px) - integral_at(image, sums, x + box_px, y) +
-                         integral_at(image, sums, x, y);
+      const double* low = &corner[(2 * l) * n + 2 * k];       // y
+      const double* high = &corner[(2 * l + 1) * n + 2 * k];  // y + box
+      const double sum = high[1] - high[0] - low[1] + low[0];
       patch.at<float>(l, k) = static_cast<float>(sum / box_area);
     }
   return patch;
