@@ -119,6 +119,11 @@ FrameResult Detector::process(const FramePair& pair) {
       c.classification = classifier_.classify(pair.colour, *c.colour_px, length_px, axis_rad);
     c.classification_ms = ms_since(t);
     result.timings.classification_ms += c.classification_ms;
+    // Without a colour look, only a region standing well out of its frame is evidence (warm canopy
+    // and roofs are full of faint ones and of body-sized cores of bigger warm regions).
+    if (!c.classification.ran &&
+        (c.region.core_of_bigger || c.region.peak_contrast < found.thermal_only_threshold))
+      continue;
     result.candidates.push_back(c);
   }
   result.timings.total_ms = ms_since(t0);

@@ -27,8 +27,17 @@ const std::vector<Parameter<ThermalConfig>>& thermal_parameters() {
       {"contrast_sigma", "sigma", 0.0, 20.0,
        "8-bit input: seed contrast in standard deviations of the residual, above its mean",
        &C::contrast_sigma},
+      {"thermal_only_contrast_sigma", "sigma", 0.0, 20.0,
+       "8-bit input without a region model: in a frame with no colour check, a region counts as a body only "
+       "if its peak is this many standard deviations of the residual above its mean",
+       &C::thermal_only_contrast_sigma},
       {"grow_fraction", "1", 0.1, 1.0, "8-bit input: regions grow down to this fraction of the seed contrast",
        &C::grow_fraction},
+      {"max_grow_fraction", "1", 0.1, 1.0,
+       "8-bit input: each region is grown again at higher fractions of its seed contrast, up to this, and "
+       "becomes its core, the highest still body-sized (a body on a warm, textured road; at or below "
+       "grow_fraction: never)",
+       &C::max_grow_fraction},
       {"min_area_px", "px", 1, 10000, "smallest region in pixels", nullptr, &C::min_area_px},
       {"min_axis_ratio", "1", 0.0, 1.0, "least minor/major axis ratio of the fitted ellipse",
        &C::min_axis_ratio},
@@ -232,7 +241,7 @@ int ThermalDetector::classify_region(ThermalRegion& r, const cv::Size& image, co
 }
 
 std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& image, const View& view,
-                                                               double& seed) const {
+                                                               ThermalResult& result) const {
   cv::Mat residual;
   const int window_px = background_window_px(view);
   // The background is smooth at the window's scale: estimate it on a reduced image (a grey-scale
@@ -251,7 +260,13 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
 
   cv::Scalar mean, stddev;
   cv::meanStdDev(residual, mean, stddev);
-  seed = std::max(config_.min_contrast_grey, mean[0] + config_.contrast_sigma * stddev[0]);
+  const double seed = std::max(config_.min_contrast_grey, mean[0] + config_.contrast_sigma * stddev[0]);
+  result.threshold = seed;
+  // Without a colour check a warm region is the only evidence: on a forest survey with no one in it
+  // the seed contrast of 3 sigma confirmed 18 bodies of warm canopy, 5 sigma none.
+  if (!model_)
+    result.thermal_only_threshold =
+        std::max(config_.min_contrast_grey, mean[0] + config_.thermal_only_contrast_sigma * stddev[0]);
 
   // Bodies are compact warm blobs. Seeds are the pixels above the seed contrast, strongest first;
   // each unclaimed one is the peak of a new region, so people standing close together (whose
@@ -307,6 +322,43 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
   const cv::Rect frame(0, 0, image.cols, image.rows);
   cv::Mat claimed = cv::Mat::zeros(image.size(), CV_8U);
   std::vector<ThermalRegion> regions;
+  // The pixels connected to the peak at or above the level within the window: floodFill with a
+  // fixed range. Everything after works on the box it filled, a body's few hundred pixels instead
+  // of the window's ten thousand.
+  auto grow = [&](const cv::Point& p, const cv::Rect& roi, double peak, double level, cv::Mat& region_mask) {
+    cv::Mat local = residual(roi), mask = cv::Mat::zeros(roi.height + 2, roi.width + 2, CV_8U);
+    cv::Rect filled;
+    cv::floodFill(local, mask, p - roi.tl(), cv::Scalar(), &filled, cv::Scalar(peak - level), cv::Scalar(255),
+                  4 | cv::FLOODFILL_MASK_ONLY | cv::FLOODFILL_FIXED_RANGE | (255 << 8));
+    region_mask = mask(filled + cv::Point(1, 1));
+    return filled + roi.tl();
+  };
+  auto describe = [&](const cv::Mat& region_mask, const cv::Rect& box, const cv::Rect& roi, double peak,
+                      double level) {
+    ThermalRegion r = region_from_mask(region_mask, box, peak);
+    // Isolation: how much of a ring around the region is as warm as the region's own edge. A body
+    // lies on cooler ground; edges of warm roofs and roads have warm neighbours.
+    const int pad = std::max(2, static_cast<int>(0.5 * r.major_px));
+    const cv::Rect outer = cv::Rect(r.bbox_px.x - pad, r.bbox_px.y - pad, r.bbox_px.width + 2 * pad,
+                                    r.bbox_px.height + 2 * pad) &
+                           frame;
+    const cv::Rect inner =
+        cv::Rect(r.bbox_px.x - 1, r.bbox_px.y - 1, r.bbox_px.width + 2, r.bbox_px.height + 2) & frame;
+    cv::Mat ring_mask(outer.size(), CV_8U, cv::Scalar(255));
+    ring_mask(inner - outer.tl()).setTo(0);
+    cv::Mat warm;
+    cv::compare(residual(outer), level, warm, cv::CMP_GE);
+    cv::bitwise_and(warm, ring_mask, warm);
+    const int ring_px = cv::countNonZero(ring_mask);
+    r.ring_warm_fraction = ring_px ? double(cv::countNonZero(warm)) / ring_px : 0.0;
+    // A region reaching its window's edge (where that edge is not the image border) goes on beyond
+    // the window: a warm line or roof edge, bigger than any body.
+    const cv::Rect& b = r.bbox_px;
+    r.truncated = (b.x == roi.x && roi.x > 0) || (b.y == roi.y && roi.y > 0) ||
+                  (b.x + b.width == roi.x + roi.width && roi.x + roi.width < image.cols) ||
+                  (b.y + b.height == roi.y + roi.height && roi.y + roi.height < image.rows);
+    return r;
+  };
   for (const cv::Point& p : seeds) {
     if (claimed.at<uchar>(p)) continue;
     if (static_cast<int>(regions.size()) >= config_.max_regions) break;
@@ -314,15 +366,8 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
     const double peak = residual.at<uchar>(p);
     if (peak < 1.0) continue;  // a smoothed seed on a pixel with no contrast of its own
     const double level = std::max(1.0, std::ceil(peak * config_.grow_fraction));
-    cv::Mat local = residual(roi), mask = cv::Mat::zeros(roi.height + 2, roi.width + 2, CV_8U);
-    // floodFill with a fixed range on the window: the pixels connected to the peak at or above the
-    // level. Everything after works on the box it filled, a body's few hundred pixels instead of
-    // the window's ten thousand.
-    cv::Rect filled;
-    cv::floodFill(local, mask, p - roi.tl(), cv::Scalar(), &filled, cv::Scalar(peak - level), cv::Scalar(255),
-                  4 | cv::FLOODFILL_MASK_ONLY | cv::FLOODFILL_FIXED_RANGE | (255 << 8));
-    const cv::Rect box = filled + roi.tl();
-    const cv::Mat region_mask = mask(filled + cv::Point(1, 1));
+    cv::Mat region_mask;
+    const cv::Rect box = grow(p, roi, peak, level, region_mask);
     cv::Mat claimed_box = claimed(box), overlap;
     // A seed on the blurred rim of a body found already grows (at its lower level) a region that
     // mostly holds that body again: drop it. A neighbour's region overlaps only at the bridge.
@@ -330,28 +375,36 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
     const int region_px = cv::countNonZero(region_mask);
     claimed_box.setTo(255, region_mask);
     if (region_px == 0 || cv::countNonZero(overlap) > config_.max_overlap_fraction * region_px) continue;
-    ThermalRegion r = region_from_mask(region_mask, box, peak);
-    // Isolation: how much of a ring around the region is as warm as the region's own edge. A body
-    // lies on cooler ground; edges of warm roofs and roads have warm neighbours.
-    {
-      const int pad = std::max(2, static_cast<int>(0.5 * r.major_px));
-      const cv::Rect outer = cv::Rect(r.bbox_px.x - pad, r.bbox_px.y - pad, r.bbox_px.width + 2 * pad,
-                                      r.bbox_px.height + 2 * pad) & frame;
-      const cv::Rect inner = cv::Rect(r.bbox_px.x - 1, r.bbox_px.y - 1, r.bbox_px.width + 2, r.bbox_px.height + 2) & frame;
-      cv::Mat ring_mask(outer.size(), CV_8U, cv::Scalar(255));
-      ring_mask(inner - outer.tl()).setTo(0);
-      cv::Mat warm;
-      cv::compare(residual(outer), level, warm, cv::CMP_GE);
-      cv::bitwise_and(warm, ring_mask, warm);
-      const int ring_px = cv::countNonZero(ring_mask);
-      r.ring_warm_fraction = ring_px ? double(cv::countNonZero(warm)) / ring_px : 0.0;
+    ThermalRegion r = describe(region_mask, box, roi, peak, level);
+    // A body on warm, textured ground (a sunlit road) grows into the texture around it at the
+    // low level: too big for a body, or body-sized with its centre pulled off the body, where the
+    // colour check then looks. Grown again at higher levels, up to max_grow_fraction, the region
+    // becomes its core: the highest that is still body-sized and passes what it passed. The whole
+    // region stays claimed, so the texture starts no regions of its own.
+    ThermalRegion judged = r;
+    const bool regrows = config_.max_grow_fraction > config_.grow_fraction + 1e-9;
+    const bool in_line =
+        regrows && classify_region(judged, image.size(), view) > 1;  // head to foot: cut later
+    const bool fits = judged.rejected == RejectReason::none;
+    if (regrows && !in_line && (fits || judged.rejected == RejectReason::too_big_m)) {
+      constexpr double kGrowStep = 0.1;
+      for (double f = config_.grow_fraction + kGrowStep; f <= config_.max_grow_fraction + 1e-9;
+           f += kGrowStep) {
+        const double higher = std::max(1.0, std::ceil(peak * f));
+        if (higher >= peak) break;
+        cv::Mat core_mask;
+        const cv::Rect core_box = grow(p, roi, peak, higher, core_mask);
+        ThermalRegion core = describe(core_mask, core_box, roi, peak, higher);
+        judged = core;
+        classify_region(judged, image.size(), view);
+        if (judged.rejected == RejectReason::none) {
+          r = core;
+          r.core_of_bigger = !fits;
+        } else if (fits || judged.rejected != RejectReason::too_big_m) {
+          break;  // a core that no longer passes (too small, say): the last one that did stays
+        }
+      }
     }
-    // A region reaching its window's edge (where that edge is not the image border) goes on beyond
-    // the window: a warm line or roof edge, bigger than any body.
-    const cv::Rect& b = r.bbox_px;
-    r.truncated = (b.x == roi.x && roi.x > 0) || (b.y == roi.y && roi.y > 0) ||
-                  (b.x + b.width == roi.x + roi.width && roi.x + roi.width < image.cols) ||
-                  (b.y + b.height == roi.y + roi.height && roi.y + roi.height < image.rows);
     regions.push_back(r);
   }
   return regions;
@@ -366,7 +419,7 @@ int ThermalDetector::background_window_px(const View& view) const {
 ThermalResult ThermalDetector::detect(const cv::Mat& thermal, const View& view) const {
   ThermalResult result;
   if (encoding_ == ThermalEncoding::gray8) {
-    result.regions = peak_regions_gray8(thermal, view, result.threshold);
+    result.regions = peak_regions_gray8(thermal, view, result);
     if (model_ || frame_statistics_) {
       // Every 4th row is plenty for two numbers, and a quarter of the cost.
       const cv::Mat rows(thermal.rows / 4, thermal.cols, CV_8UC1, const_cast<uchar*>(thermal.data), thermal.step * 4);

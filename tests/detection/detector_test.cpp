@@ -153,7 +153,8 @@ TEST(ThermalOnHitUav, RecallAndFalseCandidatesAtTheCurrentLevel) {
   const tools::ThermalEvalReport r = tools::evaluate_thermal({{root / "images", root / "annotations"}}, {});
   EXPECT_EQ(r.all.images, 462);
   EXPECT_EQ(r.all.persons, 3239);
-  // Measured: recall 0.752 (day 0.698, night 0.786) at 25.4 false candidates per image.
+  // Measured: recall 0.745 (day 0.697, night 0.775) at 25.3 false candidates per image (the cores
+  // of bigger warm regions left to a colour check: docs/detection-config.md, "A body on a warm road").
   EXPECT_GE(r.all.recall(), 0.73);
   EXPECT_GE(r.night.recall(), 0.76);
   EXPECT_LE(r.all.false_per_image(), 28.0);

@@ -27,6 +27,7 @@ ThermalConfig loose() {
   ThermalConfig c;
   c.max_ring_warm_fraction = 1.0;
   c.min_axis_ratio = 0.1;
+  c.max_grow_fraction = c.grow_fraction;  // as a model's filters (data/models): regions as grown
   return c;
 }
 

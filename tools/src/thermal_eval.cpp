@@ -290,6 +290,9 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
     set.images.push_back(record);
     std::optional<detection::RegionFeatures> features_of;  // made only if a row is wanted
     for (const detection::ThermalRegion& r : found.regions) {
+      // A core of a bigger warm region is a body only where a colour check says so: these
+      // labelled frames are thermal only (the detector drops such a candidate without colour too).
+      if (r.core_of_bigger) continue;
       LabelledRegions::Region out{index, r, {}, false, "background"};
       for (std::size_t k = 0; k < persons.size(); ++k)
         if (inside(*persons[k], r.centre_px)) out.persons.push_back(static_cast<int>(k));

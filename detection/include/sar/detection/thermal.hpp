@@ -36,7 +36,9 @@ struct ThermalConfig {
   double background_window_m = 2.5;
   double min_contrast_grey = 10.0;
   double contrast_sigma = 3.0;
+  double thermal_only_contrast_sigma = 5.0;  ///< the seed contrast for evidence without a colour check
   double grow_fraction = 0.5;  ///< a region holds the pixels above this fraction of its peak contrast
+  double max_grow_fraction = 0.8;  ///< a region too big for a body is grown again up to this fraction
   // Shape and size.
   int min_area_px = 4;
   double min_axis_ratio = 0.15;  ///< minor / major axis of the fitted ellipse
@@ -90,6 +92,9 @@ struct ThermalRegion {
   double peak_contrast = 0;  ///< grey levels above background (8-bit) or degrees C (radiometric)
   double gsd_m_per_px = 0;   ///< at the centre
   bool truncated = false;  ///< reaches the edge of its search window: part of something bigger
+  /// The core of a warm region too big for a body (max_grow_fraction): a body only where the colour
+  /// check says so, never by thermal evidence alone.
+  bool core_of_bigger = false;
   double ring_warm_fraction = 0;  ///< share of a surrounding ring as warm as the region's edge (8-bit)
   double area_m2 = 0, major_m = 0, minor_m = 0;
   bool model_scored = false;  ///< a region model looked at it (it passed every filter first)
@@ -102,6 +107,9 @@ struct ThermalResult {
   std::vector<ThermalRegion> regions;  ///< kept ones first, in no particular order otherwise
   int kept = 0;
   double threshold = 0;  ///< seed threshold used (grey levels or degrees C)
+  /// 8-bit input without a region model: the least peak contrast of a region that counts as a body
+  /// with no colour check (thermal_only_contrast_sigma); 0 otherwise.
+  double thermal_only_threshold = 0;
   /// 8-bit input with a region model (or set_frame_statistics): the frame's grey level statistics
   /// (every 4th row); 0 otherwise.
   double frame_mean = 0, frame_sd = 0;
@@ -125,7 +133,8 @@ class ThermalDetector {
   void set_frame_statistics(bool on) { frame_statistics_ = on; }
 
  private:
-  std::vector<ThermalRegion> peak_regions_gray8(const cv::Mat& image, const View& view, double& seed) const;
+  std::vector<ThermalRegion> peak_regions_gray8(const cv::Mat& image, const View& view,
+                                                ThermalResult& result) const;
   /// Sets region.rejected; returns the pieces a region too long for one body may be cut into (1: none).
   int classify_region(ThermalRegion& region, const cv::Size& image, const View& view) const;
   int background_window_px(const View& view) const;
