@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <string_view>
 
 namespace sar::executive {
 namespace {
@@ -29,6 +30,14 @@ int run_export(const ExportOptions& o) {
     if (file.empty()) continue;
     if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, o.db, ec))
       throw InputError(std::string(flag) + " " + file + ": that is the map being exported; not overwritten");
+    // Nor another map (a vehicle's, a mission's): an export never stands in for a database.
+    if (std::ifstream in(file, std::ios::binary); in) {
+      char head[16] = {};
+      in.read(head, sizeof head);
+      if (in.gcount() == sizeof head &&
+          std::string_view(head, sizeof head) == std::string_view("SQLite format 3\0", 16))
+        throw InputError(std::string(flag) + " " + file + ": an SQLite database (a map?); not overwritten");
+    }
     for (std::size_t j = i + 1; j < outputs.size(); ++j)
       if (!outputs[j].second.empty() && (std::filesystem::weakly_canonical(outputs[j].second, ec) ==
                                              std::filesystem::weakly_canonical(file, ec) ||

@@ -181,6 +181,10 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
   const std::optional<geo::TerrainGrid> terrain = load_terrain(m, frame);
   write_mission_files(m, out, frame, m.basemap);  // the detector reads excluded.geojson
   auto runs = add_vehicles(m, scan, plugins, out, o, log, frame, terrain ? &*terrain : nullptr);
+  if (runs.empty()) {  // add_vehicles logged why: this vehicle stays on the ground
+    if (folder) folder->keep();
+    return 0;
+  }
   if (folder) folder->keep();
   VehicleRun& run = *runs.front();
   if (f.resume) {
@@ -361,7 +365,12 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
 
   std::map<std::string, GroundVehicle> fleet;
   std::vector<std::unique_ptr<VehicleRun>> runs;  // what finish_run reports of each vehicle
-  for (const auto& v : m.vehicles) {
+  for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
+    const MissionVehicle& v = m.vehicles[i];
+    if (scan && scan->vehicles[i].route.segments.empty()) {  // its process ends at once (run_vehicle)
+      log.line(0, v.spec.id, "no scan lines (the other vehicles cover the area sooner): stays on the ground");
+      continue;
+    }
     GroundVehicle& g = fleet[v.spec.id];
     g.copy = std::make_unique<fleet::MapCopy>(out / onboard_map_name(v.spec.id), m.origin, v.spec.id, m.name);
     auto r = std::make_unique<VehicleRun>();
@@ -374,9 +383,11 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
       if (r->id == id) return *r;
     throw InternalError("ground: no run for " + id);
   };
-  log.line(0, "ground", "listening for " + std::to_string(m.vehicles.size()) + " vehicles (partition " +
-                            fleet_settings(m, f, "ground").partition +
-                            (f.keys_dir.empty() ? ", no DDS Security)" : ", DDS Security with the keys in " + f.keys_dir + ")"));
+  log.line(0, "ground",
+           "listening for " + std::to_string(fleet.size()) + " vehicles (partition " +
+               fleet_settings(m, f, "ground").partition +
+               (f.keys_dir.empty() ? ", no DDS Security)"
+                                   : ", DDS Security with the keys in " + f.keys_dir + ")"));
   if (on_listening) on_listening();
   const auto fly0 = Clock::now();
   auto last_heard = Clock::now(), last_live = Clock::now() - std::chrono::hours(1);
@@ -392,6 +403,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     if (!t.states.empty() || !t.locations.empty() || !t.health.empty() || !t.body_observations.empty())
       last_heard = Clock::now();
     for (const auto& [id, tr] : t.traffic) {
+      if (!fleet.count(id)) continue;  // a vehicle that stays on the ground
       GroundVehicle& g = fleet[id];
       g.traffic.samples += tr.samples;
       g.traffic.bytes += tr.bytes;

@@ -199,6 +199,22 @@ std::string VehicleRun::below_sight(const sar_frame& f) const {
          std::to_string(kMinHeight_m) + " m; is the ground height right?)";
 }
 
+std::string VehicleRun::above_sight(const sar_frame& f) const {
+  // A camera turned up (a gimbal pitch of +90, a tilt of 0 on a PTU mounted upside down) sees no
+  // ground: such a frame searched nothing, and counting it processed reads as "nothing there".
+  if (!coverage.thermal) return {};
+  const geo::Camera& cam = *coverage.thermal;
+  const geo::CameraPose pose = pose_of(f, coverage.mount);
+  const double w = cam.width_px(), h = cam.height_px();
+  constexpr double kLeastDown = 0.017;  // one degree below the horizon
+  for (const Eigen::Vector2d& px :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(w - 1, 0), Eigen::Vector2d(0, h - 1),
+        Eigen::Vector2d(w - 1, h - 1), Eigen::Vector2d(0.5 * (w - 1), 0.5 * (h - 1))})
+    if (geo::pixel_ray(cam, pose, px).direction_ned.z() > kLeastDown) return {};
+  return "no ground in view: the thermal camera looks at the sky (no corner of its view points below the "
+         "horizon)";
+}
+
 void VehicleRun::note_coverage(const sar_frame& f) {
   const double t = f.state.t_s;
   if (t - last_track_t_s_ >= kTrackPeriod_s) {
@@ -298,6 +314,10 @@ void VehicleRun::fly(PlatformInstance& platform, bool realtime) {
     }
     if (const std::string why = below_sight(f); !why.empty()) {
       drop(sim_t_s, "invalid state: " + why);
+      continue;
+    }
+    if (const std::string why = above_sight(f); !why.empty()) {
+      drop(sim_t_s, why);
       continue;
     }
     sar_frame_result r{};

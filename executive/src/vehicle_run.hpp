@@ -108,6 +108,8 @@ struct VehicleRun : EventHandler {
   void note_coverage(const sar_frame& f);
   /// Why the camera is too low over the ground to locate anything; empty when it is not.
   [[nodiscard]] std::string below_sight(const sar_frame& f) const;
+  /// Why a frame sees no ground at all (its camera turned to the sky), or empty.
+  [[nodiscard]] std::string above_sight(const sar_frame& f) const;
   std::unique_ptr<flight::FlightWriter> writer_;
   double last_track_t_s_ = -1e300, last_cover_t_s_ = -1e300;
 };

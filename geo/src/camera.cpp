@@ -194,6 +194,11 @@ CameraIntrinsics CameraIntrinsics::from_hfov(int width_px, int height_px, double
 Camera::Camera(const CameraIntrinsics& k) : k_(k) {
   require(k.width_px > 0, "camera.image_width", "must be positive, got " + std::to_string(k.width_px));
   require(k.height_px > 0, "camera.image_height", "must be positive, got " + std::to_string(k.height_px));
+  constexpr int kMaxSide_px = 65536;  // no camera's image is wider
+  require(k.width_px <= kMaxSide_px, "camera.image_width",
+          "at most " + std::to_string(kMaxSide_px) + " px, got " + std::to_string(k.width_px));
+  require(k.height_px <= kMaxSide_px, "camera.image_height",
+          "at most " + std::to_string(kMaxSide_px) + " px, got " + std::to_string(k.height_px));
   require(std::isfinite(k.fx_px) && k.fx_px > 0, "camera.camera_matrix.fx", "focal length must be positive");
   require(std::isfinite(k.fy_px) && k.fy_px > 0, "camera.camera_matrix.fy", "focal length must be positive");
   require(std::isfinite(k.cx_px), "camera.camera_matrix.cx", "not a finite number");
@@ -218,6 +223,13 @@ Camera::Camera(const CameraIntrinsics& k) : k_(k) {
                                   std::hypot(k.cx_px + 0.5, k.height_px - 0.5 - k.cy_px),
                                   std::hypot(k.width_px - 0.5 - k.cx_px, k.height_px - 0.5 - k.cy_px)}) /
                         std::min(k.fx_px, k.fy_px);
+  // A pinhole's view ends short of 180 deg: a corner 85 deg off the axis (tan 85 = 11.4 focal
+  // lengths) is a focal length in other units, not a lens (a fisheye needs another model).
+  constexpr double kMaxCornerRadius = 11.43;
+  require(corner < kMaxCornerRadius, "camera.camera_matrix.fx",
+          "the image's corner lies " + std::to_string(corner) +
+              " focal lengths off the axis, more than 85 deg: no pinhole lens sees that wide; is the focal "
+              "length in pixels?");
   const double r = fold_radius_;
   const double reach = std::isfinite(r) ? r * (1 + k1 * r * r + k2 * std::pow(r, 4) + k3 * std::pow(r, 6)) : INFINITY;
   require(reach > corner, "camera.distortion_coefficients",

@@ -165,11 +165,23 @@ std::string kml_kind(const pugi::xml_node& placemark, const std::string& name) {
     for (const auto& d : descendants(data, "SimpleData"))
       if (std::string_view(d.attribute("name").value()) == "kind" && given(text_of(d))) return text_of(d);
   }
-  std::string words = lower(name);
-  std::replace_if(words.begin(), words.end(), [](char c) { return c == '-' || c == '_'; }, ' ');
-  if (words.find("no fly") != std::string::npos || words.find("nofly") != std::string::npos) return kNoFlyKind;
-  for (const char* kind : {"water", "building", "road"})
-    if (words.find(kind) != std::string::npos) return kind;
+  // Whole words only: "Waterloo meadow" and "Broadway park" are areas to search, not water and road.
+  std::vector<std::string> words;
+  std::string word;
+  for (const char c : lower(name) + " ") {
+    if (std::isalnum(static_cast<unsigned char>(c))) {
+      word += c;
+    } else if (!word.empty()) {
+      words.push_back(std::move(word));
+      word.clear();
+    }
+  }
+  for (std::size_t i = 0; i < words.size(); ++i)
+    if (words[i] == "nofly" || (words[i] == "no" && i + 1 < words.size() && words[i + 1] == "fly"))
+      return kNoFlyKind;
+  for (const std::string& w : words)
+    for (const char* kind : {"water", "building", "road"})
+      if (w == kind || w == std::string(kind) + "s") return kind;
   return {};
 }
 

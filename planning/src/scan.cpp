@@ -593,30 +593,41 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
 
   // The split direction: the one a single vehicle would scan fastest.
   double angle = 0.0, best = std::numeric_limits<double>::infinity();
+  int single_lines = 1;
   for (double a : candidate_angles(plan.free_area)) {
     const PartPlan p = plan_part(plan.free_area, a, sweeps[0], problem.vehicles[0], homes[0], planner,
                                  config.shortest_sweeps);
     if (p.estimate_s < best - 1e-6) {
       best = p.estimate_s;
       angle = a;
+      single_lines = std::max(1, p.lines);
     }
   }
   plan.sweep_direction_deg = std::fmod(90.0 - angle * 180.0 / M_PI + 360.0, 180.0);
 
   // Split across the sweep lines into slabs of equal estimated flight time: every vehicle keeps
   // full-length lines of its own, so the total sweep length stays that of one vehicle.
-  const std::size_t n = problem.vehicles.size();
+  // No more vehicles than one vehicle's lines: slabs narrower than a line would put helicopters
+  // side by side a few metres apart at one height. The ones nearest the area fly; the rest stay
+  // on the ground (no route).
+  const std::size_t n_all = problem.vehicles.size();
+  std::vector<std::size_t> nearest(n_all);
+  std::iota(nearest.begin(), nearest.end(), 0);
+  std::stable_sort(nearest.begin(), nearest.end(), [&](std::size_t a, std::size_t b) {
+    return bg::distance(homes[a], plan.free_area) < bg::distance(homes[b], plan.free_area);
+  });
+  nearest.resize(std::min(n_all, static_cast<std::size_t>(single_lines)));
+  const std::size_t n = nearest.size();
   const geo::MultiPolygon rotated = rotate(plan.free_area, angle);
   geo::Box env;
   bg::envelope(rotated, env);
-  std::vector<std::size_t> by_position(n);  // vehicles left to right along u
-  std::iota(by_position.begin(), by_position.end(), 0);
+  std::vector<std::size_t> by_position = nearest;  // the flying vehicles left to right along u
   std::sort(by_position.begin(), by_position.end(), [&](std::size_t a, std::size_t b) {
     return rotate(homes[a], angle).x() < rotate(homes[b], angle).x();
   });
   std::vector<double> share(n, 1.0 / n);
-  std::vector<geo::MultiPolygon> parts(n), best_parts;
-  std::vector<PartPlan> part_plans(n), best_plans;
+  std::vector<geo::MultiPolygon> parts(n_all), best_parts = parts;
+  std::vector<PartPlan> part_plans(n_all), best_plans = part_plans;
   double best_max = std::numeric_limits<double>::infinity();
   for (int iteration = 0; iteration < (n == 1 ? 1 : 8); ++iteration) {
     double u_prev = env.min_corner().x() - 1, cumulative = 0.0;
@@ -638,9 +649,9 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
       u_prev = u_next;
     }
     double worst = 0.0, mean = 0.0;
-    for (const auto& p : part_plans) {
-      worst = std::max(worst, p.estimate_s);
-      mean += p.estimate_s / n;
+    for (const std::size_t v : nearest) {
+      worst = std::max(worst, part_plans[v].estimate_s);
+      mean += part_plans[v].estimate_s / n;
     }
     if (worst < best_max) {
       best_max = worst;
@@ -655,7 +666,7 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
   }
 
   // Routes: home -> cells in order (sweeps and connections) -> home, transits through OMPL.
-  for (std::size_t v = 0; v < n; ++v) {
+  for (std::size_t v = 0; v < n_all; ++v) {
     const VehicleSpec& spec = problem.vehicles[v];
     const PartPlan& part = best_plans[v];
     VehicleScan scan;

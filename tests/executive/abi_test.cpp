@@ -56,6 +56,9 @@ TEST(AbiOne, AnAbiOnePlatformFeedsTodaysDetector) {
 TEST(PluginHost, KeepsThePlatformThreadingContract) {
   SmallMission m("platform-contract");
   m.use_test_plugins();
+  // An area of several lines, so that the planner flies all three (it flies no more vehicles than
+  // one vehicle's lines: the small area's two would leave uav3 on the ground).
+  m.doc["search_area"]["coordinates"] = sar::test::ring({{0, 0}, {0, 100}, {100, 100}, {100, 0}});
   for (const char* id : {"uav2", "uav3"}) {
     json v = m.doc["vehicles"][0];
     v["id"] = id;

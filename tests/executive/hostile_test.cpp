@@ -144,6 +144,12 @@ TEST(DbHostile, MapsAreNeitherCountedTwiceNorOverwrittenNorInvented) {
   CommandResult r = sar_run("db export " + map.string() + " --csv " + map.string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_EQ(sar::db::Database::open_existing(map, {.read_only = true}).locations().size(), 1u);
+  // ... or over another map (a vehicle's onboard map given as the GeoJSON file by mistake).
+  r = sar_run("db export " + map.string() + " --geojson " + (dir / "copy.sqlite").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("copy.sqlite: an SQLite database"), std::string::npos) << r.output;
+  EXPECT_EQ(sar::db::Database::open_existing(dir / "copy.sqlite", {.read_only = true}).locations().size(),
+            1u);
   // An empty file is no map at (0, 0, 0).
   std::ofstream(dir / "empty.sqlite").close();
   r = sar_run("db export " + (dir / "empty.sqlite").string() + " --csv " + (dir / "e.csv").string());

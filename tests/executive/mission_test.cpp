@@ -200,6 +200,21 @@ TEST(MissionRun, OnAHillTheDemPlacesTheBodiesWhereFlatGroundDoesNot) {
   EXPECT_EQ(on_dem["terrain"].get<std::string>().find("hill.tif") == std::string::npos, false);
 }
 
+// A DEM in feet (the ground 137 m above the homes) dropped every frame as seen from below the
+// ground, and the mission reported 0 of 1 found with exit 0. It is refused before take-off.
+TEST(MissionRun, ATerrainFarFromTheHomesIsRefusedBeforeTakeOff) {
+  SmallMission m("mission-terrain-feet");
+  const sar::geo::TerrainGrid feet({-50, -50}, 5.0, 31, 31, std::vector<double>(31 * 31, 137.0));
+  sar::geo::save_dem_geotiff(m.dir / "feet.tif", feet, sar::geo::LocalFrame(kOrigin));
+  m.doc["terrain"] = {{"file", "feet.tif"}};
+  const CommandResult r = m.run();
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("mission.vehicles[0].home: -137 m above the ground of terrain.file"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(m.dir / "out" / "report.json"));
+}
+
 TEST(MissionRun, SensorFaultsSkipFramesAndCreateNothingFromInvalidStates) {
   if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
   SmallMission m("mission-faults");
@@ -377,6 +392,25 @@ TEST(MissionRun, AWorldWithoutBodiesCountsEveryConfirmedLocationFalse) {
   const json bodies = json::parse(text_of(m.dir / "out" / "bodies.geojson"));
   EXPECT_EQ(rep["false_positives"].get<std::size_t>(), bodies["features"].size());
   EXPECT_EQ(json::parse(text_of(m.dir / "out" / "truth.geojson"))["features"].size(), 0u);
+}
+
+// A helicopter far from a small area is given none of it (the near one covers it sooner): it stays
+// on the ground, says so, and the mission flies the rest (it crashed on the empty route before).
+TEST(MissionRun, AVehicleThePlanGivesNoLinesStaysOnTheGround) {
+  if (!sar::sim::vtest_avi()) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  SmallMission m("mission-idle-vehicle");
+  json far = m.doc["vehicles"][0];
+  far["id"] = "far";
+  far["home"] = lat_lon(-8000, 0);
+  far["home"]["alt_m"] = kOrigin.alt_m;
+  m.doc["vehicles"].push_back(far);
+  const CommandResult r = m.run();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = m.report();
+  EXPECT_EQ(rep["true_positives"], 2) << rep.dump(1);
+  ASSERT_EQ(rep["vehicles"].size(), 1u) << rep["vehicles"].dump();
+  const std::string log = text_of(m.dir / "out" / "mission.log");
+  EXPECT_NE(log.find("far: no scan lines"), std::string::npos) << log;
 }
 
 // The simulator flies what the world allows: a wall one post wide across the area (between any two

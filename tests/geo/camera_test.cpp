@@ -1,5 +1,6 @@
 #include <sar/geo/camera.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/rotation.hpp>
 
 #include "test_data.hpp"
 
@@ -177,6 +178,27 @@ TEST(Camera, ConstructorNamesTheBadField) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("distortion_coefficients[4]"), std::string::npos) << e.what();
   }
+}
+
+// A focal length of 1e-9 px (in metres, say) made a view of nearly 180 deg that located pixels
+// kilometres away; an image of 2e9 px a side is no camera's either.
+TEST(Camera, AViewTooWideForAPinholeOrAnImageTooBigIsRefused) {
+  auto refusal = [](const CameraIntrinsics& k) {
+    try {
+      Camera c{k};
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CameraIntrinsics k = CameraIntrinsics::from_hfov(640, 512, deg_to_rad(50));
+  k.fx_px = k.fy_px = 1e-9;
+  EXPECT_NE(refusal(k).find("camera.camera_matrix.fx: the image's corner lies"), std::string::npos)
+      << refusal(k);
+  k = CameraIntrinsics::from_hfov(640, 512, deg_to_rad(160));  // 160 deg across: still a pinhole
+  EXPECT_EQ(refusal(k), "");
+  k = CameraIntrinsics::from_hfov(2000000000, 1, deg_to_rad(50));
+  EXPECT_NE(refusal(k).find("camera.image_width: at most 65536 px"), std::string::npos) << refusal(k);
 }
 
 TEST(Camera, DistortedPixelRoundTripWithin1e6Px) {

@@ -234,6 +234,28 @@ TEST(PolygonFile, ABlankKmlKindFallsBackToTheName) {
   EXPECT_EQ(kind_of(parse_polygon_features(placemark("Sector B", ""), "k.kml", kFrame).at(0)), "");
 }
 
+// A name names a kind by whole words: a search sector called "Waterloo meadow" is not water, and
+// losing it to the excluded regions would leave it unsearched without a word.
+TEST(PolygonFile, AKmlNameNamesAKindOnlyByAWholeWord) {
+  const std::string ring = "13.405,55.703 13.408,55.703 13.408,55.705 13.405,55.703";
+  auto kind_named = [&](const std::string& name) {
+    const std::string kml = "<kml><Placemark><name>" + name +
+                            "</name><Polygon><outerBoundaryIs><LinearRing><coordinates>" + ring +
+                            "</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark></kml>";
+    return kind_of(parse_polygon_features(kml, "k.kml", kFrame).at(0));
+  };
+  for (const char* area : {"Waterloo meadow", "Broadway park", "Crossroads", "Railroad sector", "roadside",
+                           "No flyfishing zone", "Field by the schoolbuilding", "Sector B"})
+    EXPECT_EQ(kind_named(area), "") << area;
+  EXPECT_EQ(kind_named("Open water"), "water");
+  EXPECT_EQ(kind_named("Farm buildings"), "building");
+  EXPECT_EQ(kind_named("Sector B along the ROAD"), "road");
+  EXPECT_EQ(kind_named("roads (north)"), "road");
+  EXPECT_EQ(kind_named("No-fly: mast"), "no_fly");
+  EXPECT_EQ(kind_named("no_fly zone"), "no_fly");
+  EXPECT_EQ(kind_named("NOFLY"), "no_fly");
+}
+
 TEST(PolygonFile, ADirectoryOrAFifoIsNotReadAsAnEmptyFile) {
   const auto dir = sar::test::scratch_dir("polygon-file-special");
   EXPECT_THROW((void)read_polygon_features(dir, kFrame), InputError);

@@ -144,6 +144,42 @@ TEST(ScanPlanner, CoverageHoldsWithTheFootprintMovedByTheLean) {
       << ", " << least_level_s << " s";
 }
 
+// Five helicopters for an area one covers in two lines: each got one line a few metres from the
+// next, all at one height at once. Only as many fly as one vehicle's lines, the nearest ones, on
+// lines a line spacing apart; the others stay on the ground, and the area is still covered.
+TEST(ScanPlanner, SpareVehiclesStayOnTheGroundRatherThanFlySideBySide) {
+  planning::ScanProblem p = single_vehicle(polygon({{0, 0}, {30, 0}, {30, 33}, {0, 33}}));
+  const planning::ScanPlan one = planned(p);
+  ASSERT_EQ(one.vehicles.size(), 1u);
+  const int lines = one.vehicles[0].lines;
+  ASSERT_GE(lines, 1);
+  ASSERT_LT(lines, 5);
+  planning::VehicleSpec base = p.vehicles[0];
+  p.vehicles.clear();
+  for (int i = 0; i < 5; ++i) {
+    planning::VehicleSpec v = base;
+    v.id = "uav" + std::to_string(i + 1);
+    v.home = p.frame.to_geodetic({-20.0 - 100.0 * i, 15.0, 0.0});  // uav1 nearest
+    p.vehicles.push_back(v);
+  }
+  const planning::ScanPlan five = planned(p);
+  ASSERT_EQ(five.vehicles.size(), 5u);
+  int flying = 0;
+  for (std::size_t i = 0; i < five.vehicles.size(); ++i) {
+    const bool flies = !five.vehicles[i].route.segments.empty();
+    flying += flies;
+    if (i >= static_cast<std::size_t>(lines)) {
+      EXPECT_FALSE(flies) << five.vehicles[i].vehicle_id;
+    }
+    if (!flies) {
+      EXPECT_EQ(five.vehicles[i].lines, 0);
+    }
+  }
+  EXPECT_GE(flying, 1);
+  EXPECT_LE(flying, lines);
+  expect_full_coverage(five);
+}
+
 TEST(ScanPlanner, ConvexRotatedArea) {
   const auto plan = planned(single_vehicle(polygon({{0, 0}, {200, 120}, {140, 260}, {-60, 140}})));
   expect_full_coverage(plan);
