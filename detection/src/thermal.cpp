@@ -386,7 +386,8 @@ std::vector<ThermalRegion> ThermalDetector::peak_regions_gray8(const cv::Mat& im
     const bool in_line =
         regrows && classify_region(judged, image.size(), view) > 1;  // head to foot: cut later
     const bool fits = judged.rejected == RejectReason::none;
-    if (regrows && !in_line && (fits || judged.rejected == RejectReason::too_big_m)) {
+    // (Not one reaching its window's edge: a warm line or roof edge, whatever its core.)
+    if (regrows && !in_line && (fits || (judged.rejected == RejectReason::too_big_m && !r.truncated))) {
       constexpr double kGrowStep = 0.1;
       for (double f = config_.grow_fraction + kGrowStep; f <= config_.max_grow_fraction + 1e-9;
            f += kGrowStep) {

@@ -31,7 +31,8 @@ int run_export(const ExportOptions& o) {
     if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, o.db, ec))
       throw InputError(std::string(flag) + " " + file + ": that is the map being exported; not overwritten");
     // Nor another map (a vehicle's, a mission's): an export never stands in for a database.
-    if (std::ifstream in(file, std::ios::binary); in) {
+    if (std::ifstream in;
+        std::filesystem::is_regular_file(file, ec) && (in.open(file, std::ios::binary), in)) {
       char head[16] = {};
       in.read(head, sizeof head);
       if (in.gcount() == sizeof head &&

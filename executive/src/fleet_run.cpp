@@ -359,6 +359,10 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   // The platform plugin gives the plan's inputs and, in the simulator, the truth to evaluate.
   Plugins plugins = load_plugins(m, o, &platform_events);
   const std::optional<planning::ScanPlan> scan = plan(m, plugins, out);
+  {
+    const std::optional<geo::TerrainGrid> terrain = load_terrain(m, frame);
+    refuse_homes_off_terrain(m, plugins, frame, terrain ? &*terrain : nullptr);
+  }
   warn_before_flight(m, plugins, log, "ground", o.quiet, platform_events.notes);
   write_mission_files(m, out, frame, basemap);
   folder.keep();
@@ -368,7 +372,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
   for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
     const MissionVehicle& v = m.vehicles[i];
     if (scan && scan->vehicles[i].route.segments.empty()) {  // its process ends at once (run_vehicle)
-      log.line(0, v.spec.id, "no scan lines (the other vehicles cover the area sooner): stays on the ground");
+      log.line(0, v.spec.id, "no scan lines (the vehicles nearer the area fly them): stays on the ground");
       continue;
     }
     GroundVehicle& g = fleet[v.spec.id];
@@ -403,7 +407,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     if (!t.states.empty() || !t.locations.empty() || !t.health.empty() || !t.body_observations.empty())
       last_heard = Clock::now();
     for (const auto& [id, tr] : t.traffic) {
-      if (!fleet.count(id)) continue;  // a vehicle that stays on the ground
+      if (!fleet.count(id)) continue;  // a vehicle that stays on the ground (or of another plan)
       GroundVehicle& g = fleet[id];
       g.traffic.samples += tr.samples;
       g.traffic.bytes += tr.bytes;
@@ -416,6 +420,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
       if (++rejected <= 100) log.line(sim_t_s, "ground", "refused a sample: " + why);
     }
     for (const auto& h : t.health) {
+      if (!fleet.count(h.vehicle_id)) continue;  // not a vehicle of this plan's flight
       GroundVehicle& g = fleet[h.vehicle_id];
       if (g.lost) log.line(h.t_s, h.vehicle_id, "heard again (restarted): resuming from its onboard map");
       g.lost = false;
@@ -436,6 +441,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
       r.platform_failure = h.failure;
     }
     for (const auto& id : t.lost) {
+      if (!fleet.count(id)) continue;
       GroundVehicle& g = fleet[id];
       if (g.has_whole_map() || g.lost) continue;
       g.lost = true;
@@ -454,6 +460,7 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
         }
       }
     for (const auto& s : t.states) {
+      if (!fleet.count(s.vehicle_id)) continue;
       VehicleRun& r = run_of(s.vehicle_id);
       if (s.t_s - fleet[s.vehicle_id].last_track_s >= 1.0) {
         r.track_ne_m.emplace_back(s.north_m, s.east_m);
@@ -471,7 +478,8 @@ int run_ground(const Mission& m, const RunOptions& o, const FleetOptions& f, Out
     std::map<std::string, std::pair<std::vector<const fleet::LocationSample*>, std::vector<const fleet::BodyObservationSample*>>> batch;
     for (const auto& l : t.locations) batch[l.vehicle_id].first.push_back(&l);
     for (const auto& b : t.body_observations) batch[b.vehicle_id].second.push_back(&b);
-    for (const auto& [id, samples] : batch) fleet[id].copy->apply(samples.first, samples.second);
+    for (const auto& [id, samples] : batch)
+      if (fleet.count(id)) fleet[id].copy->apply(samples.first, samples.second);
     for (const auto& c : t.confirmations) {
       ++confirmations;
       if (c.transit_s >= 0) transit_s.push_back(c.transit_s);

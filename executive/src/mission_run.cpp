@@ -304,6 +304,25 @@ std::optional<planning::ScanPlan> plan(const Mission& m, const Plugins& plugins,
   return p;
 }
 
+void refuse_homes_off_terrain(const Mission& m, const Plugins& plugins, const geo::LocalFrame& frame,
+                              const geo::TerrainGrid* terrain) {
+  // A DEM in feet or of another datum puts the ground far from where the helicopters stand: every
+  // frame would be dropped as looking from below it, and the mission would report nothing found.
+  // (A replayed recording flew where it flew: its frames under the ground are dropped one by one.)
+  constexpr double kHomeOffTerrain_m = 30.0;
+  for (std::size_t i = 0; terrain && plugins.flies_routes && i < m.vehicles.size(); ++i) {
+    const Eigen::Vector3d home = frame.to_ned(m.vehicles[i].spec.home);
+    const double ground_up_m = terrain->height_up_m(home.x(), home.y());
+    const double above_m = -home.z() - ground_up_m;
+    if (std::isfinite(ground_up_m) && std::abs(above_m) > kHomeOffTerrain_m)
+      throw InputError(
+          "mission.vehicles[" + std::to_string(i) + "].home: " + geo::format_number(std::abs(above_m)) +
+          (above_m < 0 ? " m below" : " m above") + " the ground of terrain.file " +
+          m.terrain->file.string() + " there (more than " + geo::format_number(kHomeOffTerrain_m) +
+          " m off it: a DEM in feet, or of another vertical datum?)");
+  }
+}
+
 std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const std::optional<planning::ScanPlan>& plan,
                                                       Plugins& plugins, const fs::path& out, const RunOptions& o,
                                                       MissionLog& log, const geo::LocalFrame& frame,
@@ -312,26 +331,13 @@ std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& m, const st
     const auto t = plugins.platform->truth();
     return t ? truth_geojson(*t) : nlohmann::json();
   }();
-  // A DEM in feet or of another datum puts the ground far from where the helicopters stand: every
-  // frame would be dropped as looking from below it, and the mission would report nothing found.
-  constexpr double kHomeOffTerrain_m = 30.0;
-  // (A replayed recording flew where it flew: its frames under the ground are dropped one by one.)
-  for (std::size_t i = 0; terrain && plugins.flies_routes && i < m.vehicles.size(); ++i) {
-    const Eigen::Vector3d home = frame.to_ned(m.vehicles[i].spec.home);
-    const double ground_up_m = terrain->height_up_m(home.x(), home.y());
-    if (std::isfinite(ground_up_m) && std::abs(-home.z() - ground_up_m) > kHomeOffTerrain_m)
-      throw InputError(
-          "mission.vehicles[" + std::to_string(i) + "].home: " + geo::format_number(-home.z() - ground_up_m) +
-          " m above the ground of terrain.file " + m.terrain->file.string() + " there (more than " +
-          geo::format_number(kHomeOffTerrain_m) + " m off it: a DEM in feet, or of another vertical datum?)");
-  }
+  refuse_homes_off_terrain(m, plugins, frame, terrain);
   std::vector<std::unique_ptr<VehicleRun>> runs;
   for (std::size_t i = 0; i < m.vehicles.size(); ++i) {
     const MissionVehicle& mv = m.vehicles[i];
     // The plan left this vehicle no part of the area (the others cover it sooner): it stays home.
     if (plan && plan->vehicles[i].route.segments.empty()) {
-      log.line(0, mv.spec.id,
-               "no scan lines (the other vehicles cover the area sooner): stays on the ground");
+      log.line(0, mv.spec.id, "no scan lines (the vehicles nearer the area fly them): stays on the ground");
       continue;
     }
     const bool flies = o.only_vehicle.empty() || o.only_vehicle == mv.spec.id;

@@ -86,8 +86,14 @@ struct Plugins {
 void warn_before_flight(const Mission& mission, const Plugins& plugins, MissionLog& log,
                         const std::string& who, bool quiet, std::vector<std::string>& notes);
 
+/// Refuses (sar::InputError naming the vehicle and the file) a flight whose homes lie more than
+/// 30 m off the mission's terrain: a DEM in feet, or of another vertical datum.
+void refuse_homes_off_terrain(const Mission& m, const Plugins& plugins, const geo::LocalFrame& frame,
+                              const geo::TerrainGrid* terrain);
+
 /// One VehicleRun per mission vehicle: its detector (config from the mission), its platform
-/// vehicle (route from the plan), its recording when asked.
+/// vehicle (route from the plan), its recording when asked. Vehicles the plan gives no lines stay
+/// on the ground: no run.
 [[nodiscard]] std::vector<std::unique_ptr<VehicleRun>> add_vehicles(const Mission& mission,
                                                                    const std::optional<planning::ScanPlan>& plan,
                                                                    Plugins& plugins, const std::filesystem::path& out,

@@ -116,9 +116,14 @@ int run_scan(const ScanOptions& o) {
       "flight %.0f s\n",
       m.sweep_length_m, m.nominal_sweep_m, m.sweep_ratio, m.route_length_m, m.max_flight_time_s);
   for (const auto& v : plan.vehicles)
-    std::printf("  %-8s %2d lines in %d cells, %.1f m/s, route %.0f m, flight %.0f s -> %s\n",
-                v.vehicle_id.c_str(), v.lines, v.cells, v.sweep.scan_speed_mps, v.route.length_m(),
-                v.flight_time_s, (std::filesystem::path(o.out) / ("scan-" + v.vehicle_id + ".plan")).c_str());
+    if (v.route.segments.empty())
+      std::printf("  %-8s no lines (the vehicles nearer the area fly them): stays on the ground\n",
+                  v.vehicle_id.c_str());
+    else
+      std::printf("  %-8s %2d lines in %d cells, %.1f m/s, route %.0f m, flight %.0f s -> %s\n",
+                  v.vehicle_id.c_str(), v.lines, v.cells, v.sweep.scan_speed_mps, v.route.length_m(),
+                  v.flight_time_s,
+                  (std::filesystem::path(o.out) / ("scan-" + v.vehicle_id + ".plan")).c_str());
   return 0;
 }
 

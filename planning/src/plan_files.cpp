@@ -401,8 +401,12 @@ void write(const std::filesystem::path& file, const std::string& text) {
 
 void write_scan_files(const std::filesystem::path& dir, const ScanPlan& plan, const ScanProblem& problem) {
   std::filesystem::create_directories(dir);
+  // A vehicle the plan gives no lines stays on the ground: no mission file to upload to it (one
+  // of a take-off and a landing would send a spare helicopter up for nothing).
   for (std::size_t v = 0; v < plan.vehicles.size(); ++v)
-    write(dir / ("scan-" + plan.vehicles[v].vehicle_id + ".plan"), scan_plan_file(plan, v, problem).dump(2));
+    if (!plan.vehicles[v].route.segments.empty())
+      write(dir / ("scan-" + plan.vehicles[v].vehicle_id + ".plan"),
+            scan_plan_file(plan, v, problem).dump(2));
   const nlohmann::json routes = scan_routes_geojson(plan, problem);
   write(dir / "scan-routes.geojson", routes.dump(2));
   write(dir / "scan-routes.kml", routes_kml(routes, "scan routes"));

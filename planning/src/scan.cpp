@@ -701,7 +701,8 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
                   "vehicle " + spec.id + ": return");
     MotionLimits limits{spec.max_accel_mps2, spec.max_yaw_rate_dps};
     const Timing timing(route, limits);
-    scan.flight_time_s = timing.duration_s() + 2 * spec.altitude_m / spec.climb_rate_mps;
+    scan.flight_time_s =
+        started ? timing.duration_s() + 2 * spec.altitude_m / spec.climb_rate_mps : 0.0;  // idle: stays home
     scan.scan_time_s =
         started ? timing.arrival_s()[scan.scan_end] - timing.arrival_s()[scan.scan_start] : 0.0;
     plan.metrics.route_length_m += route.length_m();

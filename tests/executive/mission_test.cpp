@@ -209,7 +209,7 @@ TEST(MissionRun, ATerrainFarFromTheHomesIsRefusedBeforeTakeOff) {
   m.doc["terrain"] = {{"file", "feet.tif"}};
   const CommandResult r = m.run();
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("mission.vehicles[0].home: -137 m above the ground of terrain.file"),
+  EXPECT_NE(r.output.find("mission.vehicles[0].home: 137 m below the ground of terrain.file"),
             std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(m.dir / "out" / "report.json"));

@@ -534,20 +534,6 @@ TEST(DetectHostile, FlightsWhoseTruthsDisagreeAreRefused) {
 
 // A ground height above the camera (or a metre under it: a wrong datum, a mistyped --ground-alt)
 // would put every position somewhere: each such frame is dropped, saying why.
-// A camera turned to the sky (the vehicle pitched up 80 deg, the PTU level) searched no ground:
-// its frames are dropped with the reason, not counted processed with nothing found.
-TEST(DetectHostile, ACameraLookingAtTheSkySearchesNothing) {
-  const fs::path dir = little_flight(
-      "hostile-sky", {"0.0,a.png,55.7,13.4,140,0,0,0,0,-90", "0.5,a.png,55.7,13.4,140,0,80,0,0,0",
-                      "1.0,a.png,55.7,13.4,140,0,0,0,0,-90"});
-  const CommandResult r = sar_run("detect " + dir.string() + " --out " + (dir / "out").string() + " --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json rep = read(dir / "out" / "report.json");
-  EXPECT_EQ(rep["frames_processed"], 2) << rep.dump(1);
-  EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no ground in view", 0), 1) << rep.dump(1);
-  fs::remove_all(dir);
-}
-
 TEST(DetectHostile, ACameraAtOrUnderTheGroundLocatesNothing) {
   const fs::path dir = little_flight("hostile-under", {"0.0,a.png,55.7,13.4,99,0,0,0,0,-90",
                                                       "0.5,a.png,55.7,13.4,100.5,0,0,0,0,-90",
@@ -559,6 +545,20 @@ TEST(DetectHostile, ACameraAtOrUnderTheGroundLocatesNothing) {
   EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("invalid state", 0), 2) << rep.dump(1);
   EXPECT_NE(rep["vehicles"][0]["drop_examples"]["invalid state"].get<std::string>().find("1.000000 m below the ground"),
             std::string::npos) << rep.dump(1);
+  fs::remove_all(dir);
+}
+
+// A camera turned to the sky (the vehicle pitched up 80 deg, the PTU level) searched no ground:
+// its frames are dropped with the reason, not counted processed with nothing found.
+TEST(DetectHostile, ACameraLookingAtTheSkySearchesNothing) {
+  const fs::path dir = little_flight(
+      "hostile-sky", {"0.0,a.png,55.7,13.4,140,0,0,0,0,-90", "0.5,a.png,55.7,13.4,140,0,80,0,0,0",
+                      "1.0,a.png,55.7,13.4,140,0,0,0,0,-90"});
+  const CommandResult r = sar_run("detect " + dir.string() + " --out " + (dir / "out").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json rep = read(dir / "out" / "report.json");
+  EXPECT_EQ(rep["frames_processed"], 2) << rep.dump(1);
+  EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("no ground in view", 0), 1) << rep.dump(1);
   fs::remove_all(dir);
 }
 
