@@ -282,8 +282,8 @@ Location read_location(const Statement& s) {
   if (l.n_obs < 1 || !(l.t_frame_s >= 0) || !(l.t_body_s >= 0) || l.t_body_s > l.t_frame_s + 1e-6)
     throw InputError(where + ": its times or counts break the map's invariants (n_obs >= 1, 0 <= t_body_s <= t_frame_s)");
   if (std::abs(l.lat_deg) > 90 || std::abs(l.lon_deg) > 180)
-    throw InputError(where + ": latitude/longitude " + std::to_string(l.lat_deg) + ", " + std::to_string(l.lon_deg) +
-                     " out of range");
+    throw InputError(where + ": latitude/longitude " + geo::format_number(l.lat_deg) + ", " +
+                     geo::format_number(l.lon_deg) + " out of range");
   l.m2_nn = s.d(11);
   l.m2_ne = s.d(12);
   l.m2_ee = s.d(13);

@@ -13,8 +13,8 @@ CLI::Validator finite_number() {
       [](std::string& text) {
         char* end = nullptr;
         const double v = std::strtod(text.c_str(), &end);
-        if (end == text.c_str() || *end != '\0') return "'" + text + "' is not a number";
-        if (!std::isfinite(v)) return "'" + text + "' is not a finite number";
+        if (end == text.c_str() || *end != '\0') return "'" + shown_in_message(text) + "' is not a number";
+        if (!std::isfinite(v)) return "'" + shown_in_message(text) + "' is not a finite number";
         return std::string();
       },
       "FINITE");

@@ -3,6 +3,7 @@
 #include <sar/db/export.hpp>
 #include <sar/executive/commands.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <chrono>
 #include <fstream>
@@ -108,7 +109,7 @@ int run_import(const ImportOptions& o) {
       geo::validate_geodetic(given, "--origin");
       const double off_m = map.frame().to_ned(given).norm();
       if (off_m > 0.01)
-        throw InputError("--origin: " + o.db + " exists with its own origin, " + std::to_string(off_m) +
+        throw InputError("--origin: " + o.db + " exists with its own origin, " + geo::format_number(off_m) +
                          " m from the one given; leave --origin out to import into its frame");
     }
     n = map.import_excluded_regions_file(o.geojson);

@@ -11,6 +11,7 @@
 #include <sar/flight/video.hpp>
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/geodesy.hpp>
 #include <sar/geo/geojson.hpp>
 #include <sar/geo/json_node.hpp>
 
@@ -76,6 +77,35 @@ flight::ReadOptions read_options(const DetectOptions& o) {
                                  o.geoid_offset_m.value_or(0.0)};
   r.ground_alt_m = o.ground_alt_m;
   return r;
+}
+
+// The map's name when the recording has none: "detect <folder>", a line of text of a title's length
+// (a folder's name may hold control characters and run to 255 bytes), cut between characters.
+std::string detect_name(const fs::path& flight) {
+  std::string name = "detect " + flight.filename().string();
+  for (char& c : name)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  if (name.size() > 120) {
+    std::size_t cut = 120;
+    while (cut > 0 && (static_cast<unsigned char>(name[cut]) & 0xC0) == 0x80)
+      --cut;  // not inside a UTF-8 character
+    name = name.substr(0, cut) + "...";
+  }
+  return name;
+}
+
+// An option meant for another kind of recording would be ignored without a word: it is refused.
+void refuse_inapplicable_options(const flight::Flight& f, const DetectOptions& o) {
+  if (f.kind != "video")
+    for (const auto& [given, option] : {std::pair{!o.telemetry.empty(), "--telemetry"},
+                                        std::pair{o.time_offset_s.has_value(), "--time-offset"},
+                                        std::pair{o.max_gap_s.has_value(), "--max-telemetry-gap"}})
+      if (given)
+        throw InputError(std::string(option) + ": applies to a video; " + f.path.string() + " is a " +
+                         f.kind + " recording, whose frames carry their own poses");
+  if (!o.palette.empty() && f.thermal.encoding != flight::ThermalEncoding::palette)
+    throw InputError("--palette: applies to false-colour thermal frames; those of " + f.path.string() +
+                     " are " + flight::to_string(f.thermal.encoding));
 }
 
 // Keys of `over` replace those of `base`, one level down (thermal, classifier, ...).
@@ -160,6 +190,7 @@ int run_detect(DetectOptions o) {
       if (!ec && !given.emplace(same, p.string()).second)
         throw InputError("sar detect: " + p.string() + " is the flight " + given[same] + " given again");
       flights.push_back(flight::read_flight(p, read_options(o)));
+      refuse_inapplicable_options(flights.back(), o);
       entries.push_back(flight_entry(p, o));
     }
   }
@@ -211,9 +242,10 @@ int run_detect(DetectOptions o) {
     origin = {at.lat_deg, at.lon_deg, ground};
   }
 
-  nlohmann::json mission = {{"name", first.mission.value("name", "detect " + first.path.filename().string())},
-                            {"origin", {{"lat", origin.lat_deg}, {"lon", origin.lon_deg}, {"alt_m", origin.alt_m}}},
-                            {"platform", {{"plugin", "replay"}, {"config", {{"flights", entries}}}}}};
+  nlohmann::json mission = {
+      {"name", first.mission.value("name", detect_name(first.path))},
+      {"origin", {{"lat", origin.lat_deg}, {"lon", origin.lon_deg}, {"alt_m", origin.alt_m}}},
+      {"platform", {{"plugin", "replay"}, {"config", {{"flights", entries}}}}}};
   if (first.mission.contains("search_area") && !first.mission["search_area"].is_null())
     mission["search_area"] = first.mission["search_area"];
   // Excluded regions: those given, else those the recording mission had.
@@ -339,8 +371,9 @@ void add_detect_command(CLI::App& app, Action& action, Evaluator evaluator) {
       ->check(CLI::IsMember({"ellipsoid", "orthometric"}));
   cmd->add_option("--geoid-offset-m", o->geoid_offset_m, "orthometric altitudes: the geoid's height above the ellipsoid")
       ->check(finite_number() & CLI::Range(-200.0, 200.0));
-  cmd->add_option("--ground-alt", o->ground_alt_m, "the ground's height (the recordings' datum) when they do not say")
-      ->check(finite_number() & CLI::Range(-1000.0, 20000.0));
+  cmd->add_option("--ground-alt", o->ground_alt_m,
+                  "the ground's height (the recordings' datum) when they do not say")
+      ->check(finite_number() & CLI::Range(geo::kLowestGround_m, geo::kHighestGround_m));
   cmd->add_flag("--quiet", o->run.quiet, "no progress or summary");
   add_output_options(cmd, o->run);
   cmd->add_flag("--json", o->run.json, "print report.json at the end");

@@ -7,6 +7,7 @@
 #include <sar/fleet/map_sync.hpp>
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/polygon.hpp>
 
 #include <fcntl.h>
@@ -192,7 +193,8 @@ int run_vehicle(const Mission& m, const RunOptions& options, const FleetOptions&
     const db::Database before = db::Database::open_existing(out / onboard_map_name(run.id), {.read_only = true});
     const std::string last = before.query_text("SELECT COALESCE(MAX(t_s), '') FROM frames");
     run.resume_after_s = last.empty() ? -1e300 : std::stod(last);
-    log.line(0, run.id, "resuming after t = " + std::to_string(run.resume_after_s) + " s of the mission clock");
+    log.line(0, run.id,
+             "resuming after t = " + geo::format_number(run.resume_after_s) + " s of the mission clock");
   }
   fleet::MapPublisher map(out / onboard_map_name(run.id), publisher);
 

@@ -5,6 +5,7 @@
 #include <sar/geo/dem.hpp>
 #include <sar/geo/error.hpp>
 #include <sar/geo/geodesy.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/projection.hpp>
 
 #include <nlohmann/json.hpp>
@@ -98,8 +99,8 @@ int run_locate(const LocateOptions& o) {
   std::optional<TerrainGrid> dem;
   if (!o.dem.empty()) dem.emplace(load_dem(o.dem, frame, {}));
   if (!dem && camera_at.position_ned_m.z() >= 0.0)
-    throw InputError("--ground-alt: the ground (" + std::to_string(ground_alt_m) + " m) is not below the camera (" +
-                     std::to_string(vehicle.alt_m) + " m)");
+    throw InputError("--ground-alt: the ground (" + geo::format_number(ground_alt_m) +
+                     " m) is not below the camera (" + geo::format_number(vehicle.alt_m) + " m)");
   const GroundHit hit = dem ? locate_on_terrain(*camera, camera_at, pixel, *dem)
                             : locate_on_plane(*camera, camera_at, pixel, Plane::level(0.0));
   if (!hit) throw InputError("--pixel " + o.pixel + ": " + hit.reason);
@@ -114,7 +115,7 @@ int run_locate(const LocateOptions& o) {
   out["north_of_vehicle_m"] = hit.point_ned_m.x() - pose.position_ned_m.x();
   out["east_of_vehicle_m"] = hit.point_ned_m.y() - pose.position_ned_m.y();
   out["range_m"] = hit.range_m;
-  out["ground"] = dem ? "dem " + o.dem : "level at " + std::to_string(ground_alt_m) + " m";
+  out["ground"] = dem ? "dem " + o.dem : "level at " + geo::format_number(ground_alt_m) + " m";
   out["intrinsics"] = intrinsics;
   if (sampling) out["gsd_m_per_px"] = sampling->mean_m_per_px();
   if (still && std::isfinite(still->lrf_lat_deg)) {
@@ -151,6 +152,14 @@ void add_geo_commands(CLI::App& app, Action& action) {
   locate->add_option("--ground-alt", o->ground_alt_m,
                      "ground height above the ellipsoid, metres (default 0, or the still's take-off point)")->check(finite_number());
   locate->add_option("--dem", o->dem, "a GeoTIFF DEM/DSM (heights above the ellipsoid) instead of level ground");
+  // A pose typed in beside a still's would be ignored, and so would PTU angles beside a gimbal's.
+  for (const char* typed : {"--lat", "--lon", "--alt", "--roll", "--pitch", "--yaw", "--pan", "--tilt",
+                            "--gimbal-roll", "--gimbal-pitch", "--gimbal-yaw"})
+    locate->get_option("--image")->excludes(locate->get_option(typed));
+  for (const char* ptu : {"--pan", "--tilt"})
+    for (const char* gimbal : {"--gimbal-roll", "--gimbal-pitch", "--gimbal-yaw"})
+      locate->get_option(ptu)->excludes(locate->get_option(gimbal));
+  locate->get_option("--dem")->excludes(locate->get_option("--ground-alt"));
   locate->callback([&action, o] { action = [o] { return run_locate(*o); }; });
 }
 

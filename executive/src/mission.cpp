@@ -9,6 +9,7 @@
 #include <sar/geo/json_node.hpp>
 #include <sar/planning/plan_files.hpp>
 
+#include <algorithm>
 #include <fstream>
 
 namespace sar::executive {
@@ -111,6 +112,11 @@ Mission parse_mission(const nlohmann::json& doc, const std::string& source, cons
           "platform", "detector", "plugin_dirs", "delivery", "terrain", "basemap"});
   Mission out;
   out.name = m.string("name", "mission");
+  // The name goes into every database, report and file title: a line of text, of a title's length.
+  if (out.name.empty() || out.name.size() > 200 ||
+      std::any_of(out.name.begin(), out.name.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; }))
+    throw InputError(m.at("name") + ": '" + shown_in_message(out.name) +
+                     "' is not a name (1-200 bytes of text, no control characters)");
   out.origin = geodetic(m.object("origin"), true);
   const geo::LocalFrame frame(out.origin);
   out.excluded_geojson = {{"type", "FeatureCollection"}, {"features", nlohmann::json::array()}};

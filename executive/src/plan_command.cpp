@@ -134,8 +134,10 @@ struct DeliveryOptions {
   PathOptions paths;
 };
 
-// Point features (our bodies.geojson, or any): properties p_body, id, status (only "confirmed"
-// bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m.
+// Point and MultiPoint features (our bodies.geojson, or any): properties p_body, id, status (only
+// "confirmed" bodies are planned when a status is given), ellipse95_semi_major_m / _minor_m. Our
+// error ellipses (role error_ellipse_95) are skipped; any other shape is refused, since a body
+// dropped without a word is a body nobody flies to.
 std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
                                                         const geo::LocalFrame& frame) {
   const nlohmann::json doc = geo::parse_json(geo::read_text_file(file), file);
@@ -149,33 +151,48 @@ std::vector<planning::DeliveryBody> bodies_from_geojson(const std::string& file,
     const auto& f = features[i];
     if (!f.is_object() || !f.contains("geometry") || !f["geometry"].is_object())
       throw InputError(at + ": no geometry");
-    if (f["geometry"].value("type", "") != "Point") continue;  // e.g. error ellipses
     const auto props =
         f.contains("properties") && f["properties"].is_object() ? f["properties"] : nlohmann::json::object();
+    if (props.value("role", nlohmann::json()) == "error_ellipse_95") continue;
+    const auto& geometry = f["geometry"];
+    const std::string type = geometry.contains("type") && geometry["type"].is_string()
+                                 ? geometry["type"].get<std::string>()
+                                 : std::string("(none)");
+    if (type != "Point" && type != "MultiPoint")
+      throw InputError(at + ": geometry type '" + shown_in_message(type) +
+                       "' is not a body's position (Point or MultiPoint)");
     if (props.contains("status") && props["status"] != db::to_text(db::LocationStatus::confirmed)) continue;
-    const auto& c = f["geometry"]["coordinates"];
-    if (!c.is_array() || c.size() < 2 || !c[0].is_number() || !c[1].is_number())
-      throw InputError(at + ": coordinates are not [lon, lat]");
-    const geo::Geodetic g{c[1].get<double>(), c[0].get<double>(), frame.origin().alt_m};
-    geo::validate_geodetic(g, at + " coordinates");
-    planning::DeliveryBody b;
-    b.id = props.contains("id")
-               ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
-               : "body" + std::to_string(out.size() + 1);
-    if (const auto [it, fresh] = feature_of_id.emplace(b.id, i); !fresh)
-      throw InputError(at + ": properties.id '" + b.id + "' is feature " + std::to_string(it->second) +
-                       "'s too: the trips could not tell the bodies apart");
-    if (props.contains("p_body")) {
-      if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 ||
-          props["p_body"].get<double>() > 1)
-        throw InputError(at + ": properties.p_body must be a number in [0, 1]");
-      b.p_body = props["p_body"].get<double>();
+    const auto& c = geometry.contains("coordinates") ? geometry["coordinates"] : nlohmann::json();
+    if (type == "MultiPoint" && (!c.is_array() || c.empty()))
+      throw InputError(at + ": a MultiPoint's coordinates are not a list of [lon, lat]");
+    const nlohmann::json points = type == "Point" ? nlohmann::json::array({c}) : c;
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const auto& p = points[k];
+      const std::string point_at = type == "Point" ? at : at + " point " + std::to_string(k);
+      if (!p.is_array() || p.size() < 2 || !p[0].is_number() || !p[1].is_number())
+        throw InputError(point_at + ": coordinates are not [lon, lat]");
+      const geo::Geodetic g{p[1].get<double>(), p[0].get<double>(), frame.origin().alt_m};
+      geo::validate_geodetic(g, point_at + " coordinates");
+      planning::DeliveryBody b;
+      b.id = props.contains("id")
+                 ? (props["id"].is_string() ? props["id"].get<std::string>() : props["id"].dump())
+                 : "body" + std::to_string(out.size() + 1);
+      if (type == "MultiPoint" && props.contains("id")) b.id += "." + std::to_string(k + 1);
+      if (const auto [it, fresh] = feature_of_id.emplace(b.id, i); !fresh)
+        throw InputError(point_at + ": properties.id '" + b.id + "' is feature " +
+                         std::to_string(it->second) + "'s too: the trips could not tell the bodies apart");
+      if (props.contains("p_body")) {
+        if (!props["p_body"].is_number() || props["p_body"].get<double>() < 0 ||
+            props["p_body"].get<double>() > 1)
+          throw InputError(at + ": properties.p_body must be a number in [0, 1]");
+        b.p_body = props["p_body"].get<double>();
+      }
+      b.ellipse_major_m = props.value("ellipse95_semi_major_m", 0.0);
+      b.ellipse_minor_m = props.value("ellipse95_semi_minor_m", 0.0);
+      const Eigen::Vector3d ned = frame.to_ned(g);
+      b.position = {ned.y(), ned.x()};
+      out.push_back(b);
     }
-    b.ellipse_major_m = props.value("ellipse95_semi_major_m", 0.0);
-    b.ellipse_minor_m = props.value("ellipse95_semi_minor_m", 0.0);
-    const Eigen::Vector3d ned = frame.to_ned(g);
-    b.position = {ned.y(), ned.x()};
-    out.push_back(b);
   }
   return out;
 }

@@ -3,6 +3,7 @@
 #include "vehicle_run.hpp"
 
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/polygon.hpp>
 #include <sar/geo/projection.hpp>
 
@@ -194,9 +195,11 @@ std::string VehicleRun::below_sight(const sar_frame& f) const {
   }
   const double height_m = ground_down_m - f.state.down_m;
   if (height_m >= kMinHeight_m) return {};
-  if (height_m < 0) return "the camera is " + std::to_string(-height_m) + " m below the ground (is the ground height right?)";
-  return "the camera is only " + std::to_string(height_m) + " m above the ground (at least " +
-         std::to_string(kMinHeight_m) + " m; is the ground height right?)";
+  if (height_m < 0)
+    return "the camera is " + geo::format_number(-height_m) +
+           " m below the ground (is the ground height right?)";
+  return "the camera is only " + geo::format_number(height_m) + " m above the ground (at least " +
+         geo::format_number(kMinHeight_m) + " m; is the ground height right?)";
 }
 
 std::string VehicleRun::above_sight(const sar_frame& f) const {

@@ -1,9 +1,10 @@
 // The project's flight folder (flight.json + frames.csv), and choosing a reader by content.
 #include <sar/flight/dji.hpp>
-#include <sar/geo/geojson.hpp>
 #include <sar/flight/flight.hpp>
 #include <sar/flight/video.hpp>
 #include <sar/geo/error.hpp>
+#include <sar/geo/geodesy.hpp>
+#include <sar/geo/geojson.hpp>
 #include <sar/geo/json_node.hpp>
 #include <sar/geo/numbers.hpp>
 
@@ -121,7 +122,9 @@ Flight read_flight_folder(const fs::path& dir_in, const ReadOptions& options) {
   f.datum.kind = geo::vertical_datum_kind(n.string("altitude_datum", "ellipsoid"), n.at("altitude_datum"));
   f.datum.geoid_offset_m = n.number("geoid_offset_m", -200, 200, 0.0);
   if (options.datum) f.datum = *options.datum;
-  if (n.has("ground_alt_m")) f.ground_alt_m = f.datum.to_ellipsoid_m(n.number("ground_alt_m", -1000, 20000));
+  if (n.has("ground_alt_m"))
+    f.ground_alt_m =
+        f.datum.to_ellipsoid_m(n.number("ground_alt_m", geo::kLowestGround_m, geo::kHighestGround_m));
   if (options.ground_alt_m) f.ground_alt_m = f.datum.to_ellipsoid_m(*options.ground_alt_m);
   if (n.has("origin")) {
     const geo::Node o = n.object("origin");

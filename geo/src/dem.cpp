@@ -75,7 +75,8 @@ TerrainGrid load_dem(const std::filesystem::path& file, const LocalFrame& frame,
   const std::string name = file.string();
   require_regular_file(file);
   if (!std::isfinite(datum.geoid_offset_m) || std::abs(datum.geoid_offset_m) > 200)
-    throw InputError(name + ": geoid offset " + std::to_string(datum.geoid_offset_m) + " m is outside [-200, 200]");
+    throw InputError(name + ": geoid offset " + format_number(datum.geoid_offset_m) +
+                     " m is outside [-200, 200]");
   Dataset ds(GDALOpen(name.c_str(), GA_ReadOnly));
   if (!ds) throw InputError(name + ": not a raster GDAL can read (" + last_gdal_error() + ")");
   const auto dh = static_cast<GDALDatasetH>(ds.get());

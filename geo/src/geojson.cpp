@@ -1,6 +1,7 @@
 // GeoJSON polygon features -> validated local polygons.
 #include "sar/geo/geojson.hpp"
 #include <sar/geo/json_node.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <algorithm>
 #include <array>
@@ -47,9 +48,10 @@ RingNE parse_ring(const nlohmann::json& ring, const LocalFrame& frame, const std
   for (std::size_t i = 0; i < lonlat.size(); ++i) {
     const Eigen::Vector3d p = frame.to_ned({lonlat[i].y(), lonlat[i].x(), frame.origin().alt_m});
     if (!(p.head<2>().norm() <= kFarthest_m))
-      throw InputError(where + ": position " + std::to_string(i) + " lies " + std::to_string(p.head<2>().norm() / 1000.0) +
-                       " km from the origin (" + std::to_string(frame.origin().lat_deg) + ", " +
-                       std::to_string(frame.origin().lon_deg) + "); at most " + std::to_string(kFarthest_m / 1000.0) + " km");
+      throw InputError(where + ": position " + std::to_string(i) + " lies " +
+                       std::to_string(p.head<2>().norm() / 1000.0) + " km from the origin (" +
+                       format_number(frame.origin().lat_deg) + ", " + format_number(frame.origin().lon_deg) +
+                       "); at most " + format_number(kFarthest_m / 1000.0) + " km");
     ne.emplace_back(p.x(), p.y());
   }
   return ne;

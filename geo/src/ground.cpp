@@ -1,6 +1,7 @@
 // Ray-ground intersection: Eq. 4 for a plane; marching + bisection for a height grid.
 #include <sar/geo/error.hpp>
 #include <sar/geo/ground.hpp>
+#include <sar/geo/numbers.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -35,7 +36,7 @@ GroundHit intersect_plane(const Ray& ray, const Plane& plane, double max_range_m
   if (t > max_range_m)
     return miss(GroundStatus::beyond_range, "the ray meets the ground " + std::to_string(t) +
                                                 " m away, beyond the maximum range of " +
-                                                std::to_string(max_range_m) + " m");
+                                                format_number(max_range_m) + " m");
   GroundHit hit;
   hit.status = GroundStatus::ok;
   hit.range_m = t;
@@ -237,8 +238,8 @@ GroundHit intersect_terrain(const Ray& ray, const TerrainGrid& terrain, double m
   }
   if (t_lo > t_hi) {
     if (t_lo >= max_range_m)
-      return miss(GroundStatus::beyond_range, "the ray does not meet the terrain within " +
-                                                  std::to_string(max_range_m) + " m");
+      return miss(GroundStatus::beyond_range,
+                  "the ray does not meet the terrain within " + format_number(max_range_m) + " m");
     return miss(GroundStatus::outside_terrain, "the ray misses the terrain grid");
   }
   // Height above the terrain along the ray; positive while the ray is above ground.
@@ -276,8 +277,8 @@ GroundHit intersect_terrain(const Ray& ray, const TerrainGrid& terrain, double m
     }
     if (t_now >= t_hi) {
       if (t_hi >= max_range_m)
-        return miss(GroundStatus::beyond_range, "the ray does not meet the terrain within " +
-                                                    std::to_string(max_range_m) + " m");
+        return miss(GroundStatus::beyond_range,
+                    "the ray does not meet the terrain within " + format_number(max_range_m) + " m");
       return miss(GroundStatus::outside_terrain, "the ray leaves the terrain grid before meeting it");
     }
     t_prev = t_now;

@@ -1,5 +1,6 @@
 // The rotation chain of the paper's Eq. 5 with Eigen's angle-axis products.
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/geo/rotation.hpp>
 
 #include <cmath>
@@ -12,7 +13,8 @@ namespace {
 void require_finite(double value, const std::string& what, const char* field) {
   if (!std::isfinite(value)) throw InputError(what + "." + field + ": not a finite number");
   if (std::abs(value) > 2 * std::numbers::pi + 1e-9)
-    throw InputError(what + "." + field + ": " + std::to_string(rad_to_deg(value)) + " deg is outside [-360, 360]");
+    throw InputError(what + "." + field + ": " + format_number(rad_to_deg(value)) +
+                     " deg is outside [-360, 360]");
 }
 
 }  // namespace
@@ -22,7 +24,7 @@ void validate_attitude(const Attitude& a, const std::string& what) {
   require_finite(a.pitch_rad, what, "pitch");
   require_finite(a.yaw_rad, what, "yaw");
   if (std::abs(a.pitch_rad) > std::numbers::pi / 2 + 1e-12)
-    throw InputError(what + ".pitch: |pitch| " + std::to_string(rad_to_deg(std::abs(a.pitch_rad))) +
+    throw InputError(what + ".pitch: |pitch| " + format_number(rad_to_deg(std::abs(a.pitch_rad))) +
                      " deg exceeds 90 deg");
 }
 

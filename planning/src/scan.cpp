@@ -217,9 +217,10 @@ std::vector<Line> lines_for(const geo::Polygon& cell_rotated, double angle, cons
   constexpr double kMostLines = 20'000;
   const double lines_needed = depth > width ? std::ceil((depth - width) / sweep.line_spacing_m - 1e-9) + 1 : 1;
   if (!(lines_needed <= kMostLines))
-    throw InputError("camera: its footprint is " + std::to_string(sweep.usable_width_m) + " m wide, so a " +
-                     std::to_string(depth) + " m wide area would need " + std::to_string(lines_needed) +
-                     " scan lines (at most " + std::to_string(static_cast<int>(kMostLines)) + ")");
+    throw InputError("camera: its footprint is " + geo::format_number(sweep.usable_width_m) +
+                     " m wide, so a " + std::to_string(depth) + " m wide area would need " +
+                     std::to_string(lines_needed) + " scan lines (at most " +
+                     std::to_string(static_cast<int>(kMostLines)) + ")");
   const int n = static_cast<int>(lines_needed);
   std::vector<double> centres(n);
   for (int k = 0; k < n; ++k)
@@ -565,7 +566,7 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
   if (problem_in.vehicles.empty()) throw InputError("vehicles: at least one vehicle is needed");
   if (!(config.min_observation_s > 0))
     throw InputError("min_observation_s (--min-observation-s) is " +
-                     std::to_string(config.min_observation_s) +
+                     geo::format_number(config.min_observation_s) +
                      ": a scan plan needs a positive time in view (its speed is the footprint over it)");
   ScanProblem problem = problem_in;
   problem.area = workable(problem_in.area, "area");

@@ -51,6 +51,21 @@ TEST(GeoLocate, BadInputExitsWith2AndSaysWhy) {
                               "--yaw 0 --pixel 1,1");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.output.find("/nonexistent.yaml"), std::string::npos) << missing.output;
+  // Options that another one makes moot would be ignored without a word: refused, both named.
+  for (const std::string& both :
+       {std::string("--image x.jpg --lat 10"), std::string("--tilt -90 --gimbal-pitch -90"),
+        std::string("--dem x.tif --ground-alt 5")}) {
+    const CommandResult moot = sar_run("geo locate --camera " + kCamera + " " + both);
+    EXPECT_EQ(moot.exit_code, 2) << both << ": " << moot.output;
+    EXPECT_NE(moot.output.find("excludes"), std::string::npos) << both << ": " << moot.output;
+  }
+  // An absurd angle is said in six digits, not in the three hundred of std::to_string.
+  const CommandResult huge =
+      sar_run("geo locate --camera " + kCamera +
+              " --lat 55.7 --lon 13.4 --alt 110 --roll 1e300 --pitch 0 --yaw 0 --tilt -90");
+  EXPECT_EQ(huge.exit_code, 2) << huge.output;
+  EXPECT_NE(huge.output.find("roll: 1e+300 deg"), std::string::npos) << huge.output;
+  EXPECT_LT(huge.output.size(), 300u) << huge.output;
 }
 
 // A still instead of typed angles: the H20N's XMP pose and EXIF camera; its centre lands on the
@@ -300,6 +315,50 @@ TEST(PlanDelivery, FromBodiesGeoJson) {
   EXPECT_TRUE(j["unreachable"].empty());
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-uav1.plan"));
   EXPECT_TRUE(std::filesystem::exists(out / "delivery-routes.geojson"));
+  // A MultiPoint is its points, each a body; our error ellipses are skipped; any other shape is
+  // refused, naming its feature, since a body dropped without a word is one nobody flies to.
+  {
+    nlohmann::json multi = nlohmann::json::parse(std::ifstream(in.bodies));
+    auto& f = multi["features"];
+    ASSERT_GE(f.size(), 2u);
+    ASSERT_EQ(f[0]["geometry"]["type"], "Point");
+    ASSERT_EQ(f[1]["geometry"]["type"], "Point");
+    nlohmann::json pair = {
+        {"type", "Feature"},
+        {"properties", {{"id", "pair"}}},
+        {"geometry",
+         {{"type", "MultiPoint"},
+          {"coordinates", {f[0]["geometry"]["coordinates"], f[1]["geometry"]["coordinates"]}}}}};
+    nlohmann::json ellipse = {{"type", "Feature"},
+                              {"properties", {{"id", 1}, {"role", "error_ellipse_95"}}},
+                              {"geometry",
+                               {{"type", "Polygon"},
+                                {"coordinates",
+                                 {{f[0]["geometry"]["coordinates"], f[1]["geometry"]["coordinates"],
+                                   f[2]["geometry"]["coordinates"], f[0]["geometry"]["coordinates"]}}}}}};
+    f.erase(f.begin(), f.begin() + 2);
+    f.push_back(pair);
+    f.push_back(ellipse);
+    std::ofstream(in.dir / "multi.geojson") << multi.dump();
+    const CommandResult r2 =
+        sar_run("plan delivery --map " + (in.dir / "multi.geojson").string() + " --base " + base_arg +
+                " --nofly " + (in.dir / "delivery-nofly.geojson").string() + " --vehicles " +
+                in.vehicles.string() + " --out " + (in.dir / "out-multi").string() + " --json");
+    ASSERT_EQ(r2.exit_code, 0) << r2.output;
+    EXPECT_EQ(nlohmann::json::parse(r2.output)["served"], 11) << r2.output;
+    EXPECT_NE(r2.output.find("pair.2"), std::string::npos) << r2.output;
+    ellipse["properties"].erase("role");
+    f.push_back(ellipse);
+    std::ofstream(in.dir / "area.geojson") << multi.dump();
+    const CommandResult area =
+        sar_run("plan delivery --map " + (in.dir / "area.geojson").string() + " --base " + base_arg +
+                " --vehicles " + in.vehicles.string() + " --out " + (in.dir / "out-area").string());
+    EXPECT_EQ(area.exit_code, 2) << area.output;
+    EXPECT_NE(area.output.find("feature " + std::to_string(f.size() - 1) +
+                               ": geometry type 'Polygon' is not a body"),
+              std::string::npos)
+        << area.output;
+  }
   // Two bodies of one id: trips "to dup" and "to dup" send the ground team nowhere in particular.
   nlohmann::json bodies = nlohmann::json::parse(std::ifstream(in.bodies));
   ASSERT_GE(bodies["features"].size(), 2u);

@@ -311,6 +311,14 @@ TEST(EvalThermalHostile, AnnotationsThatAreNotVocBoxesInTheImageAreRefusedNaming
   const CommandResult good = f.run(voc(person));
   ASSERT_EQ(good.exit_code, 0) << good.output;
   EXPECT_EQ(json::parse(good.output)["persons"], 1) << good.output;
+  EXPECT_EQ(json::parse(good.output)["annotations_without_image"], 0) << good.output;
+  // An annotation whose image is missing holds persons nobody looked for: it is counted, and said.
+  std::ofstream(f.dir / "ann" / "0_60_90_0_00002.xml") << voc(person);
+  const CommandResult orphan = f.run(voc(person));
+  ASSERT_EQ(orphan.exit_code, 0) << orphan.output;
+  EXPECT_EQ(json::parse(orphan.output)["persons"], 1) << orphan.output;
+  EXPECT_EQ(json::parse(orphan.output)["annotations_without_image"], 1) << orphan.output;
+  fs::remove(f.dir / "ann" / "0_60_90_0_00002.xml");
   // A long but well-formed object is an object.
   const CommandResult long_pose = f.run(
       voc(object("Person", "300", "200", "320", "230", "<pose>" + std::string(200000, 'x') + "</pose>")));

@@ -457,6 +457,15 @@ TEST(DetectHostile, EachClassIsAClearErrorOrACountedDrop) {
     EXPECT_NE(r.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << bad << ": " << r.output;
     EXPECT_FALSE(fs::exists(far / "opt")) << bad;
   }
+  // Options for another kind of recording would be ignored without a word: refused, named.
+  for (const std::string moot :
+       {"--time-offset 2", "--telemetry x.csv", "--max-telemetry-gap 1", "--palette ironbow"}) {
+    r = sar_run("detect " + far.string() + " --out " + (far / "moot").string() + " --quiet " + moot);
+    EXPECT_EQ(r.exit_code, 2) << moot << ": " << r.output;
+    EXPECT_NE(r.output.find(moot.substr(0, moot.find(' ')) + ": applies to"), std::string::npos)
+        << moot << ": " << r.output;
+    EXPECT_FALSE(fs::exists(far / "moot")) << moot;
+  }
   // A --config that is no object of keys (null, [], a string) would set nothing, silently.
   for (const char* config : {"null", "[]", "\"hello\""}) {
     std::ofstream(far / "config.json") << config;
@@ -543,8 +552,10 @@ TEST(DetectHostile, ACameraAtOrUnderTheGroundLocatesNothing) {
   const json rep = read(dir / "out" / "report.json");
   EXPECT_EQ(rep["frames_processed"], 1);
   EXPECT_EQ(rep["vehicles"][0]["drop_reasons"].value("invalid state", 0), 2) << rep.dump(1);
-  EXPECT_NE(rep["vehicles"][0]["drop_examples"]["invalid state"].get<std::string>().find("1.000000 m below the ground"),
-            std::string::npos) << rep.dump(1);
+  EXPECT_NE(
+      rep["vehicles"][0]["drop_examples"]["invalid state"].get<std::string>().find("1 m below the ground"),
+      std::string::npos)
+      << rep.dump(1);
   fs::remove_all(dir);
 }
 

@@ -69,6 +69,8 @@ int run(const EvalThermalOptions& o) {
   std::cout << std::setprecision(2) << r.ms_per_image << " ms per image\n";
   if (r.images_without_annotation)
     std::cout << r.images_without_annotation << " images without an annotation left out\n";
+  if (r.annotations_without_image)
+    std::cout << r.annotations_without_image << " annotations without an image left out\n";
   return 0;
 }
 

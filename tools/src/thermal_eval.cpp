@@ -1,6 +1,7 @@
 // `sar eval thermal`: the thermal stage against labelled real thermal imagery.
 #include <sar/geo/error.hpp>
 #include <sar/geo/jpeg.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/tools/thermal_eval.hpp>
 
 #include <opencv2/imgcodecs.hpp>
@@ -17,6 +18,7 @@
 #include <iterator>
 #include <optional>
 #include <regex>
+#include <set>
 
 namespace sar::tools {
 
@@ -178,6 +180,7 @@ nlohmann::json ThermalEvalReport::to_json() const {
   nlohmann::json j;
   j["images"] = all.images;
   j["images_without_annotation"] = images_without_annotation;  // left out
+  j["annotations_without_image"] = annotations_without_image;
   j["persons"] = all.persons;
   j["recall"] = all.recall();
   j["recall_day"] = day.recall();
@@ -209,14 +212,14 @@ std::vector<LabelledFolder> labelled_folders(const std::vector<std::string>& ima
 
 LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, const ThermalEvalOptions& options) {
   if (!(options.hfov_deg >= 1 && options.hfov_deg <= 170))
-    throw InputError("--hfov-deg " + std::to_string(options.hfov_deg) +
+    throw InputError("--hfov-deg " + geo::format_number(options.hfov_deg) +
                      ": a thermal camera's field of view is 1 to 170 degrees");
   struct File {
     std::filesystem::path image, annotation;
   };
   std::vector<File> files;
   std::map<std::string, std::filesystem::path> folder_of_stem;
-  int unlabelled = 0;
+  int unlabelled = 0, orphans = 0;
   for (const auto& folder : folders) {
     if (!std::filesystem::is_directory(folder.images))
       throw InputError(folder.images.string() + ": not a folder of images");
@@ -229,6 +232,10 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
       if (ext == ".jpg" || ext == ".jpeg" || ext == ".png") in_folder.push_back(e.path());
     }
     std::sort(in_folder.begin(), in_folder.end());
+    std::set<std::string> image_stems;
+    for (const auto& image : in_folder) image_stems.insert(image.stem().string());
+    for (const auto& e : std::filesystem::directory_iterator(folder.annotations))
+      if (e.path().extension() == ".xml" && !image_stems.count(e.path().stem().string())) ++orphans;
     std::size_t labelled = 0;
     for (const auto& image : in_folder) {
       auto xml = folder.annotations / (image.stem().string() + ".xml");
@@ -261,6 +268,7 @@ LabelledRegions collect_regions(const std::vector<LabelledFolder>& folders, cons
   const detection::ThermalDetector day = detector_for(false), night = detector_for(true);
   LabelledRegions set;
   set.unlabelled_images = unlabelled;
+  set.orphan_annotations = orphans;
   std::vector<cv::Mat> rows;
   for (const auto& [file, xml] : files) {
     const HitUavName name = parse_hit_uav_name(file.stem().string());
@@ -359,6 +367,7 @@ ThermalEvalReport report_regions(const LabelledRegions& set,
     }
   }
   report.images_without_annotation = set.unlabelled_images;
+  report.annotations_without_image = set.orphan_annotations;
   report.ms_per_image = set.images.empty() ? 0.0 : set.detect_ms / static_cast<double>(set.images.size());
   return report;
 }

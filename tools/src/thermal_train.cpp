@@ -2,6 +2,7 @@
 // images and reports what it does on images it was not trained on (folds of whole flights, or of
 // images).
 #include <sar/geo/error.hpp>
+#include <sar/geo/numbers.hpp>
 #include <sar/tools/commands.hpp>
 #include <sar/tools/thermal_eval.hpp>
 
@@ -320,7 +321,7 @@ int run(const TrainThermalOptions& o) {
   if (o.folds > 0 && o.held_out_false_rate > 0) {
     shipped = choose_thresholds({});
     if (!shipped)
-      throw InputError("--held-out-false-rate " + std::to_string(o.held_out_false_rate) +
+      throw InputError("--held-out-false-rate " + geo::format_number(o.held_out_false_rate) +
                        ": no threshold gets the held-out false candidates that low");
     held_out_shipped = held_out_at([&](int, bool night) { return night ? shipped->night : shipped->day; });
     final_model->set_thresholds(shipped->day, shipped->night);
@@ -378,6 +379,9 @@ int run(const TrainThermalOptions& o) {
   std::cout << std::fixed << std::setprecision(3) << "filters only:        recall " << filters.all.recall() << " (day "
             << filters.day.recall() << ", night " << filters.night.recall() << "), " << std::setprecision(1)
             << filters.all.false_per_image() << " false/img\n";
+  if (filters.images_without_annotation || filters.annotations_without_image)
+    std::cout << "left out: " << filters.images_without_annotation << " images without an annotation, "
+              << filters.annotations_without_image << " annotations without an image\n";
   if (o.folds > 0)
     std::cout << std::setprecision(3) << "with model, held out: recall " << reported.all.recall() << " (day "
               << reported.day.recall() << ", night " << reported.night.recall() << "), " << std::setprecision(1)

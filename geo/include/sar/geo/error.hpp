@@ -30,6 +30,14 @@ class InternalError : public std::logic_error {
   using std::logic_error::logic_error;
 };
 
+/// `text` as a message may show it: non-printable bytes as '?', cut at 64 characters ("...").
+/// For a user's string (an id, a type name) that may be anything.
+inline std::string shown_in_message(const std::string& text) {
+  std::string shown;
+  for (unsigned char c : text.substr(0, 64)) shown += std::isprint(c) ? static_cast<char>(c) : '?';
+  return text.size() > 64 ? shown + "..." : shown;
+}
+
 /// Throws InputError naming `what` unless `id` can name a vehicle and its files (the onboard map,
 /// a recording's folder, a plan): 1-63 letters, digits, '-', '_' or '.', not starting with '.'.
 /// Every reader of a vehicle id (missions, vehicles.json, flights, --vehicle) holds it to this.
@@ -37,9 +45,8 @@ inline void check_vehicle_id(const std::string& id, const std::string& what) {
   const bool ok = !id.empty() && id.size() <= 63 && id.front() != '.' &&
                   std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; });
   if (ok) return;
-  std::string shown;  // printable, and short: the id may be anything
-  for (unsigned char c : id.substr(0, 64)) shown += std::isprint(c) ? static_cast<char>(c) : '?';
-  throw InputError(what + ": '" + shown + "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
+  throw InputError(what + ": '" + shown_in_message(id) +
+                   "' is not a vehicle id (1-63 letters, digits, '-', '_', '.', not starting with '.')");
 }
 
 /// Throws InputError "<what><file>: <reason>" unless `file` is a regular file: no such file, a

@@ -51,6 +51,7 @@ struct ThermalEvalReport {
   std::map<int, EvalCounts> by_angle_deg;
   double ms_per_image = 0;
   int images_without_annotation = 0;  ///< found in the folders but left out: nothing to judge them by
+  int annotations_without_image = 0;  ///< the same, the other way round: persons nobody can look for
   std::map<std::string, int> missed_because;  ///< missed persons by the reject reason of a region on them
   std::map<std::string, int> false_on;  ///< candidates on no Person box, by the class of box they fell in
   [[nodiscard]] nlohmann::json to_json() const;
@@ -85,6 +86,7 @@ struct LabelledRegions {
   std::vector<int> feature_row;  ///< per region: its row in features, or -1
   double detect_ms = 0;  ///< thermal stage time over all images
   int unlabelled_images = 0;  ///< images without an annotation, left out
+  int orphan_annotations = 0;  ///< annotations without an image (.jpg, .jpeg, .png of their stem)
 };
 
 /// A folder of images and the folder of their annotations (same stems, .xml).
