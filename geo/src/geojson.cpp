@@ -96,8 +96,7 @@ PolygonFeature parse_feature(const nlohmann::json& f, const LocalFrame& frame, c
       throw InputError(where + ": a MultiPolygon needs polygons");
     for (std::size_t k = 0; k < g["coordinates"].size(); ++k)
       out.shape.push_back(parse_polygon(g["coordinates"][k], frame, where + " polygon " + std::to_string(k)));
-    std::string reason;
-    if (!boost::geometry::is_valid(out.shape, reason))
+    if (const std::string reason = invalidity_reason(out.shape); !reason.empty())
       throw InputError(where + ": invalid MultiPolygon: " + reason);
   } else {
     throw InputError(where + ": geometry type '" + type + "' is not Polygon or MultiPolygon");

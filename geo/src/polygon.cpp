@@ -27,10 +27,57 @@ void append_ring(const RingNE& ring, Polygon::ring_type& out, const std::string&
 
 }  // namespace
 
+namespace {
+
+std::string reason_of(bg::validity_failure_type failure) {
+  // Boost's own text names its segment ids and turn operations: an operator needs what is wrong.
+  switch (failure) {
+    case bg::no_failure:
+      return {};
+    case bg::failure_few_points:
+      return "a ring has fewer than three distinct points";
+    case bg::failure_wrong_topological_dimension:
+      return "a ring encloses no area";
+    case bg::failure_spikes:
+      return "a ring has a spike (it turns back along itself)";
+    case bg::failure_duplicate_points:
+      return "a ring repeats a point";
+    case bg::failure_not_closed:
+      return "a ring is not closed";
+    case bg::failure_self_intersections:
+      return "rings cross or touch (a self-intersection, a hole touching its outer ring or another hole, or "
+             "a hole "
+             "that is the outer ring again)";
+    case bg::failure_wrong_orientation:
+      return "a ring runs the wrong way round";
+    case bg::failure_interior_rings_outside:
+      return "a hole lies outside its outer ring";
+    case bg::failure_nested_interior_rings:
+      return "a hole lies inside another hole";
+    case bg::failure_disconnected_interior:
+      return "its holes cut it into pieces";
+    case bg::failure_intersecting_interiors:
+      return "polygons of it overlap";
+    case bg::failure_wrong_corner_order:
+      return "a box's corners are in the wrong order";
+    case bg::failure_invalid_coordinate:
+      return "a coordinate is not finite";
+  }
+  return "not a valid polygon";
+}
+
+}  // namespace
+
 std::string invalidity_reason(const Polygon& polygon) {
-  std::string reason;
-  if (bg::is_valid(polygon, reason)) return {};
-  return reason;
+  bg::validity_failure_type failure = bg::no_failure;
+  bg::is_valid(polygon, failure);
+  return reason_of(failure);
+}
+
+std::string invalidity_reason(const MultiPolygon& polygons) {
+  bg::validity_failure_type failure = bg::no_failure;
+  bg::is_valid(polygons, failure);
+  return reason_of(failure);
 }
 
 Polygon make_polygon(const RingNE& outer, const std::vector<RingNE>& holes, const std::string& what) {

@@ -618,53 +618,69 @@ ScanPlan plan_scan(const ScanProblem& problem_in, const ScanConfig& config) {
     return bg::distance(homes[a], plan.free_area) < bg::distance(homes[b], plan.free_area);
   });
   nearest.resize(std::min(n_all, static_cast<std::size_t>(single_lines)));
-  const std::size_t n = nearest.size();
   const geo::MultiPolygon rotated = rotate(plan.free_area, angle);
   geo::Box env;
   bg::envelope(rotated, env);
-  std::vector<std::size_t> by_position = nearest;  // the flying vehicles left to right along u
-  std::sort(by_position.begin(), by_position.end(), [&](std::size_t a, std::size_t b) {
-    return rotate(homes[a], angle).x() < rotate(homes[b], angle).x();
-  });
-  std::vector<double> share(n, 1.0 / n);
-  std::vector<geo::MultiPolygon> parts(n_all), best_parts = parts;
-  std::vector<PartPlan> part_plans(n_all), best_plans = part_plans;
-  double best_max = std::numeric_limits<double>::infinity();
-  for (int iteration = 0; iteration < (n == 1 ? 1 : 8); ++iteration) {
-    double u_prev = env.min_corner().x() - 1, cumulative = 0.0;
-    for (std::size_t k = 0; k < n; ++k) {
-      double u_next = env.max_corner().x() + 1;
-      cumulative += share[k];
-      if (k + 1 < n) {  // bisection on the area to the left of the cut
-        double lo = env.min_corner().x(), hi = env.max_corner().x();
-        for (int it = 0; it < 40; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          (area_left_of(rotated, env, mid) < cumulative * free_area ? lo : hi) = mid;
+  struct Split {
+    double makespan_s = std::numeric_limits<double>::infinity();
+    std::vector<geo::MultiPolygon> parts;
+    std::vector<PartPlan> plans;
+  };
+  // The area split among the `n` vehicles nearest it, their slabs' shares balanced on the estimates.
+  auto split_among = [&](std::size_t n) {
+    const std::vector<std::size_t> flying(nearest.begin(), nearest.begin() + static_cast<std::ptrdiff_t>(n));
+    std::vector<std::size_t> by_position = flying;  // the flying vehicles left to right along u
+    std::sort(by_position.begin(), by_position.end(), [&](std::size_t a, std::size_t b) {
+      return rotate(homes[a], angle).x() < rotate(homes[b], angle).x();
+    });
+    std::vector<double> share(n, 1.0 / static_cast<double>(n));
+    std::vector<geo::MultiPolygon> parts(n_all);
+    std::vector<PartPlan> part_plans(n_all);
+    Split best{std::numeric_limits<double>::infinity(), parts, part_plans};
+    for (int iteration = 0; iteration < (n == 1 ? 1 : 8); ++iteration) {
+      double u_prev = env.min_corner().x() - 1, cumulative = 0.0;
+      for (std::size_t k = 0; k < n; ++k) {
+        double u_next = env.max_corner().x() + 1;
+        cumulative += share[k];
+        if (k + 1 < n) {  // bisection on the area to the left of the cut
+          double lo = env.min_corner().x(), hi = env.max_corner().x();
+          for (int it = 0; it < 40; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (area_left_of(rotated, env, mid) < cumulative * free_area ? lo : hi) = mid;
+          }
+          u_next = 0.5 * (lo + hi);
         }
-        u_next = 0.5 * (lo + hi);
+        const std::size_t v = by_position[k];
+        parts[v] = slab(rotated, env, u_prev, u_next, angle);
+        part_plans[v] = plan_part(parts[v], angle, sweeps[v], problem.vehicles[v], homes[v], planner,
+                                  config.shortest_sweeps);
+        u_prev = u_next;
       }
-      const std::size_t v = by_position[k];
-      parts[v] = slab(rotated, env, u_prev, u_next, angle);
-      part_plans[v] = plan_part(parts[v], angle, sweeps[v], problem.vehicles[v], homes[v], planner,
-                                config.shortest_sweeps);
-      u_prev = u_next;
+      double worst = 0.0, mean = 0.0;
+      for (const std::size_t v : flying) {
+        worst = std::max(worst, part_plans[v].estimate_s);
+        mean += part_plans[v].estimate_s / static_cast<double>(n);
+      }
+      if (worst < best.makespan_s) best = {worst, parts, part_plans};
+      if (worst / mean < 1.01) break;
+      for (std::size_t k = 0; k < n; ++k)
+        share[k] *= std::pow(mean / std::max(1.0, part_plans[by_position[k]].estimate_s), 0.8);
+      const double sum = std::accumulate(share.begin(), share.end(), 0.0);
+      for (double& s : share) s /= sum;
     }
-    double worst = 0.0, mean = 0.0;
-    for (const std::size_t v : nearest) {
-      worst = std::max(worst, part_plans[v].estimate_s);
-      mean += part_plans[v].estimate_s / n;
-    }
-    if (worst < best_max) {
-      best_max = worst;
-      best_parts = parts;
-      best_plans = part_plans;
-    }
-    if (worst / mean < 1.01) break;
-    for (std::size_t k = 0; k < n; ++k)
-      share[k] *= std::pow(mean / std::max(1.0, part_plans[by_position[k]].estimate_s), 0.8);
-    const double sum = std::accumulate(share.begin(), share.end(), 0.0);
-    for (double& s : share) s /= sum;
+    return best;
+  };
+  // One more vehicle flies only if the search ends sooner with it: one far from the area would
+  // spend longer getting there than it saves the others (a 6 km trip to help with a 1 km scan).
+  // From all of them down (where every one helps, two splits are planned).
+  Split chosen = split_among(nearest.size());
+  for (std::size_t n = nearest.size(); n > 1; --n) {
+    Split fewer = split_among(n - 1);
+    if (chosen.makespan_s < 0.99 * fewer.makespan_s) break;
+    chosen = std::move(fewer);
   }
+  const std::vector<geo::MultiPolygon>& best_parts = chosen.parts;
+  const std::vector<PartPlan>& best_plans = chosen.plans;
 
   // Routes: home -> cells in order (sweeps and connections) -> home, transits through OMPL.
   for (std::size_t v = 0; v < n_all; ++v) {

@@ -90,6 +90,19 @@ TEST(Polygon, InvalidInputIsRejectedWithTheReason) {
   EXPECT_THROW((void)make_polygon({{0, 0}, {1, std::nan("")}, {0, 1}}), InputError);
   // A hole sticking out of its polygon.
   EXPECT_THROW((void)make_polygon(square(0, 0, 10), {square(5, 5, 10)}), InputError);
+  // A hole that is its shell again, and one outside: said in words, not in Boost's segment ids.
+  for (const auto& [hole, why] : {std::pair{square(0, 0, 10), "a hole that is the outer ring again"},
+                                  std::pair{square(20, 20, 2), "a hole lies outside its outer ring"}}) {
+    try {
+      (void)make_polygon(square(0, 0, 10), {hole}, "zone");
+      FAIL() << why << ": accepted";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(why), std::string::npos) << what;
+      EXPECT_EQ(what.find("segment"), std::string::npos) << what;
+      EXPECT_EQ(what.find("method"), std::string::npos) << what;
+    }
+  }
 }
 
 TEST(Polygon, BoundingBoxAndRing) {

@@ -180,6 +180,30 @@ TEST(ScanPlanner, SpareVehiclesStayOnTheGroundRatherThanFlySideBySide) {
   expect_full_coverage(five);
 }
 
+// A vehicle 3 km away would fly 6 km to help scan a field one near vehicle covers in minutes:
+// the search ends sooner without it, so it stays on the ground; two near ones share the area.
+TEST(ScanPlanner, AFarVehicleThatWouldEndTheSearchLaterStaysOnTheGround) {
+  planning::ScanProblem p = single_vehicle(polygon({{0, 0}, {150, 0}, {150, 120}, {0, 120}}));
+  planning::VehicleSpec near = p.vehicles[0], far = near;
+  near.home = p.frame.to_geodetic({-20.0, 60.0, 0.0});
+  far.id = "far";
+  far.home = p.frame.to_geodetic({-3000.0, 60.0, 0.0});
+  p.vehicles = {near, far};
+  const planning::ScanPlan alone = planned(p);
+  ASSERT_EQ(alone.vehicles.size(), 2u);
+  EXPECT_FALSE(alone.vehicles[0].route.segments.empty());
+  EXPECT_TRUE(alone.vehicles[1].route.segments.empty()) << alone.vehicles[1].flight_time_s << " s";
+  EXPECT_GE(alone.vehicles[0].lines, 4);
+  expect_full_coverage(alone);
+  // Brought near, it helps: both fly, and the search ends sooner than with one.
+  p.vehicles[1].home = p.frame.to_geodetic({-20.0, 90.0, 0.0});
+  const planning::ScanPlan shared = planned(p);
+  EXPECT_FALSE(shared.vehicles[0].route.segments.empty());
+  EXPECT_FALSE(shared.vehicles[1].route.segments.empty());
+  EXPECT_LT(shared.metrics.max_flight_time_s, 0.8 * alone.metrics.max_flight_time_s);
+  expect_full_coverage(shared);
+}
+
 TEST(ScanPlanner, ConvexRotatedArea) {
   const auto plan = planned(single_vehicle(polygon({{0, 0}, {200, 120}, {140, 260}, {-60, 140}})));
   expect_full_coverage(plan);

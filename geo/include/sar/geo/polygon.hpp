@@ -22,13 +22,14 @@ using Box = boost::geometry::model::box<PointEN>;
 using RingNE = std::vector<Eigen::Vector2d>;
 
 /// Builds a valid polygon from an outer ring and holes given as (north, east) vertices. Throws
-/// sar::InputError naming `what` and Boost.Geometry's reason (self-intersection, too few points,
+/// sar::InputError naming `what` and what Boost.Geometry finds wrong (a self-intersection, too few points,
 /// NaN, ...).
 [[nodiscard]] Polygon make_polygon(const RingNE& outer, const std::vector<RingNE>& holes = {},
                                    const std::string& what = "polygon");
 
 /// @return the reason a polygon is invalid, or empty when it is valid.
 [[nodiscard]] std::string invalidity_reason(const Polygon& polygon);
+[[nodiscard]] std::string invalidity_reason(const MultiPolygon& polygons);
 
 /// Point in polygon with holes; points on the boundary count as inside.
 [[nodiscard]] bool contains(const Polygon& polygon, double north_m, double east_m);
