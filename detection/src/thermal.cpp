@@ -33,10 +33,10 @@ const std::vector<Parameter<ThermalConfig>>& thermal_parameters() {
        &C::thermal_only_contrast_sigma},
       {"grow_fraction", "1", 0.1, 1.0, "8-bit input: regions grow down to this fraction of the seed contrast",
        &C::grow_fraction},
-      {"max_grow_fraction", "1", 0.1, 1.0,
+      {"max_grow_fraction", "1", 0.0, 1.0,
        "8-bit input: each region is grown again at higher fractions of its seed contrast, up to this, and "
        "becomes its core, the highest still body-sized (a body on a warm, textured road; at or below "
-       "grow_fraction: never)",
+       "grow_fraction, as 0: never)",
        &C::max_grow_fraction},
       {"min_area_px", "px", 1, 10000, "smallest region in pixels", nullptr, &C::min_area_px},
       {"min_axis_ratio", "1", 0.0, 1.0, "least minor/major axis ratio of the fitted ellipse",

@@ -303,3 +303,60 @@ TEST(CascadeOnRendered, AWindowCentredOffTheBodyIsStillClassified) {
     EXPECT_GE(share, 0.85) << off_m << " m off";
   }
 }
+
+// The thermal region of a body that fits is regrown at higher levels into its core (thermal.
+// max_grow_fraction 0.8, for a body on a warm road; off by default, docs/detection-config.md): in a
+// still frame the core costs the colour check no look. Persons (34 C) and dummies (29 C) on grass, realistic
+// frames, PAL at 35 and 45 m, both ways.
+TEST(CascadeOnRendered, ABodysCoreLooksWhereTheWholeRegionLooks) {
+  const auto video = sim::vtest_avi();
+  if (!video) GTEST_SKIP() << "vtest.avi not found (Debian opencv-doc)";
+  const geo::LocalFrame frame(kOrigin);
+  nlohmann::json bodies = nlohmann::json::array();
+  for (int i = 0; i < 12; ++i) {
+    const geo::Geodetic g = frame.to_geodetic({7.0 * (i / 4) - 7.0, 7.0 * (i % 4) - 10.5, 0.0});
+    bodies.push_back({{"lat", g.lat_deg},
+                      {"lon", g.lon_deg},
+                      {"heading_deg", 30 * i},
+                      {"kind", i % 2 ? "dummy" : "person"}});
+  }
+  const sim::World world = sim::parse_world(
+      {{"origin", {{"lat", kOrigin.lat_deg}, {"lon", kOrigin.lon_deg}, {"alt_m", kOrigin.alt_m}}},
+       {"bodies", bodies}},
+      "core world");
+  const sim::Orthomosaic ortho(
+      world, sim::recognisable_walkers(*video, detection::BodyClassifier::default_cascade_dir()));
+  sim::Renderer renderer(ortho, world, {}, 7);
+  const geo::Camera pal(geo::CameraIntrinsics::from_hfov(768, 576, geo::deg_to_rad(50.0)));
+  std::map<double, std::map<std::string, BodyFrames>> by_level;
+  for (const double max_grow : {0.0, 0.8}) {
+    detection::DetectorConfig config;
+    config.thermal.max_grow_fraction = max_grow;
+    detection::Detector detector({pal, {}, pal, {}}, frame, geo::Plane::level(0.0), config);
+    for (int k = 0; k < 16; ++k) {
+      const double altitude_m = k < 8 ? 35.0 : 45.0;
+      const geo::CameraPose pose = nadir_pose(k % 8, altitude_m);
+      const detection::FramePair pair = render_pair(renderer, pal, k % 8, altitude_m);
+      const detection::FrameResult res = detector.process(pair);
+      ASSERT_TRUE(res) << res.reason;
+      for (const char* kind : {"person", "dummy"}) {
+        sim::World of_kind = world;
+        std::erase_if(of_kind.bodies, [&](const sim::Body& b) {
+          return (b.kind == sim::BodyKind::Dummy) != (std::string(kind) == "dummy");
+        });
+        count_body_frames(
+            res, of_kind, [&](const Eigen::Vector3d& at) { return inside_pal(pal, pose, at); },
+            by_level[max_grow][kind]);
+      }
+    }
+    for (const auto& [kind, n] : by_level[max_grow])
+      std::printf("max_grow_fraction %.1f, %s: %d of %d body frames classified (%.2f)\n", max_grow,
+                  kind.c_str(), n.classified, n.bodies, n.share());
+  }
+  for (const char* kind : {"person", "dummy"}) {
+    const BodyFrames whole = by_level[0.0][kind], core = by_level[0.8][kind];
+    EXPECT_GT(whole.bodies, 40) << kind;
+    EXPECT_GE(core.share(), whole.share() - 0.05) << kind;
+    EXPECT_GE(core.share(), 0.75) << kind;
+  }
+}

@@ -38,7 +38,7 @@ struct ThermalConfig {
   double contrast_sigma = 3.0;
   double thermal_only_contrast_sigma = 5.0;  ///< the seed contrast for evidence without a colour check
   double grow_fraction = 0.5;  ///< a region holds the pixels above this fraction of its peak contrast
-  double max_grow_fraction = 0.8;  ///< each region is grown again up to this fraction: its core
+  double max_grow_fraction = 0.0;  ///< each region is grown again up to this fraction: its core (0: off)
   // Shape and size.
   int min_area_px = 4;
   double min_axis_ratio = 0.15;  ///< minor / major axis of the fitted ellipse
